@@ -1,0 +1,291 @@
+"""Assembly of the vertical model's matrices ``M q̈ + C q̇ + K q = K_w z_w + C_w ż_w + B_u f_u``.
+
+Degrees of freedom, in order::
+
+    z_c, θ_c, q_1 … q_n,  z_b1, θ_b1, z_b2, θ_b2,  z_e (one per elastically mounted item)
+
+Every connection is a spring–damper between two points, assembled as ``k·g·gᵀ`` with ``g``
+the row that maps ``q`` to the relative displacement — the equations of vertical-model.md
+written once. A rigidly mounted item adds its mass to the car body as a point mass
+``m_e·b(x_e)·b(x_e)ᵀ`` and its unbalance force acts on the car body at ``x_e``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from carbody_monitor.errors import ModelError
+from carbody_monitor.model.beam import bending_frequencies, mode_shapes
+from carbody_monitor.model.parameters import Equipment, VehicleParams
+
+Array = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class Output:
+    """A measured quantity (vertical acceleration, m/s²).
+
+    ``kind`` is ``"carbody"`` (at ``x_m``), ``"equipment"`` (item ``item``) or ``"bogie"``
+    (frame ``bogie`` = 1 front, 2 rear).
+    """
+
+    kind: str
+    x_m: float = 0.0
+    item: str = ""
+    bogie: int = 0
+
+    @property
+    def label(self) -> str:
+        if self.kind == "carbody":
+            return f"carbody@{self.x_m:+.3f}m"
+        if self.kind == "equipment":
+            return f"equipment:{self.item}"
+        return f"bogie{self.bogie}"
+
+
+def carbody(x_m: float) -> Output:
+    """Car-body floor vertical acceleration at ``x_m`` from the centre."""
+    return Output("carbody", x_m=float(x_m))
+
+
+def equipment(name: str) -> Output:
+    """Vertical acceleration of an equipment item."""
+    return Output("equipment", item=name)
+
+
+def bogie(i: int) -> Output:
+    """Bounce acceleration of bogie frame ``i`` (1 front, 2 rear)."""
+    return Output("bogie", bogie=i)
+
+
+@dataclasses.dataclass(frozen=True)
+class StructuralModel:
+    """Assembled second-order model of one car.
+
+    Attributes
+    ----------
+    M, C, K : ndarray (n_dof, n_dof)
+        Mass (kg), damping (N·s/m) and stiffness (N/m) matrices.
+    Kw, Cw : ndarray (n_dof, 4)
+        Input matrices of the wheelset displacements ``z_w`` (m) and velocities ``ż_w`` (m/s).
+    Bu : ndarray (n_dof, n_items)
+        Input matrix of the equipment forces (N), one column per item.
+    wheel_offsets_m : ndarray (4,)
+        Distance of each wheelset behind the leading one, d_a (m).
+    """
+
+    vehicle: VehicleParams
+    items: tuple[Equipment, ...]
+    M: Array
+    C: Array
+    K: Array
+    Kw: Array
+    Cw: Array
+    Bu: Array
+    wheel_offsets_m: Array
+    bending_hz: Array
+    elastic_dof: dict[str, int]
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.M.shape[0])
+
+    @property
+    def n_body(self) -> int:
+        """Number of car-body coordinates, 2 + n_modes."""
+        return 2 + self.vehicle.n_modes
+
+    def body_row(self, x_m: float) -> Array:
+        """Row b(x) with w(x) = b(x)·q: the car-body vertical displacement at ``x_m``."""
+        v = self.vehicle
+        if abs(x_m) > v.L / 2 + 1e-9:
+            raise ModelError(f"x = {x_m:g} m is off the car body (allowed: |x| <= L/2 = {v.L / 2:g} m)")
+        return _body_row(v, self.n_dof, x_m)
+
+    def output_row(self, out: Output) -> Array:
+        """Row r with (displacement of ``out``) = r·q."""
+        if out.kind == "carbody":
+            return self.body_row(out.x_m)
+        if out.kind == "bogie":
+            if out.bogie not in (1, 2):
+                raise ModelError(f"bogie = {out.bogie} (allowed: 1 or 2)")
+            r = np.zeros(self.n_dof)
+            r[self.n_body + 2 * (out.bogie - 1)] = 1.0
+            return r
+        if out.kind == "equipment":
+            item = self.item(out.item)
+            if item.rigid:
+                return self.body_row(item.x_m)
+            r = np.zeros(self.n_dof)
+            r[self.elastic_dof[item.name]] = 1.0
+            return r
+        raise ModelError(f"output kind = {out.kind!r} (allowed: carbody, equipment, bogie)")
+
+    def item(self, name: str) -> Equipment:
+        for e in self.items:
+            if e.name == name:
+                return e
+        raise ModelError(f"no equipment item {name!r} (items: {', '.join(e.name for e in self.items)})")
+
+    def item_index(self, name: str) -> int:
+        return [e.name for e in self.items].index(self.item(name).name)
+
+
+def _body_row(v: VehicleParams, n_dof: int, x_m: float) -> Array:
+    r = np.zeros(n_dof)
+    r[0] = 1.0
+    r[1] = x_m
+    if v.n_modes:
+        r[2 : 2 + v.n_modes] = mode_shapes(v.n_modes, v.L, x_m)
+    return r
+
+
+def _spring(mat: Array, coef: float, g: Array) -> None:
+    mat += coef * np.outer(g, g)
+
+
+def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> StructuralModel:
+    """Assemble the vertical model of ``vehicle`` carrying ``items``.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Car body, bogies and suspensions.
+    items : sequence of Equipment
+        Underframe equipment; elastic items get a bounce DOF, rigid ones become point masses.
+
+    Returns
+    -------
+    StructuralModel
+    """
+    v = vehicle
+    n = v.n_modes
+    nb = 2 + n
+    elastic = [e for e in items if not e.rigid]
+    for e in items:
+        if abs(e.x_m) >= v.L / 2:
+            raise ModelError(f"{e.name}: x_m = {e.x_m:g} m (allowed: |x_m| < L/2 = {v.L / 2:g} m)")
+    n_dof = nb + 4 + len(elastic)
+    elastic_dof = {e.name: nb + 4 + j for j, e in enumerate(elastic)}
+    M = np.zeros((n_dof, n_dof))
+    C = np.zeros((n_dof, n_dof))
+    K = np.zeros((n_dof, n_dof))
+
+    # Car body: rigid bounce and pitch, flexible modes with modal mass m_c.
+    f_bend = bending_frequencies(n, v.L, v.bending_stiffness, v.rho_a)
+    w_bend = 2 * math.pi * f_bend
+    M[0, 0] = v.m_c
+    M[1, 1] = v.J_c
+    for k in range(n):
+        M[2 + k, 2 + k] = v.m_c
+        C[2 + k, 2 + k] = 2 * v.zeta_bend * w_bend[k] * v.m_c
+        K[2 + k, 2 + k] = v.m_c * w_bend[k] ** 2
+
+    # Bogies and secondary suspension.
+    x_bogie = (v.l_b, -v.l_b)
+    for i, xb in enumerate(x_bogie):
+        iz, ith = nb + 2 * i, nb + 2 * i + 1
+        M[iz, iz] = v.m_b
+        M[ith, ith] = v.J_b
+        g = -_body_row(v, n_dof, xb)
+        g[iz] += 1.0
+        _spring(K, v.k2, g)
+        _spring(C, v.c2, g)
+
+    # Primary suspension: axle a on bogie i, relative displacement z_wa − u_a.
+    x_axle = (v.l_b + v.l_w, v.l_b - v.l_w, -v.l_b + v.l_w, -v.l_b - v.l_w)
+    Kw = np.zeros((n_dof, 4))
+    Cw = np.zeros((n_dof, 4))
+    for a, xa in enumerate(x_axle):
+        i = 0 if a < 2 else 1
+        h = np.zeros(n_dof)
+        h[nb + 2 * i] = 1.0
+        h[nb + 2 * i + 1] = xa - x_bogie[i]
+        _spring(K, v.k1, h)
+        _spring(C, v.c1, h)
+        Kw[:, a] = v.k1 * h
+        Cw[:, a] = v.c1 * h
+
+    # Equipment.
+    Bu = np.zeros((n_dof, len(items)))
+    for j, e in enumerate(items):
+        b = _body_row(v, n_dof, e.x_m)
+        if e.rigid:
+            M += e.mass_kg * np.outer(b, b)
+            Bu[:, j] = b
+        else:
+            ie = elastic_dof[e.name]
+            M[ie, ie] = e.mass_kg
+            g = -b
+            g[ie] += 1.0
+            _spring(K, e.stiffness, g)
+            _spring(C, e.damping, g)
+            Bu[ie, j] = 1.0
+
+    offsets = np.array([0.0, 2 * v.l_w, 2 * v.l_b, 2 * v.l_b + 2 * v.l_w])
+    return StructuralModel(
+        vehicle=v,
+        items=tuple(items),
+        M=M,
+        C=C,
+        K=K,
+        Kw=Kw,
+        Cw=Cw,
+        Bu=Bu,
+        wheel_offsets_m=offsets,
+        bending_hz=f_bend,
+        elastic_dof=elastic_dof,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class UncoupledFrequencies:
+    """Natural frequencies of each body alone (Hz), as in the source table."""
+
+    carbody_bounce: float
+    carbody_pitch: float
+    bogie_bounce: float
+    bogie_pitch: float
+
+
+def uncoupled_frequencies(model: StructuralModel) -> UncoupledFrequencies:
+    """Uncoupled frequencies computed from the assembled matrices.
+
+    The car body's rigid modes use the stiffness statically condensed over the bogie DOFs
+    (primary and secondary springs in series); a bogie's use its own diagonal stiffness
+    with the car body held.
+    """
+    nb = model.n_body
+    K, M = model.K, model.M
+    body = [0, 1]
+    bog = list(range(nb, nb + 4))
+    Kcond = K[np.ix_(body, body)] - K[np.ix_(body, bog)] @ np.linalg.solve(
+        K[np.ix_(bog, bog)], K[np.ix_(bog, body)]
+    )
+
+    def f(k: float, m: float) -> float:
+        return math.sqrt(k / m) / (2 * math.pi)
+
+    return UncoupledFrequencies(
+        carbody_bounce=f(Kcond[0, 0], M[0, 0]),
+        carbody_pitch=f(Kcond[1, 1], M[1, 1]),
+        bogie_bounce=f(K[nb, nb], M[nb, nb]),
+        bogie_pitch=f(K[nb + 1, nb + 1], M[nb + 1, nb + 1]),
+    )
+
+
+def natural_frequencies(model: StructuralModel) -> tuple[Array, Array]:
+    """Damped natural frequencies (Hz) and damping ratios of the coupled model, ascending."""
+    from carbody_monitor.model.statespace import state_space
+
+    ss = state_space(model, ())
+    lam = np.linalg.eigvals(ss.A)
+    lam = lam[lam.imag > 0]
+    wn = np.abs(lam)
+    order = np.argsort(wn)
+    return wn[order] / (2 * math.pi), -lam.real[order] / wn[order]

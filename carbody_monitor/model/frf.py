@@ -1,0 +1,152 @@
+"""Frequency responses and exact RMS of the vertical model.
+
+Acceleration FRFs come from the dynamic stiffness ``Z(ω) = K − ω²M + iωC``:
+``A(ω) = −ω²·r·Z(ω)⁻¹·F(ω)`` for an output row ``r`` and a generalised force ``F``.
+The track FRF is per metre of irregularity under the leading wheelset, the four wheelsets
+seeing it delayed by ``d_a/v``. The unbalance FRF is per newton of the item's force.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from carbody_monitor.model.assembly import Output, StructuralModel
+from carbody_monitor.model.parameters import TrackParams
+from carbody_monitor.model.track import temporal_psd
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+
+
+def _solve(model: StructuralModel, f_hz: Array, rhs: CArray) -> CArray:
+    """Z(ω)⁻¹·rhs for each frequency; rhs has shape (n_f, n_dof, n_rhs)."""
+    w = 2 * np.pi * f_hz
+    Z = model.K[None] - (w**2)[:, None, None] * model.M[None] + (1j * w)[:, None, None] * model.C[None]
+    return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return]
+
+
+def _rows(model: StructuralModel, outputs: Sequence[Output]) -> Array:
+    return np.array([model.output_row(o) for o in outputs]).reshape(len(outputs), model.n_dof)
+
+
+def track_frf(model: StructuralModel, outputs: Sequence[Output], f_hz: ArrayLike, speed_mps: float) -> CArray:
+    """Acceleration per metre of track irregularity, (m/s²)/m, shape (n_out, n_f).
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequencies, Hz.
+    speed_mps : float
+        Train speed, m/s (> 0).
+    """
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    w = 2 * np.pi * f
+    if speed_mps <= 0:
+        return np.zeros((len(outputs), f.size), dtype=complex)
+    delay = np.exp(-1j * np.outer(w, model.wheel_offsets_m / speed_mps))  # (n_f, 4)
+    force = (model.Kw[None] + (1j * w)[:, None, None] * model.Cw[None]) @ delay[:, :, None]  # (n_f, n_dof, 1)
+    x = _solve(model, f, force)[:, :, 0]
+    return -(w**2)[None, :] * (_rows(model, outputs) @ x.T)  # type: ignore[no-any-return]
+
+
+def force_frf(model: StructuralModel, outputs: Sequence[Output], item: str, f_hz: ArrayLike) -> CArray:
+    """Acceleration per newton of ``item``'s vertical force, (m/s²)/N, shape (n_out, n_f)."""
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    w = 2 * np.pi * f
+    col = model.Bu[:, model.item_index(item)]
+    rhs = np.broadcast_to(col[None, :, None], (f.size, model.n_dof, 1)).astype(complex)
+    x = _solve(model, f, rhs)[:, :, 0]
+    return -(w**2)[None, :] * (_rows(model, outputs) @ x.T)  # type: ignore[no-any-return]
+
+
+@dataclasses.dataclass(frozen=True)
+class Line:
+    """A harmonic force of an item: amplitude ``force_n`` (N, peak) at ``f_hz``, phase ``phase_rad``."""
+
+    item: str
+    f_hz: float
+    force_n: float
+    phase_rad: float = 0.0
+
+
+def unbalance_lines(model: StructuralModel) -> list[Line]:
+    """The 1× (and configured 2×) unbalance force lines of every rotating item: U·Ω²."""
+    lines = []
+    for e in model.items:
+        fr = e.rotor_frequency
+        if fr is None or e.unbalance <= 0:
+            continue
+        big_f = e.unbalance * (2 * math.pi * fr) ** 2
+        lines.append(Line(e.name, fr, big_f, math.radians(e.phase_deg)))
+        if e.harmonic2_ratio > 0:
+            lines.append(Line(e.name, 2 * fr, e.harmonic2_ratio * big_f, math.radians(e.harmonic2_phase_deg)))
+    return lines
+
+
+def line_amplitudes(model: StructuralModel, outputs: Sequence[Output], lines: Sequence[Line]) -> CArray:
+    """Complex acceleration amplitude (peak, m/s²) of each output for each line, (n_out, n_lines)."""
+    out = np.zeros((len(outputs), len(lines)), dtype=complex)
+    for k, ln in enumerate(lines):
+        h = force_frf(model, outputs, ln.item, [ln.f_hz])[:, 0]
+        out[:, k] = h * ln.force_n * np.exp(1j * ln.phase_rad)
+    return out
+
+
+def frequency_grid(speed_mps: float, track: TrackParams, f_max: float, df: float = 0.005) -> Array:
+    """Linear grid covering the track band at ``speed_mps`` (capped at ``f_max``)."""
+    lo = speed_mps / track.wavelength_max_m
+    hi = min(speed_mps / track.wavelength_min_m, f_max)
+    if hi <= lo:
+        return np.zeros(0)
+    return np.linspace(lo, hi, max(int(math.ceil((hi - lo) / df)) + 1, 2))
+
+
+@dataclasses.dataclass(frozen=True)
+class RmsResult:
+    """RMS accelerations (m/s²) of each output: track part, unbalance-line part and total."""
+
+    outputs: tuple[Output, ...]
+    track: Array
+    lines: Array
+
+    @property
+    def total(self) -> Array:
+        return np.sqrt(self.track**2 + self.lines**2)  # type: ignore[no-any-return]
+
+
+def rms_response(
+    model: StructuralModel,
+    outputs: Sequence[Output],
+    track: TrackParams,
+    speed_mps: float,
+    band_hz: tuple[float, float] | None = None,
+    f_max: float = 500.0,
+    df: float = 0.005,
+) -> RmsResult:
+    """Exact RMS acceleration from the track PSD plus the unbalance lines.
+
+    ``σ² = ∫ |H_track(f)|²·S_t(f) df + Σ_lines |A_line|²/2``, the integral by the trapezoidal
+    rule on a grid of step ``df`` (Hz) over the track band (and ``band_hz`` if given). Lines
+    at the same frequency are added as phasors, others in power.
+    """
+    lo, hi = band_hz if band_hz is not None else (0.0, math.inf)
+    f = frequency_grid(speed_mps, track, min(f_max, hi), df) if speed_mps > 0 else np.zeros(0)
+    f = f[(f >= lo) & (f <= hi)]
+    if f.size >= 2:
+        h = track_frf(model, outputs, f, speed_mps)
+        psd = np.abs(h) ** 2 * temporal_psd(track, f, speed_mps)[None, :]
+        tr = np.sqrt(np.trapezoid(psd, f, axis=1))
+    else:
+        tr = np.zeros(len(outputs))
+    lines = [ln for ln in unbalance_lines(model) if lo <= ln.f_hz <= hi]
+    amps = line_amplitudes(model, outputs, lines)
+    power = np.zeros(len(outputs))
+    for fr in sorted({ln.f_hz for ln in lines}):
+        idx = [k for k, ln in enumerate(lines) if ln.f_hz == fr]
+        power += np.abs(amps[:, idx].sum(axis=1)) ** 2 / 2
+    return RmsResult(outputs=tuple(outputs), track=np.asarray(tr), lines=np.sqrt(power))

@@ -1,0 +1,55 @@
+"""First-order (state-space) form of the assembled model.
+
+State ``x = [q; q̇]``, input ``u = [z_w (4); ż_w (4); f_u (one per item)]`` in m, m/s and N,
+outputs the vertical accelerations (m/s²) of the requested :class:`Output` points::
+
+    ẋ = A x + B u,      y = C x + D u
+
+The accelerations have a direct feed-through ``D`` from the damper velocities and the forces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from carbody_monitor.model.assembly import Output, StructuralModel
+
+Array = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class StateSpace:
+    """Continuous-time state space (A, B, C, D) of a model and its outputs."""
+
+    A: Array
+    B: Array
+    C: Array
+    D: Array
+    outputs: tuple[Output, ...]
+    n_items: int
+
+    @property
+    def n_states(self) -> int:
+        return int(self.A.shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        return int(self.B.shape[1])
+
+
+def state_space(model: StructuralModel, outputs: Sequence[Output]) -> StateSpace:
+    """State space of ``model`` with accelerations of ``outputs`` as outputs."""
+    n = model.n_dof
+    minv_k = np.linalg.solve(model.M, model.K)
+    minv_c = np.linalg.solve(model.M, model.C)
+    minv_in = np.linalg.solve(model.M, np.hstack([model.Kw, model.Cw, model.Bu]))
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_c]])
+    B = np.vstack([np.zeros((n, minv_in.shape[1])), minv_in])
+    rows = np.array([model.output_row(o) for o in outputs]).reshape(len(outputs), n)
+    C = np.hstack([-rows @ minv_k, -rows @ minv_c])
+    D = rows @ minv_in
+    return StateSpace(A=A, B=B, C=C, D=D, outputs=tuple(outputs), n_items=model.Bu.shape[1])

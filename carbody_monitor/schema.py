@@ -1,0 +1,195 @@
+"""Typed, validated parameter objects built from YAML mappings.
+
+A parameter dataclass declares each field's unit and allowed range in the field's
+metadata with :func:`param`. :func:`build` turns a mapping into the dataclass,
+rejecting unknown keys, wrong types and values out of range with a
+:class:`~carbody_monitor.errors.ConfigError` whose message is one line::
+
+    config/vehicle.yaml: vehicle.m_c = -5.0 kg is out of range (allowed: > 0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from carbody_monitor.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def param(
+    default: Any = dataclasses.MISSING,
+    *,
+    unit: str = "",
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    doc: str = "",
+    default_factory: Any = dataclasses.MISSING,
+) -> Any:
+    """Declare a dataclass field with its unit, range and description."""
+    meta = {"unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "doc": doc}
+    if default_factory is not dataclasses.MISSING:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def range_text(meta: typing.Mapping[str, Any]) -> str:
+    """Human-readable allowed range of a field, e.g. ``>= 0 and < 1``."""
+    parts = []
+    for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+        if meta.get(key) is not None:
+            parts.append(f"{sym} {meta[key]:g}")
+    if meta.get("choices"):
+        parts.append("one of " + ", ".join(meta["choices"]))
+    return " and ".join(parts) if parts else "any"
+
+
+def check_range(value: float, meta: typing.Mapping[str, Any]) -> bool:
+    """True when ``value`` lies in the range the metadata allows."""
+    if not math.isfinite(value):
+        return False
+    if meta.get("gt") is not None and not value > meta["gt"]:
+        return False
+    if meta.get("ge") is not None and not value >= meta["ge"]:
+        return False
+    if meta.get("lt") is not None and not value < meta["lt"]:
+        return False
+    return not (meta.get("le") is not None and not value <= meta["le"])
+
+
+def _fail(source: str, path: str, value: Any, unit: str, why: str) -> ConfigError:
+    shown = f"{value!r}" if not isinstance(value, (int, float)) else f"{value:g}"
+    unit_txt = f" {unit}" if unit else ""
+    return ConfigError(f"{source}: {path} = {shown}{unit_txt} {why}")
+
+
+def _convert(tp: Any, value: Any, source: str, path: str, meta: typing.Mapping[str, Any]) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    unit = meta.get("unit", "")
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _convert(inner[0], value, source, path, meta)
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        return build(tp, value, source, path)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise _fail(source, path, value, unit, "must be a list")
+        item_tp = args[0]
+        return tuple(_convert(item_tp, v, source, f"{path}[{i}]", meta) for i, v in enumerate(value))
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise _fail(source, path, value, unit, "must be a mapping")
+        return {str(k): _convert(args[1], v, source, f"{path}.{k}", meta) for k, v in value.items()}
+    if tp is float:
+        if isinstance(value, str):
+            # PyYAML (YAML 1.1) reads "2.7e6" (no dot) as a string: accept numeric text.
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _fail(source, path, value, unit, f"must be a number (allowed: {range_text(meta)})")
+        fval = float(value)
+        if not check_range(fval, meta):
+            raise _fail(source, path, fval, unit, f"is out of range (allowed: {range_text(meta)})")
+        return fval
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _fail(source, path, value, unit, f"must be an integer (allowed: {range_text(meta)})")
+        if not check_range(float(value), meta):
+            raise _fail(source, path, value, unit, f"is out of range (allowed: {range_text(meta)})")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise _fail(source, path, value, unit, "must be true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise _fail(source, path, value, unit, "must be a string")
+        if meta.get("choices") and value not in meta["choices"]:
+            raise _fail(source, path, value, unit, f"is not allowed (allowed: {range_text(meta)})")
+        return value
+    raise TypeError(f"unsupported parameter type {tp!r} at {path}")  # programming error
+
+
+def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") -> T:
+    """Build the parameter dataclass ``cls`` from ``data``.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass whose fields are declared with :func:`param`.
+    data : mapping
+        The values, e.g. one section of a YAML file. Missing keys take the field
+        defaults; unknown keys are rejected.
+    source : str
+        Name of the file (or other origin) quoted in error messages.
+    path : str
+        Dotted key path of ``data`` inside the file, quoted in error messages.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key, a missing required key, a wrong type or a value out of range.
+    """
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: {path or '<top>'} must be a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(map(str, data)) - set(fields))
+    if unknown:
+        where = f"{path}." if path else ""
+        raise ConfigError(
+            f"{source}: unknown key {where}{unknown[0]} (allowed keys: {', '.join(sorted(fields))})"
+        )
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{path}.{name}" if path else name
+        if name in data:
+            kwargs[name] = _convert(hints[name], data[name], source, sub, f.metadata)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"{source}: missing required key {sub}")
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except ValueError as exc:  # __post_init__ cross-field checks
+        raise ConfigError(f"{source}: {path or '<top>'}: {exc}") from exc
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML file into a mapping, with one-line errors for unreadable or malformed files."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: file not found") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise ConfigError(f"{p}: malformed YAML{where}: {problem}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
+    return data
