@@ -10,6 +10,7 @@ rejecting unknown keys, wrong types and values out of range with a
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import types
@@ -96,10 +97,8 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: typing.Mapping[s
     if tp is float:
         if isinstance(value, str):
             # PyYAML (YAML 1.1) reads "2.7e6" (no dot) as a string: accept numeric text.
-            try:
+            with contextlib.suppress(ValueError):
                 value = float(value)
-            except ValueError:
-                pass
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _fail(source, path, value, unit, f"must be a number (allowed: {range_text(meta)})")
         fval = float(value)
@@ -154,9 +153,7 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
         where = f"{path}." if path else ""
-        raise ConfigError(
-            f"{source}: unknown key {where}{unknown[0]} (allowed keys: {', '.join(sorted(fields))})"
-        )
+        raise ConfigError(f"{source}: unknown key {where}{unknown[0]} (allowed keys: {', '.join(sorted(fields))})")
     kwargs = {}
     for name, f in fields.items():
         sub = f"{path}.{name}" if path else name

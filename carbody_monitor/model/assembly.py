@@ -264,9 +264,7 @@ def uncoupled_frequencies(model: StructuralModel) -> UncoupledFrequencies:
     K, M = model.K, model.M
     body = [0, 1]
     bog = list(range(nb, nb + 4))
-    Kcond = K[np.ix_(body, body)] - K[np.ix_(body, bog)] @ np.linalg.solve(
-        K[np.ix_(bog, bog)], K[np.ix_(bog, body)]
-    )
+    Kcond = K[np.ix_(body, body)] - K[np.ix_(body, bog)] @ np.linalg.solve(K[np.ix_(bog, bog)], K[np.ix_(bog, body)])
 
     def f(k: float, m: float) -> float:
         return math.sqrt(k / m) / (2 * math.pi)

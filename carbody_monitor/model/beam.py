@@ -33,9 +33,7 @@ def free_free_roots(n: int) -> NDArray[np.float64]:
     """
     if n < 0:
         raise ValueError(f"n = {n} must be >= 0")
-    return np.array(
-        [brentq(_char, k * math.pi, (k + 1) * math.pi, xtol=1e-14, rtol=1e-15) for k in range(1, n + 1)]
-    )
+    return np.array([brentq(_char, k * math.pi, (k + 1) * math.pi, xtol=1e-14, rtol=1e-15) for k in range(1, n + 1)])
 
 
 def mode_shape(beta_l: float, s_over_l: ArrayLike) -> NDArray[np.float64]:
@@ -63,7 +61,7 @@ def mode_shapes(n: int, length: float, x: ArrayLike) -> NDArray[np.float64]:
     ndarray, shape (n,) + shape of x
     """
     xs = (np.asarray(x, dtype=float) + length / 2) / length
-    return np.array([mode_shape(bl, xs) for bl in free_free_roots(n)]).reshape((n,) + np.shape(xs))
+    return np.array([mode_shape(bl, xs) for bl in free_free_roots(n)]).reshape((n, *np.shape(xs)))
 
 
 def bending_frequencies(n: int, length: float, ei: float, rho_a: float) -> NDArray[np.float64]:

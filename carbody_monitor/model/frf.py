@@ -27,7 +27,7 @@ def _solve(model: StructuralModel, f_hz: Array, rhs: CArray) -> CArray:
     """Z(ω)⁻¹·rhs for each frequency; rhs has shape (n_f, n_dof, n_rhs)."""
     w = 2 * np.pi * f_hz
     Z = model.K[None] - (w**2)[:, None, None] * model.M[None] + (1j * w)[:, None, None] * model.C[None]
-    return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return]
+    return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return,return-value]
 
 
 def _rows(model: StructuralModel, outputs: Sequence[Output]) -> Array:
@@ -103,7 +103,7 @@ def frequency_grid(speed_mps: float, track: TrackParams, f_max: float, df: float
     hi = min(speed_mps / track.wavelength_min_m, f_max)
     if hi <= lo:
         return np.zeros(0)
-    return np.linspace(lo, hi, max(int(math.ceil((hi - lo) / df)) + 1, 2))
+    return np.linspace(lo, hi, max(math.ceil((hi - lo) / df) + 1, 2))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -140,9 +140,9 @@ class Equipment:
             changes["k_mount_n_per_m"] = None
         if "k_mount_n_per_m" in changes and "f_mount_hz" not in changes:
             changes["f_mount_hz"] = None
-        if changes.get("mount") == "elastic" and self.f_mount_hz is None and self.k_mount_n_per_m is None:
-            if "f_mount_hz" not in changes:
-                raise ConfigError(f"{self.name}: an elastic mount needs f_mount_hz")
+        no_mount = self.f_mount_hz is None and self.k_mount_n_per_m is None and "f_mount_hz" not in changes
+        if changes.get("mount") == "elastic" and no_mount:
+            raise ConfigError(f"{self.name}: an elastic mount needs f_mount_hz")
         return dataclasses.replace(self, **changes)
 
 
@@ -150,9 +150,7 @@ class Equipment:
 class TrackParams:
     """Vertical track irregularity: spectrum and wavelength band."""
 
-    spectrum: str = param(
-        "tbt3352", choices=("tbt3352", "german_low", "german_high"), doc="irregularity spectrum"
-    )
+    spectrum: str = param("tbt3352", choices=("tbt3352", "german_low", "german_high"), doc="irregularity spectrum")
     wavelength_min_m: float = param(2.0, unit="m", gt=0, doc="shortest wavelength")
     wavelength_max_m: float = param(200.0, unit="m", gt=0, doc="longest wavelength")
 
@@ -176,6 +174,12 @@ class StudyParams:
     f_mount_hz: float = param(6.0, unit="Hz", gt=0, doc="held suspension frequency")
     xi_mount: float = param(0.1, unit="-", ge=0, lt=1, doc="held damping ratio")
     x_m: float = param(1.0, unit="m", doc="held location")
+    validation_k_initial_n_per_m: float = param(5.853e6, unit="N/m", gt=0, doc="initial mount (12.3 Hz)")
+    validation_k_final_n_per_m: float = param(1.951e6, unit="N/m", gt=0, doc="optimised mount (7.1 Hz)")
+    validation_speed_kmh: float = param(300.0, unit="km/h", gt=0, le=600, doc="validation speed")
+    validation_bands_hz: tuple[tuple[float, ...], ...] = param(
+        default_factory=lambda: ((35.0, 40.0), (70.0, 80.0)), unit="Hz", ge=0, doc="band-pass bands"
+    )
 
 
 @dataclasses.dataclass(frozen=True)

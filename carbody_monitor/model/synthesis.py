@@ -38,6 +38,10 @@ Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
 
 
+#: Relative peak gain below which a mode's contribution is rounding noise and it is not filtered.
+NEGLIGIBLE_GAIN = 1e-10
+
+
 @dataclasses.dataclass(frozen=True)
 class ModalFilter:
     """Diagonalised, FOH-discretised state space (one mode per conjugate pair)."""
@@ -65,6 +69,10 @@ def modal_filter(ss: StateSpace, fs: float) -> ModalFilter:
     keep = upper | real
     if 2 * int(upper.sum()) + int(real.sum()) != lam_all.size:
         raise ModelError("eigenvalues do not pair into conjugates")
+    # Drop modes that the outputs cannot see or the inputs cannot excite (e.g. bogie pitch,
+    # which the car body does not feel): their peak gain |c|·|b|/|Re λ| is at rounding level.
+    gain = np.abs(ss.C @ V).max(axis=0) * np.abs(Vinv @ ss.B).max(axis=1) / np.maximum(np.abs(lam_all.real), 1e-300)
+    keep &= gain > NEGLIGIBLE_GAIN * gain.max()
     weight = np.where(upper[keep], 2.0, 1.0)
     lam = lam_all[keep]
     h = 1.0 / fs
@@ -92,7 +100,7 @@ class ModalResponder:
     in cache.
     """
 
-    CHUNK = 4096
+    CHUNK = 16384
 
     def __init__(self, mf: ModalFilter, u0: Array) -> None:
         """Start at the static equilibrium of the constant input ``u0`` (shape (n_inputs,))."""
@@ -111,7 +119,12 @@ class ModalResponder:
         self._coef_r = [([mf.g1[i].real, mf.g0[i].real], [1.0, -mf.a[i].real]) for i in self._real]
         self._coef_c = [([mf.g1[i], mf.g0[i]], [1.0, -mf.a[i]]) for i in self._cplx]
         self._B_r = mf.Bm[self._real].real.copy()
-        self._B_c = np.vstack([mf.Bm[self._cplx].real, mf.Bm[self._cplx].imag])
+        # (n_inputs, 2·n_complex) with real and imaginary parts interleaved, so that
+        # ``u.T @ B`` is directly viewable as a complex (n, n_complex) array.
+        bc = mf.Bm[self._cplx]
+        self._B_c = np.empty((bc.shape[1], 2 * bc.shape[0]))
+        self._B_c[:, 0::2] = bc.real.T
+        self._B_c[:, 1::2] = bc.imag.T
         self._C_r = mf.Cm[:, self._real].real.copy()
         self._C_c = mf.Cm[:, self._cplx].copy()
         self._D = ss.D
@@ -134,12 +147,12 @@ class ModalResponder:
                 self._zi_r[k] = zf[0]
             y += self._C_r @ ur
         if nc:
-            proj = self._B_c @ u
-            uc = proj[:nc] + 1j * proj[nc:]
+            uc = (u.T @ self._B_c).view(np.complex128)  # (n, n_complex)
+            eta = np.empty((nc, u.shape[1]), dtype=np.complex128)
             for k, (b, a) in enumerate(self._coef_c):
-                uc[k], zf = lfilter(b, a, uc[k], zi=self._zi_c[k : k + 1])
+                eta[k], zf = lfilter(b, a, uc[:, k], zi=self._zi_c[k : k + 1])
                 self._zi_c[k] = zf[0]
-            y += (self._C_c @ uc).real
+            y += (self._C_c @ eta).real
         return y
 
 
@@ -276,157 +289,6 @@ class Synthesizer:
                     forces[j] += r.h2_ratio * amp * np.sin(2 * angle[:-1] + r.phase2)
             r.angle = float(angle[-1] % (2 * np.pi))
             r.unbalance, r.f_hz = self._target_unbalance[name], self._target_f[name]
-        self.sample += n
-        return np.vstack([u_w, forces])
-
-    def respond(self, u: Array) -> Array:
-        """Outputs (n_out, n) for inputs ``u`` (n_inputs, n)."""
-        mf = self.mf
-        ut = (mf.Bm.real @ u) + 1j * (mf.Bm.imag @ u)
-        eta = np.empty_like(ut)
-        for i in range(ut.shape[0]):
-            eta[i], zf = lfilter([mf.g1[i], mf.g0[i]], [1.0, -mf.a[i]], ut[i], zi=self._zi[i : i + 1])
-            self._zi[i] = zf[0]
-        return (mf.Cm.real @ eta.real) - (mf.Cm.imag @ eta.imag) + mf.ss.D @ u  # type: ignore[no-any-return]
-
-
-@dataclasses.dataclass
-class RotorState:
-    """Live state of one item's excitation."""
-
-    unbalance: float  # kg·m
-    f_hz: float
-    phase1: float  # rad, phase offset of 1×
-    h2_ratio: float
-    phase2: float  # rad, phase offset of 2×
-    angle: float = 0.0  # integrated rotor angle, rad
-
-
-class Synthesizer:
-    """Block-by-block acceleration synthesis of one car.
-
-    Parameters
-    ----------
-    model : StructuralModel
-    outputs : sequence of Output
-        What to compute (accelerations, m/s²).
-    fs : float
-        Sample rate, Hz.
-    profile : TrackProfile or None
-        Track realisation; None for no track input (a parked vehicle).
-    speed_mps : float
-        Initial speed, m/s.
-    position_m : float
-        Initial position of the leading wheelset along the profile, m.
-    """
-
-    def __init__(
-        self,
-        model: StructuralModel,
-        outputs: Sequence[Output],
-        fs: float,
-        profile: TrackProfile | None,
-        speed_mps: float = 0.0,
-        position_m: float = 0.0,
-    ) -> None:
-        if fs <= 0:
-            raise ModelError(f"fs = {fs:g} Hz (allowed: > 0)")
-        self.model = model
-        self.fs = float(fs)
-        self.profile = profile
-        self.speed = float(speed_mps)
-        self.position = float(position_m)
-        self.sample = 0
-        self.rotors: dict[str, RotorState] = {}
-        for e in model.items:
-            fr = e.rotor_frequency
-            self.rotors[e.name] = RotorState(
-                unbalance=e.unbalance,
-                f_hz=fr if fr is not None else 0.0,
-                phase1=math.radians(e.phase_deg),
-                h2_ratio=e.harmonic2_ratio,
-                phase2=math.radians(e.harmonic2_phase_deg),
-            )
-        self._target_speed = self.speed
-        self._target_unbalance = {k: r.unbalance for k, r in self.rotors.items()}
-        self._target_f = {k: r.f_hz for k, r in self.rotors.items()}
-        self.ss = state_space(model, outputs)
-        self.mf = modal_filter(self.ss, self.fs)
-        u0 = self._wheel_inputs(np.array([self.position]), np.array([self.speed]))
-        u0 = np.vstack([u0, np.zeros((len(model.items), 1))])[:, 0]
-        self._responder = ModalResponder(self.mf, u0)
-
-    @property
-    def time(self) -> float:
-        """Simulated time of the next sample, s."""
-        return self.sample / self.fs
-
-    # live changes, effective (ramped) over the next block
-    def set_speed(self, speed_mps: float) -> None:
-        if not (math.isfinite(speed_mps) and speed_mps >= 0):
-            raise ModelError(f"speed = {speed_mps!r} m/s (allowed: >= 0)")
-        self._target_speed = float(speed_mps)
-
-    def set_unbalance(self, item: str, unbalance_kgm: float) -> None:
-        self._rotor(item)
-        if not (math.isfinite(unbalance_kgm) and unbalance_kgm >= 0):
-            raise ModelError(f"unbalance of {item} = {unbalance_kgm!r} kg*m (allowed: >= 0)")
-        self._target_unbalance[item] = float(unbalance_kgm)
-
-    def set_rotor_frequency(self, item: str, f_hz: float) -> None:
-        self._rotor(item)
-        if not (math.isfinite(f_hz) and f_hz >= 0):
-            raise ModelError(f"rotor frequency of {item} = {f_hz!r} Hz (allowed: >= 0)")
-        self._target_f[item] = float(f_hz)
-
-    def _rotor(self, item: str) -> RotorState:
-        if item not in self.rotors:
-            raise ModelError(f"no equipment item {item!r} (items: {', '.join(self.rotors)})")
-        return self.rotors[item]
-
-    def _wheel_inputs(self, s: Array, v: Array) -> Array:
-        n = s.size
-        if self.profile is None:
-            return np.zeros((8, n))
-        u = np.empty((8, n))
-        for a, d in enumerate(self.model.wheel_offsets_m):
-            z, dz = self.profile.evaluate(s - d)
-            u[a] = z
-            u[4 + a] = v * dz
-        return u
-
-    def next_inputs(self, n: int) -> Array:
-        """Input block (n_inputs, n) for the next ``n`` samples, advancing position and rotors."""
-        if n <= 0:
-            raise ModelError(f"block size = {n} (allowed: > 0)")
-        dt = 1.0 / self.fs
-        ramp = np.arange(1, n + 1) / n
-        v = self.speed + (self._target_speed - self.speed) * ramp
-        # trapezoidal position; sample k of this block is at time (sample + k)·dt
-        v_prev = np.concatenate([[self.speed], v[:-1]])
-        s = self.position + np.cumsum((v_prev + v) * 0.5 * dt)
-        s = np.concatenate([[self.position], s[:-1]])
-        v_at = np.concatenate([[self.speed], v[:-1]])
-        # The sample at the block start belongs to the previous end point: use
-        # positions/speeds at the sample instants t_k = (sample + k)·dt.
-        self.position = float(s[-1] + (v_at[-1] + v[-1]) * 0.5 * dt)
-        self.speed = float(v[-1])
-        u_w = self._wheel_inputs(s, v_at)
-        forces = np.zeros((len(self.model.items), n))
-        for j, (name, r) in enumerate(self.rotors.items()):
-            u_t = r.unbalance + (self._target_unbalance[name] - r.unbalance) * ramp
-            f_t = r.f_hz + (self._target_f[name] - r.f_hz) * ramp
-            f_at = np.concatenate([[r.f_hz], f_t[:-1]])
-            u_at = np.concatenate([[r.unbalance], u_t[:-1]])
-            angle = r.angle + np.concatenate([[0.0], np.cumsum(2 * np.pi * (f_at[:-1] + f_t[:-1]) * 0.5 * dt)])
-            om2 = (2 * np.pi * f_at) ** 2
-            if np.any(u_at > 0):
-                forces[j] = u_at * om2 * np.sin(angle + r.phase1)
-                if r.h2_ratio > 0:
-                    forces[j] += r.h2_ratio * u_at * om2 * np.sin(2 * angle + r.phase2)
-            r.angle = float((angle[-1] + 2 * np.pi * (f_at[-1] + f_t[-1]) * 0.5 * dt) % (2 * np.pi))
-            r.unbalance = float(u_t[-1])
-            r.f_hz = float(f_t[-1])
         self.sample += n
         return np.vstack([u_w, forces])
 

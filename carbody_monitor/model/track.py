@@ -80,7 +80,7 @@ class TrackProfile:
     amplitude ``sqrt(2·S(f_m)·Δf)`` and uniform random phase, made with one inverse real
     FFT. Being periodic (period ``N·ds``, 524 km by default) it can be sampled for ever with
     no seam. Between grid points it is evaluated by cubic Hermite interpolation with the
-    exact slope, 4th-order accurate (relative error ~1e-5 at the shortest wavelength).
+    exact slope, 4th-order accurate (error at most 6.2e-5 of the amplitude at the shortest wavelength, h = λ_min/16).
     """
 
     ds: float

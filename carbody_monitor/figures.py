@@ -1,0 +1,86 @@
+"""Figures (PNG) of studies and analyses, drawn with matplotlib's Agg backend.
+
+Plotting only: every number drawn here was computed by ``model`` or ``analysis``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from carbody_monitor.model.studies import StudyResult
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def study_figure(result: StudyResult, path: Path, history: dict[str, Any] | None = None) -> Path:
+    """RMS against speed for each swept value, centre and floor; the validation time history if given."""
+    plt = _pyplot()
+    n_rows = 2 if history is not None else 1
+    fig, axes = plt.subplots(n_rows, 2, figsize=(11, 4.2 * n_rows), squeeze=False)
+    for ax, arr, where in (
+        (axes[0, 0], result.rms_center, "car-body centre"),
+        (axes[0, 1], result.rms_floor, "floor above item"),
+    ):
+        for v, row in zip(result.values, arr, strict=True):
+            label = f"{v:g}" if isinstance(v, (int, float)) else str(v)
+            ax.plot(result.speeds_kmh, row, marker="o", label=label)
+        ax.set_xlabel("speed (km/h)")
+        ax.set_ylabel("RMS vertical acceleration (m/s²)")
+        ax.set_title(f"{where}")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(title=result.parameter, fontsize=8)
+    if history is not None:
+        t = history["t"]
+        for ax, key in ((axes[1, 0], ""), (axes[1, 1], "_band")):
+            for name in ("initial", "optimised"):
+                ax.plot(t, history[name + key], lw=0.6, label=name)
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("floor acceleration (m/s²)")
+            ax.set_title(
+                "raw"
+                if not key
+                else "band-passed " + "–".join(f"{b:g}" for b in result.extra["bands"][0]["band_hz"]) + " Hz"
+            )
+            ax.legend(fontsize=8)
+            ax.grid(True, alpha=0.3)
+    fig.suptitle(f"study {result.study}: {result.item}")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def psd_figure(
+    f_hz: np.ndarray, psd: dict[str, np.ndarray], peaks: dict[str, list[tuple[float, str]]], path: Path, title: str
+) -> Path:
+    """PSDs (log scale) with labelled peaks, like a field-test spectrum."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for name, p in psd.items():
+        ax.semilogy(f_hz, p, lw=0.8, label=name)
+        for fr, label in peaks.get(name, []):
+            k = int(np.argmin(np.abs(f_hz - fr)))
+            ax.annotate(
+                f"{fr:.2f} Hz\n{label}", (fr, p[k]), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7
+            )
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("PSD ((m/s²)²/Hz)")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

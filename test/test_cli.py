@@ -1,0 +1,55 @@
+"""The carbody-monitor command: JSON contract, exit codes and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from carbody_monitor.cli import main
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "carbody_monitor.cli", *args], capture_output=True, text=True)
+
+
+def test_study_json_is_one_document_on_stdout(tmp_path):
+    res = run_cli("study", "damping", "--json", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["study"] == "damping"
+    assert len(doc["rms_center"]) == len(doc["values"]) == 6
+    assert len(doc["rms_floor"][0]) == len(doc["speeds_kmh"])
+    assert (tmp_path / "study_damping.png").stat().st_size > 10_000
+    assert "computing" in res.stderr
+
+
+def test_table_output(tmp_path, capsys):
+    assert main(["study", "location", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "floor above item" in out and "x_e (m)" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["study", "nope"], "study = 'nope' is unknown"),
+        (["study", "mount", "--config", "/nonexistent.yaml"], "/nonexistent.yaml: file not found"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_user_mistakes_exit_2_with_one_line(args, fragment, tmp_path):
+    res = run_cli(*args, *(["--out", str(tmp_path)] if args[0] == "study" else []))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert fragment in lines[0]
+    assert "Traceback" not in res.stderr
+
+
+def test_bad_config_value_names_file_key_value_range(tmp_path):
+    bad = tmp_path / "v.yaml"
+    bad.write_text("vehicle: {k1: -3}\n")
+    res = run_cli("study", "mount", "--config", str(bad), "--out", str(tmp_path))
+    assert res.returncode == 2
+    assert res.stderr.strip() == f"carbody-monitor: error: {bad}: vehicle.k1 = -3 N/m is out of range (allowed: > 0)"

@@ -1,0 +1,78 @@
+"""FRFs against analytic cases: SDOF transmissibility, rigid as the limit of a stiff mount, RMS."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from carbody_monitor.model.assembly import assemble, carbody, equipment
+from carbody_monitor.model.frf import force_frf, rms_response, track_frf, unbalance_lines
+from carbody_monitor.model.parameters import Equipment, TrackParams, VehicleParams
+
+
+def transmissibility(r, xi):
+    return np.sqrt(1 + (2 * xi * r) ** 2) / np.sqrt((1 - r**2) ** 2 + (2 * xi * r) ** 2)
+
+
+@pytest.fixture(scope="module")
+def heavy_body():
+    # A car body a million times heavier than the item behaves as rigid ground for its mount.
+    v = VehicleParams()
+    return dataclasses.replace(v, m_c=v.m_c * 1e6, J_c=v.J_c * 1e6)
+
+
+@pytest.mark.parametrize("r", [0.3, 0.8, 1.0, 1.5, 3.05, 5.28])
+def test_force_transmissibility_of_mount_on_rigid_ground(heavy_body, r):
+    fe, xi = 7.1, 0.1
+    item = Equipment(name="a", mass_kg=980, x_m=1.0, f_mount_hz=fe, xi_mount=xi)
+    f = [r * fe]
+    elastic = force_frf(assemble(heavy_body, [item]), [carbody(1.0)], "a", f)[0, 0]
+    rigid = force_frf(assemble(heavy_body, [item.with_(mount="rigid")]), [carbody(1.0)], "a", f)[0, 0]
+    assert abs(elastic / rigid) == pytest.approx(transmissibility(r, xi), rel=1e-4)
+
+
+@pytest.mark.parametrize("r", [0.5, 1.0, 2.0, 4.0])
+def test_base_excitation_transmissibility(heavy_body, r):
+    fe, xi = 6.0, 0.2
+    item = Equipment(name="a", mass_kg=500, x_m=-2.0, f_mount_hz=fe, xi_mount=xi)
+    m = assemble(heavy_body, [item])
+    h = track_frf(m, [carbody(-2.0), equipment("a")], [r * fe], 80.0)
+    assert abs(h[1, 0] / h[0, 0]) == pytest.approx(transmissibility(r, xi), rel=1e-4)
+
+
+def test_rigid_mount_is_the_limit_of_a_stiff_elastic_mount():
+    v = VehicleParams()
+    item = Equipment(name="a", mass_kg=980, x_m=1.0, f_mount_hz=20000.0, xi_mount=0.05, rotor_hz=37.5)
+    outs = [carbody(0.0), carbody(1.0), equipment("a")]
+    f = np.array([0.8, 5.0, 10.0, 27.0, 37.5, 52.0])
+    stiff, rigid = assemble(v, [item]), assemble(v, [item.with_(mount="rigid")])
+    np.testing.assert_allclose(force_frf(stiff, outs, "a", f), force_frf(rigid, outs, "a", f), rtol=2e-3)
+    np.testing.assert_allclose(track_frf(stiff, outs, f, 83.3), track_frf(rigid, outs, f, 83.3), rtol=2e-3)
+
+
+def test_frf_static_limit_and_parked_vehicle():
+    m = assemble(VehicleParams())
+    # at very low frequency the car body follows the track: acceleration ≈ −ω²·z
+    f = 1e-3
+    h = track_frf(m, [carbody(0.0)], [f], 80.0)[0, 0]
+    assert abs(h) == pytest.approx((2 * np.pi * f) ** 2, rel=1e-3)
+    assert np.all(track_frf(m, [carbody(0.0)], [1.0, 2.0], 0.0) == 0)
+
+
+def test_rms_combines_track_and_lines():
+    v = VehicleParams()
+    item = Equipment(
+        name="a", mass_kg=980, x_m=1.0, f_mount_hz=7.1, rotor_hz=37.5, unbalance_gm=10.0, harmonic2_ratio=0.2
+    )
+    m = assemble(v, [item])
+    lines = unbalance_lines(m)
+    assert [ln.f_hz for ln in lines] == [37.5, 75.0]
+    assert lines[0].force_n == pytest.approx(0.010 * (2 * np.pi * 37.5) ** 2)
+    r = rms_response(m, [carbody(1.0)], TrackParams(), 300 / 3.6)
+    h1 = force_frf(m, [carbody(1.0)], "a", [37.5, 75.0])[0]
+    expected_lines = np.sqrt((abs(h1[0]) * lines[0].force_n) ** 2 / 2 + (abs(h1[1]) * lines[1].force_n) ** 2 / 2)
+    assert r.lines[0] == pytest.approx(expected_lines, rel=1e-12)
+    assert 0.01 < r.track[0] < 0.2  # a few hundredths of m/s² at 300 km/h, as measured lines give
+    assert r.total[0] == pytest.approx(np.hypot(r.track[0], r.lines[0]))
+    parked = rms_response(m, [carbody(1.0)], TrackParams(), 0.0)
+    assert parked.track[0] == 0 and parked.lines[0] == pytest.approx(expected_lines)

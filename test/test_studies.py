@@ -1,0 +1,67 @@
+"""Parameter studies: set-ups of field-tests.md, physical trends, and a time-domain cross-check."""
+
+import numpy as np
+import pytest
+from scipy.signal import butter, sosfiltfilt
+
+from carbody_monitor.errors import StudyError
+from carbody_monitor.model.assembly import assemble, carbody
+from carbody_monitor.model.frf import rms_response
+from carbody_monitor.model.studies import KMH, run_study, study_item, validation_items
+from carbody_monitor.model.synthesis import Synthesizer
+from carbody_monitor.model.track import realise
+
+
+def test_unbalance_study_setup_and_monotonic(cfg):
+    r = run_study("unbalance", cfg)
+    assert r.values == (0.0, 5.0, 10.0, 15.0)
+    assert r.rms_center.shape == (4, len(cfg.studies.speeds_kmh))
+    assert np.all(np.diff(r.rms_floor, axis=0) >= 0)
+    doc = r.to_json()
+    for key in ("study", "speeds_kmh", "values", "rms_center", "rms_floor"):
+        assert key in doc
+
+
+def test_held_values_are_applied(cfg):
+    item = study_item(cfg, x_m=3.0)
+    assert item.mount_frequency == pytest.approx(6.0)
+    assert item.xi_mount == 0.1 and item.x_m == 3.0 and item.unbalance_gm == 10.0
+
+
+def test_frequency_study_rms_changes_with_mount_frequency(cfg):
+    r = run_study("frequency", cfg)
+    assert r.values[0] == 2.0 and r.values[-1] == 14.0
+    # a DVA tuned near the first bending frequency reduces the centre RMS at 300 km/h
+    j = cfg.studies.speeds_kmh.index(300.0)
+    col = r.rms_center[:, j]
+    assert col.min() < 0.9 * col[0]
+    assert 8.0 <= r.values[int(np.argmin(col))] <= 11.0
+
+
+def test_validation_optimised_mount_isolates_the_rotor_line(cfg):
+    r = run_study("validation", cfg)
+    bands = r.extra["bands"]
+    assert [b["band_hz"] for b in bands] == [[35.0, 40.0], [70.0, 80.0]]
+    assert all(b["reduction_percent"] > 0 for b in bands)
+    assert r.extra["mount_hz"] == pytest.approx([12.3, 7.1], abs=0.05)
+
+
+def test_validation_band_rms_cross_checked_in_time_domain(cfg):
+    st = cfg.studies
+    initial, _ = validation_items(cfg)
+    model = assemble(cfg.vehicle, [initial])
+    v = st.validation_speed_kmh * KMH
+    exact = rms_response(model, [carbody(initial.x_m)], cfg.track, v, band_hz=(35.0, 40.0)).total[0]
+    fs = 1024.0
+    syn = Synthesizer(model, [carbody(initial.x_m)], fs, realise(cfg.track, seed=5, n_points=1 << 20), speed_mps=v)
+    syn.step(int(5 * fs))
+    y = syn.step(int(300 * fs))[0]
+    sos = butter(8, [35.0, 40.0], btype="bandpass", fs=fs, output="sos")
+    band = sosfiltfilt(sos, y)[int(2 * fs) : -int(2 * fs)]
+    # Butterworth skirts admit a little power outside 35–40 Hz: allow 10 %
+    assert np.sqrt(np.mean(band**2)) == pytest.approx(exact, rel=0.10)
+
+
+def test_unknown_study_is_refused(cfg):
+    with pytest.raises(StudyError, match="allowed: unbalance, mount"):
+        run_study("bogus", cfg)
