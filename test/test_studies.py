@@ -65,3 +65,17 @@ def test_validation_band_rms_cross_checked_in_time_domain(cfg):
 def test_unknown_study_is_refused(cfg):
     with pytest.raises(StudyError, match="allowed: unbalance, mount"):
         run_study("bogus", cfg)
+
+
+def test_validation_rotor_line_isolation_follows_mount_transmissibility(cfg):
+    r = run_study("validation", cfg)
+    line = r.extra["rotor_lines"][0]
+    assert line["f_hz"] == 37.5
+
+    def t(fe):
+        ratio, xi = 37.5 / fe, 0.1
+        return np.sqrt(1 + (2 * xi * ratio) ** 2) / np.sqrt((1 - ratio**2) ** 2 + (2 * xi * ratio) ** 2)
+
+    # a 44 t car body is nearly rigid ground for a 980 kg item: isolation ≈ 1 − T(7.1 Hz)/T(12.3 Hz)
+    expected = 100 * (1 - t(7.1) / t(12.3))
+    assert line["isolation_percent"] == pytest.approx(expected, abs=3.0)

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.errors import StudyError
 from carbody_monitor.model.assembly import assemble, carbody
-from carbody_monitor.model.frf import rms_response
+from carbody_monitor.model.frf import line_amplitudes, rms_response, unbalance_lines
 from carbody_monitor.model.parameters import Equipment, VehicleConfig
 
 Array = NDArray[np.float64]
@@ -190,8 +190,23 @@ def validation_study(cfg: VehicleConfig) -> StudyResult:
                 "reduction_percent": round(100 * (1 - rms[1] / rms[0]), 3) if rms[0] > 0 else math.nan,
             }
         )
+    # the rotor lines alone (no track): what the mount isolates
+    line_amp = []
+    for item in (initial, final):
+        model = assemble(cfg.vehicle, [item])
+        line_amp.append(np.abs(line_amplitudes(model, [carbody(item.x_m)], unbalance_lines(model))[0]))
+    lines = [
+        {
+            "f_hz": ln.f_hz,
+            "floor_amplitude_initial": round(float(a0), 9),
+            "floor_amplitude_optimised": round(float(a1), 9),
+            "isolation_percent": round(100 * (1 - a1 / a0), 3),
+        }
+        for ln, a0, a1 in zip(unbalance_lines(assemble(cfg.vehicle, [initial])), *line_amp, strict=True)
+    ]
     extra = {
         "speed_kmh": st.validation_speed_kmh,
+        "rotor_lines": lines,
         "mount_hz": [round(initial.mount_frequency, 3), round(final.mount_frequency, 3)],
         "bands": bands,
         "reduction_percent": [b["reduction_percent"] for b in bands],
