@@ -1,0 +1,154 @@
+"""Streaming Welch PSD over a sliding window of segments.
+
+:class:`StreamingWelch` takes samples in blocks of any size, computes each segment's
+periodogram exactly once (constant detrend, window, one-sided density scaling, as
+:func:`scipy.signal.welch` does) and averages the last ``n_averages`` of them. Its PSD equals
+``scipy.signal.welch`` on the samples those segments cover.
+
+References
+----------
+Welch, P. D., "The use of the fast Fourier transform for the estimation of power spectra",
+IEEE Trans. Audio Electroacoust. 15 (1967) 70–73.
+Harris, F. J., "On the use of windows for harmonic analysis with the DFT", Proc. IEEE 66 (1978).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import get_window
+
+Array = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class WelchParams:
+    """Welch settings: ``nperseg`` samples per segment, ``noverlap`` overlap, window name."""
+
+    fs: float
+    nperseg: int
+    noverlap: int
+    n_averages: int
+    window: str = "hann"
+
+    def __post_init__(self) -> None:
+        if self.fs <= 0:
+            raise ValueError(f"fs = {self.fs:g} Hz (allowed: > 0)")
+        if self.nperseg < 8:
+            raise ValueError(f"nperseg = {self.nperseg} (allowed: >= 8)")
+        if not 0 <= self.noverlap < self.nperseg:
+            raise ValueError(f"noverlap = {self.noverlap} (allowed: 0 <= noverlap < nperseg = {self.nperseg})")
+        if self.n_averages < 1:
+            raise ValueError(f"n_averages = {self.n_averages} (allowed: >= 1)")
+
+    @property
+    def hop(self) -> int:
+        return self.nperseg - self.noverlap
+
+    @property
+    def resolution_hz(self) -> float:
+        return self.fs / self.nperseg
+
+    @property
+    def span_samples(self) -> int:
+        """Samples covered by a full window of ``n_averages`` segments."""
+        return (self.n_averages - 1) * self.hop + self.nperseg
+
+    def frequencies(self) -> Array:
+        return np.fft.rfftfreq(self.nperseg, 1.0 / self.fs).astype(np.float64)
+
+
+def window_values(name: str, n: int) -> Array:
+    """The periodic (DFT-even) window ``name`` of length ``n``, as :func:`scipy.signal.welch` uses."""
+    return np.asarray(get_window(name, n, fftbins=True), dtype=float)
+
+
+def enbw_bins(win: Array) -> float:
+    """Equivalent noise bandwidth of a window, in bins: N·Σw² / (Σw)² (1.5 for Hann)."""
+    return float(win.size * np.sum(win**2) / np.sum(win) ** 2)
+
+
+def segment_periodograms(x: Array, p: WelchParams, win: Array) -> Array:
+    """One-sided density periodograms (n_segments, n_freq) of the full segments of ``x``."""
+    if x.size < p.nperseg:
+        return np.zeros((0, p.nperseg // 2 + 1))
+    segs = np.lib.stride_tricks.sliding_window_view(x, p.nperseg)[:: p.hop]
+    segs = segs - segs.mean(axis=1, keepdims=True)
+    spec = np.fft.rfft(segs * win, axis=1)
+    pxx = (spec.real**2 + spec.imag**2) * (1.0 / (p.fs * np.sum(win**2)))
+    pxx[:, 1 : (None if p.nperseg % 2 else -1)] *= 2.0
+    return pxx  # type: ignore[no-any-return]
+
+
+class StreamingWelch:
+    """Sliding-window Welch PSD of one channel, fed in blocks.
+
+    Parameters
+    ----------
+    params : WelchParams
+
+    Notes
+    -----
+    After feeding samples ``x[0:n]``, :meth:`psd` equals
+    ``scipy.signal.welch(x[m:n'], fs, window, nperseg, noverlap)[1]`` where the last
+    ``n_averages`` complete segments span ``x[m:n']``.
+    """
+
+    def __init__(self, params: WelchParams) -> None:
+        self.p = params
+        self.win = window_values(params.window, params.nperseg)
+        self._pending = np.zeros(0)
+        self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
+        self._count = 0  # segments computed so far
+        self.samples_in = 0  # samples fed so far
+        self.f = params.frequencies()
+
+    @property
+    def n_segments(self) -> int:
+        """Segments in the current average (≤ n_averages)."""
+        return min(self._count, self.p.n_averages)
+
+    @property
+    def segments_total(self) -> int:
+        return self._count
+
+    def end_sample(self) -> int:
+        """Index (from the first sample fed) one past the last sample of the newest segment."""
+        if self._count == 0:
+            return 0
+        return (self._count - 1) * self.p.hop + self.p.nperseg
+
+    def feed(self, x: Array) -> int:
+        """Add samples; returns how many new segments were completed."""
+        x = np.asarray(x, dtype=float)
+        self.samples_in += x.size
+        buf = np.concatenate([self._pending, x]) if self._pending.size else x
+        pxx = segment_periodograms(buf, self.p, self.win)
+        n_new = pxx.shape[0]
+        if n_new:
+            k = self.p.n_averages
+            last = pxx[-k:]  # only the newest k segments can be in the average
+            first = self._count + n_new - last.shape[0]
+            self._ring[(first + np.arange(last.shape[0])) % k] = last
+            self._count += n_new
+            self._pending = buf[n_new * self.p.hop :].copy()
+        else:
+            self._pending = buf.copy()
+        return n_new
+
+    def reset(self) -> None:
+        """Forget everything (e.g. after a gap in the data)."""
+        self._pending = np.zeros(0)
+        self._ring[:] = 0.0
+        self._count = 0
+
+    def psd(self) -> Array:
+        """Average of the last ``n_averages`` segment periodograms, (unit²)/Hz."""
+        n = self.n_segments
+        if n == 0:
+            return np.zeros_like(self.f)
+        if n < self.p.n_averages:
+            return self._ring[:n].mean(axis=0)  # type: ignore[no-any-return]
+        return self._ring.mean(axis=0)  # type: ignore[no-any-return]

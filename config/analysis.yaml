@@ -1,0 +1,37 @@
+# Parameters of the analysis node (also read by `carbody-monitor analyze`).
+# A ROS 2 parameter file: `--ros-args --params-file config/analysis.yaml`.
+analysis_node:
+  ros__parameters:
+    sample_rate_hz: 2048.0      # Hz, accelerometer sample rate
+    format: block               # block | imu
+    channels: [floor, center, equipment]   # subscribes accel/<channel>
+    expected_block_size: 0      # samples per block message, 0 = any
+    nperseg: 8192               # Welch segment (0.25 Hz resolution at 2048 Hz)
+    noverlap: 4096
+    n_averages: 8               # segments averaged: an 18 s window
+    window: hann
+    f_min_hz: 5.0               # peak search band
+    f_max_hz: 200.0
+    prominence_db: 10.0         # dB over the local floor
+    wlen_hz: 8.0
+    max_peaks: 12
+    baseline_s: 120.0           # s of data to learn the 1x baselines
+    growth_ratio: 1.15          # growth the CUSUM is tuned to
+    sigma_floor: 0.03
+    cusum_h: 5.0
+    min_duration_s: 5.0         # s a condition must hold before a state changes
+    limit_gm: 4.0               # g*m, unbalance limit of new equipment
+    error_margin: 0.2           # ERROR above limit*(1+margin), back below limit
+    speed_bin_kmh: 25.0         # floor baseline speed bins
+    flat_threshold: 1.0e-6      # m/s^2
+    stale_timeout_s: 3.0
+    speed_timeout_s: 5.0
+    problem_hold_s: 10.0
+    machine_class: "I"          # ISO 10816-1
+    vehicle_config: ""          # "" = packaged config/vehicle.yaml
+    car: ""
+    monitored: ""
+    catalogue: ""               # "" = packaged config/catalogue.yaml
+    baseline_file: ""           # "" = learn the baseline
+    report_period_s: 1.0
+    publish_psd: true
