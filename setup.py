@@ -39,6 +39,8 @@ setup(
     entry_points={
         "console_scripts": [
             "carbody-monitor = carbody_monitor.cli:main",
+            "sim_node = sim_node.node:main",
+            "analysis_node = carbody_monitor.nodes.analysis_node:main",
         ],
     },
 )

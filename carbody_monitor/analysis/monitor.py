@@ -196,6 +196,23 @@ class Monitor:
         self.speed_time: float | None = None
         self.t_data = 0.0
 
+    def retune(self, params: AnalysisParams) -> None:
+        """Apply new detection thresholds live (structural settings stay as they were)."""
+        self.p = params
+        self.peak_params = dataclasses.replace(self.peak_params, prominence_db=params.prominence_db)
+        self.trend_params = dataclasses.replace(
+            self.trend_params,
+            growth_ratio=params.growth_ratio,
+            cusum_h=params.cusum_h,
+            min_duration_s=params.min_duration_s,
+            limit_gm=params.limit_gm,
+            error_margin=params.error_margin,
+        )
+        for by in self.trends.values():
+            for tr in by.values():
+                tr.p = self.trend_params
+                tr.cusum.h = params.cusum_h
+
     # ------------------------------------------------------------------ input
     def _channel(self, name: str) -> _Channel:
         if name not in self.channels:

@@ -1,0 +1,147 @@
+"""ROS 2 parameter declaration from the project's typed parameter dataclasses.
+
+Each field declared with :func:`carbody_monitor.schema.param` becomes a ROS parameter whose
+descriptor carries the description with its unit, the allowed range and the read-only flag.
+Validation of a set request rebuilds the dataclass, so the node refuses exactly what the YAML
+loader refuses, with the same one-line reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import typing
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.schema import build, range_text
+
+
+def _ros_type(tp: Any) -> Parameter.Type:
+    origin = typing.get_origin(tp)
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)) and args:
+        return _ros_type(args[0])
+    if origin is tuple:
+        inner = args[0] if args else str
+        return {float: Parameter.Type.DOUBLE_ARRAY, int: Parameter.Type.INTEGER_ARRAY}.get(
+            inner, Parameter.Type.STRING_ARRAY
+        )
+    return {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL}.get(
+        tp, Parameter.Type.STRING
+    )
+
+
+def descriptor(f: dataclasses.Field[Any], tp: Any, read_only: bool) -> ParameterDescriptor:
+    """The descriptor of one field: description with unit, range, read-only."""
+    meta = f.metadata
+    unit = meta.get("unit", "")
+    desc = meta.get("doc", f.name) + (f" [{unit}]" if unit else "")
+    rng = range_text(meta)
+    if rng != "any":
+        desc += f" (allowed: {rng})"
+    d = ParameterDescriptor(name=f.name, description=desc, read_only=read_only)
+    rtype = _ros_type(tp)
+    d.type = rtype.value
+    lo = meta.get("ge", meta.get("gt"))
+    hi = meta.get("le", meta.get("lt"))
+    if rtype == Parameter.Type.DOUBLE and lo is not None and hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    if rtype == Parameter.Type.INTEGER and lo is not None and hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+    return d
+
+
+def _to_ros(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _from_ros(value: Any, tp: Any) -> Any:
+    origin = typing.get_origin(tp)
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    if type(None) in typing.get_args(tp) and value == "":
+        return None
+    if origin is tuple:
+        return list(value)
+    if args and origin is not tuple and float in args and isinstance(value, int):
+        return float(value)
+    return value
+
+
+def declare_dataclass(node: Node, cls: type, defaults: Any, live: Iterable[str] = (), skip: Iterable[str] = ()) -> None:
+    """Declare one ROS parameter per field of ``cls``, default from ``defaults``; read-only unless ``live``."""
+    hints = typing.get_type_hints(cls)
+    live_set, skip_set = set(live), set(skip)
+    for f in dataclasses.fields(cls):
+        if f.name in skip_set:
+            continue
+        value = _to_ros(getattr(defaults, f.name))
+        d = descriptor(f, hints[f.name], read_only=f.name not in live_set)
+        node.declare_parameter(f.name, value, d)
+
+
+def read_dataclass(
+    node: Node, cls: type, source: str, skip: Iterable[str] = (), extra: dict[str, Any] | None = None
+) -> Any:
+    """Build ``cls`` from the node's current parameters (raises ConfigError with a one-line reason)."""
+    hints = typing.get_type_hints(cls)
+    skip_set = set(skip)
+    data = {
+        f.name: _from_ros(node.get_parameter(f.name).value, hints[f.name])
+        for f in dataclasses.fields(cls)
+        if f.name not in skip_set
+    }
+    data.update(extra or {})
+    return build(cls, data, source=source)
+
+
+def validating_callback(
+    node: Node, cls: type, source: str, apply: Callable[[Any], None], skip: Sequence[str] = ()
+) -> Callable[[list[Parameter]], SetParametersResult]:
+    """An on-set-parameters callback that rebuilds ``cls`` with the new values and refuses bad ones."""
+    hints = typing.get_type_hints(cls)
+
+    def callback(params: list[Parameter]) -> SetParametersResult:
+        current = {
+            f.name: _from_ros(node.get_parameter(f.name).value, hints[f.name])
+            for f in dataclasses.fields(cls)
+            if f.name not in skip and node.has_parameter(f.name)
+        }
+        for p in params:
+            if p.name in current:
+                current[p.name] = _from_ros(p.value, hints[p.name])
+        try:
+            obj: Any = build(cls, current, source=source)
+        except CarbodyMonitorError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        apply(obj)
+        return SetParametersResult(successful=True)
+
+    return callback
+
+
+def help_requested(prog: str, description: str, argv: Sequence[str] | None = None) -> bool:
+    """Handle ``--help`` before rclpy starts (``ros2 run pkg exe --help``)."""
+    import argparse
+
+    from rclpy.utilities import remove_ros_args
+
+    args = remove_ros_args(list(sys.argv if argv is None else argv))[1:]
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description=description,
+        epilog="ROS arguments: --ros-args -p name:=value --params-file FILE -r __ns:=/car05",
+    )
+    if "-h" in args or "--help" in args:
+        parser.print_help()
+        return True
+    return False

@@ -1,0 +1,61 @@
+"""Parameters of the simulator node (``config/sim.yaml``, section ``sim_node.ros__parameters``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from carbody_monitor.analysis.params import ros_section
+from carbody_monitor.model.scenarios import SCENARIOS
+from carbody_monitor.paths import config_path
+from carbody_monitor.schema import build, load_yaml, param
+
+SCENARIO_NAMES = ("", *SCENARIOS)
+
+#: Parameters that change live, at the next block, with a continuous response.
+LIVE = ("speed_kmh", "unbalance_gm", "growth_gm_per_h", "rotor_hz")
+
+
+@dataclasses.dataclass(frozen=True)
+class SimParams:
+    """Every simulator setting, with unit and range."""
+
+    vehicle_config: str = param("", doc="vehicle YAML ('' = packaged config/vehicle.yaml)")
+    scenario: str = param("", choices=SCENARIO_NAMES, doc="named preset ('' = manual speed and unbalance)")
+    car: str = param("", doc="car of the vehicle config ('' = the scenario's or the config's)")
+    monitored: str = param("", doc="item carrying the equipment sensor ('' = the scenario's or the config's)")
+    format: str = param("block", choices=("block", "imu"), doc="accelerometer message format")
+    sample_rate_hz: float = param(2048.0, unit="Hz", ge=64, le=20000, doc="accelerometer sample rate")
+    block_size: int = param(256, ge=1, le=65536, doc="samples per block message")
+    seed: int = param(1, ge=0, le=2**31 - 1, doc="seed of track and sensor noise")
+    track_spectrum: str = param("", choices=("", "tbt3352", "german_low", "german_high"), doc="'' = config's")
+    track_points: int = param(1 << 22, ge=1 << 12, le=1 << 25, doc="points of the periodic track realisation")
+    speed_kmh: float = param(300.0, unit="km/h", ge=0, le=500, doc="train speed (manual mode)")
+    unbalance_gm: float = param(-1.0, unit="g*m", ge=-1, le=1000, doc="monitored item's unbalance (-1 = config's)")
+    growth_gm_per_h: float = param(0.0, unit="g*m/h", ge=-1000, le=1000, doc="unbalance growth per simulated hour")
+    rotor_hz: float = param(0.0, unit="Hz", ge=0, le=1000, doc="monitored rotor frequency (0 = config's)")
+    harmonic2_ratio: float = param(-1.0, unit="-", ge=-1, le=10, doc="2x force / 1x force (-1 = config's)")
+    noise_density: float = param(2e-4, unit="m/s^2/sqrt(Hz)", ge=0, le=1, doc="accelerometer noise density")
+    dc_offsets_ms2: tuple[float, ...] = param(
+        default_factory=lambda: (0.004, -0.003, 0.006),
+        unit="m/s^2",
+        ge=-1,
+        le=1,
+        doc="DC offset of floor, center, equipment",
+    )
+    gravity_ms2: float = param(9.80665, unit="m/s^2", ge=0, le=20, doc="gravity added to imu z (as real sensors read)")
+    frame_prefix: str = param("", doc="prefix of the sensor frame ids (e.g. car05/)")
+    time_scale: float = param(
+        1.0, unit="-", gt=0, le=1000, doc="simulated seconds per wall second (!= 1: publish /clock)"
+    )
+    speed_rate_hz: float = param(10.0, unit="Hz", gt=0, le=1000, doc="vehicle/speed rate")
+    truth_rate_hz: float = param(1.0, unit="Hz", gt=0, le=100, doc="sim/truth rate")
+
+
+def load_sim_params(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> SimParams:
+    """Load ``config/sim.yaml`` (or ``path``), validated."""
+    p = Path(path) if path is not None else config_path("sim.yaml")
+    data = ros_section(load_yaml(p), str(p), node="sim_node")
+    data.update(overrides or {})
+    return build(SimParams, data, source=str(p), path="sim_node.ros__parameters")
