@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-EXECUTABLES = ["carbody-monitor"]
+EXECUTABLES = ["carbody-monitor", "sim_node", "analysis_node"]
 
 
 @pytest.fixture(scope="module")

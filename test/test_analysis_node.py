@@ -1,0 +1,157 @@
+"""analysis_node over real rclpy: diagnostics from clean data, and garbage never stops it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rosutil import Probe, start, stop
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
+
+from carbody_monitor.model.scenarios import CarSimulation
+
+SMALL = (
+    "nperseg:=2048",
+    "noverlap:=1024",
+    "n_averages:=4",
+    "baseline_s:=5.0",
+    "stale_timeout_s:=2.0",
+    "speed_timeout_s:=2.0",
+    "problem_hold_s:=30.0",
+)
+
+
+class Diag:
+    def __init__(self, probe: Probe) -> None:
+        self.last: dict[str, tuple[int, str, dict[str, str]]] = {}
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._cb, 10)
+
+    def _cb(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            self.last[s.name] = (
+                s.level[0] if isinstance(s.level, bytes) else s.level,
+                s.message,
+                {kv.key: kv.value for kv in s.values},
+            )
+
+    def level(self, name: str) -> int | None:
+        return self.last[name][0] if name in self.last else None
+
+
+def block_msg(x, declared=None):
+    m = Float32MultiArray()
+    m.layout.dim = [MultiArrayDimension(label="samples", size=declared or len(x), stride=declared or len(x))]
+    m.data = np.asarray(x, dtype=np.float32)
+    return m
+
+
+@pytest.fixture(scope="module")
+def sim_blocks(cfg):
+    sim = CarSimulation(cfg, 2048.0, seed=2, speed_kmh=300.0, track_points=1 << 18)
+    return [sim.step(1024) for _ in range(60)]
+
+
+def test_block_garbage_is_reported_per_channel_and_the_node_keeps_running(sim_blocks):
+    proc = start("analysis_node", *SMALL)
+    try:
+        with Probe() as probe:
+            diag = Diag(probe)
+            pubs = {
+                c: probe.node.create_publisher(Float32MultiArray, f"accel/{c}", QoSProfile(depth=100))
+                for c in ("floor", "center", "equipment")
+            }
+            speed = probe.node.create_publisher(Float64, "vehicle/speed", 10)
+            assert probe.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()), 20.0)
+
+            def send(k, skip=(), mutate=None):
+                for c, p in pubs.items():
+                    if c in skip:
+                        continue
+                    x = sim_blocks[k][c]
+                    p.publish(mutate(c, x) if mutate else block_msg(x))
+                speed.publish(Float64(data=300 / 3.6))
+                probe.spin_for(0.12)
+
+            for k in range(24):
+                send(k)
+            assert probe.spin_until(lambda: diag.level("accel/equipment") == 0 and diag.level("accel/floor") == 0, 10)
+            eq = diag.last["equipment/ventilator_980"]
+            assert "37.5" in eq[1] and "unbalance_gm" in eq[2]
+
+            def garbage(c, x):
+                if c == "floor":
+                    y = x.copy()
+                    y[3] = np.nan
+                    return block_msg(y)
+                if c == "center":
+                    return block_msg(x, declared=999)  # layout claims 999 samples
+                return block_msg(x)
+
+            send(24, mutate=garbage)
+            for k in range(25, 30):
+                send(k)
+            assert probe.spin_until(lambda: diag.level("accel/floor") == 2, 10)
+            assert diag.last["accel/floor"][2]["count_nonfinite"] == "1"
+            assert diag.level("accel/center") == 1 and diag.last["accel/center"][2]["count_malformed"] == "1"
+            assert diag.level("accel/equipment") == 0
+            # the centre sensor stalls, the speed topic goes quiet
+            for k in range(30, 50):
+                for c in ("floor", "equipment"):
+                    pubs[c].publish(block_msg(sim_blocks[k][c]))
+                probe.spin_for(0.12)
+            assert probe.spin_until(lambda: diag.level("accel/center") == 3, 10)
+            assert diag.level("vehicle/speed") == 3
+            assert proc.poll() is None
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err
+    assert "Traceback" not in err
+
+
+def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
+    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[equipment]")
+    try:
+        with Probe() as probe:
+            diag = Diag(probe)
+            pub = probe.node.create_publisher(
+                Imu, "accel/equipment", QoSProfile(depth=5000, reliability=qos_profile_sensor_data.reliability)
+            )
+            assert probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0)
+            z = np.concatenate([b["equipment"] for b in sim_blocks[:4]]) + 9.81
+            t0 = 1000.0
+
+            def send(ts, zs):
+                for i, (ti, zi) in enumerate(zip(ts, zs, strict=True)):
+                    m = Imu()
+                    m.header.stamp.sec = int(ti)
+                    m.header.stamp.nanosec = round((ti - int(ti)) * 1e9)
+                    m.header.frame_id = "equipment_accel"
+                    m.orientation_covariance[0] = -1.0
+                    m.linear_acceleration.z = float(zi)
+                    pub.publish(m)
+                    if i % 200 == 0:
+                        probe.spin_for(0.01)
+
+            t = t0 + np.arange(z.size) / 2048.0
+            keep = np.ones(z.size, bool)
+            keep[1000:1100] = False  # 100 samples lost
+            t_bad = t.copy()
+            t_bad[2000] = t_bad[1990]  # a stamp going back
+            send(t_bad[keep], z[keep])
+            assert probe.spin_until(
+                lambda: "accel/equipment" in diag.last and diag.last["accel/equipment"][2].get("count_gap", "0") != "0",
+                15,
+            )
+            vals = diag.last["accel/equipment"][2]
+            assert vals["count_out_of_order"] == "1"
+            assert diag.level("accel/equipment") == 1
+            # stamps at 2000 Hz where 2048 Hz is configured
+            t2 = t[-1] + 1 + np.arange(2000) / 2000.0
+            send(t2, z[:2000])
+            assert probe.spin_until(lambda: diag.last["accel/equipment"][2].get("count_rate_mismatch", "0") != "0", 15)
+            assert proc.poll() is None
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err
