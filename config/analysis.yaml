@@ -15,6 +15,7 @@ analysis_node:
     prominence_db: 10.0         # dB over the local floor
     wlen_hz: 8.0
     max_peaks: 12
+    analysis_interval_s: 8.0    # s of data between analyses of the averaged PSD (0 = every segment)
     baseline_s: 120.0           # s of data to learn the 1x baselines
     growth_ratio: 1.15          # growth the CUSUM is tuned to
     sigma_floor: 0.03

@@ -141,7 +141,11 @@ def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
             t_bad[2000] = t_bad[1990]  # a stamp going back
             send(t_bad[keep], z[keep])
             assert probe.spin_until(
-                lambda: "accel/equipment" in diag.last and diag.last["accel/equipment"][2].get("count_gap", "0") != "0",
+                lambda: (
+                    "accel/equipment" in diag.last
+                    and diag.last["accel/equipment"][2].get("count_gap", "0") != "0"
+                    and diag.last["accel/equipment"][2].get("count_out_of_order", "0") != "0"
+                ),
                 15,
             )
             vals = diag.last["accel/equipment"][2]

@@ -50,9 +50,13 @@ def _integrate(f: Array, y: Array, band: tuple[float, float]) -> float:
     return float(np.trapezoid(y[sel], f[sel]))
 
 
-def weighted_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (0.4, 100.0)) -> float:
-    """ISO 2631-1 W_k-weighted RMS acceleration (m/s²) from an acceleration PSD ((m/s²)²/Hz)."""
-    return math.sqrt(max(_integrate(f_hz, wk_weighting(f_hz) ** 2 * psd, band), 0.0))
+def weighted_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (0.4, 100.0), wk2: Array | None = None) -> float:
+    """ISO 2631-1 W_k-weighted RMS acceleration (m/s²) from an acceleration PSD ((m/s²)²/Hz).
+
+    ``wk2`` may pass precomputed ``wk_weighting(f_hz)**2`` when the grid is reused.
+    """
+    w2 = wk_weighting(f_hz) ** 2 if wk2 is None else wk2
+    return math.sqrt(max(_integrate(f_hz, w2 * psd, band), 0.0))
 
 
 def velocity_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (10.0, 1000.0)) -> float:
@@ -73,3 +77,28 @@ def iso10816_zone(v_rms_mm_s: float, machine_class: str = "I") -> str:
     if v_rms_mm_s < bc:
         return "B"
     return "C" if v_rms_mm_s < cd else "D"
+
+
+def band_weights(f_hz: Array, gain2: Array, band: tuple[float, float]) -> Array:
+    """Weights ``w`` with ``Σ w·S = ∫_band gain²·S df`` (trapezoidal rule on the grid ``f_hz``).
+
+    Precomputing them turns each weighted RMS of a PSD on a fixed grid into one dot product.
+    """
+    f = np.asarray(f_hz, dtype=float)
+    sel = (f >= band[0]) & (f <= band[1])
+    w = np.zeros_like(f)
+    idx = np.flatnonzero(sel)
+    if idx.size >= 2:
+        df = np.diff(f[idx])
+        w[idx[:-1]] += 0.5 * df
+        w[idx[1:]] += 0.5 * df
+    return w * gain2  # type: ignore[no-any-return]
+
+
+def velocity_gain2(f_hz: Array) -> Array:
+    """|1/(2πf)|², acceleration PSD to velocity PSD (0 at f = 0)."""
+    f = np.asarray(f_hz, dtype=float)
+    out = np.zeros_like(f)
+    pos = f > 0
+    out[pos] = 1.0 / (2 * np.pi * f[pos]) ** 2
+    return out

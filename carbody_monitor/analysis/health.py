@@ -69,8 +69,8 @@ class ChannelHealth:
 
 
 def is_flat(x: Array, threshold: float) -> bool:
-    """True when the block does not vary (std below ``threshold``, signal unit)."""
-    return bool(x.size >= 8 and float(np.std(x)) < threshold)
+    """True when the block does not vary: its peak-to-peak range is below ``threshold`` (signal unit)."""
+    return bool(x.size >= 8 and float(x.max() - x.min()) < threshold)
 
 
 def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:

@@ -11,6 +11,7 @@ floor above it, any other channel (``center``) is analysed for peaks and comfort
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from typing import Any
@@ -19,10 +20,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed, Catalogue, attribute
-from carbody_monitor.analysis.comfort import iso10816_zone, velocity_rms, weighted_rms
+from carbody_monitor.analysis.comfort import band_weights, iso10816_zone, velocity_gain2, wk_weighting
 from carbody_monitor.analysis.health import ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.analysis.peaks import PeakParams, find_tones
+from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
 from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams
 from carbody_monitor.analysis.trend import ERROR, OK, STALE, WARN, Baseline, ItemState, ItemTrend, TrendParams
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate, UnbalanceEstimator
@@ -129,6 +130,8 @@ class _Channel:
         self.peaks: list[Attributed] = []
         self.psd = np.zeros_like(self.welch.f)
         self.rate_ref: tuple[float, int] | None = None  # (arrival time, samples) at the start of the rate window
+        self.wrms = math.nan  # ISO 2631-1 weighted RMS of the latest PSD, m/s²
+        self.vrms = math.nan  # RMS velocity 10–1000 Hz of the latest PSD, mm/s
 
     @property
     def data_time(self) -> float:
@@ -175,6 +178,11 @@ class Monitor:
             params.speed_bin_kmh,
         )
         self.channels = {c: _Channel(c, self.welch_params, params) for c in params.channels}
+        f = self.welch_params.frequencies()
+        self._tones = ToneFinder(f, self.peak_params)
+        # ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz, as dot-product weights
+        self._w_comfort = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0))
+        self._w_velocity = band_weights(f, velocity_gain2(f), (10.0, 1000.0))
         self.estimator = UnbalanceEstimator(vehicle)
         self.monitored = vehicle.monitored
         self.trends: dict[str, dict[str, ItemTrend]] = {}
@@ -200,6 +208,7 @@ class Monitor:
         """Apply new detection thresholds live (structural settings stay as they were)."""
         self.p = params
         self.peak_params = dataclasses.replace(self.peak_params, prominence_db=params.prominence_db)
+        self._tones = ToneFinder(self.welch_params.frequencies(), self.peak_params)
         self.trend_params = dataclasses.replace(
             self.trend_params,
             growth_ratio=params.growth_ratio,
@@ -338,11 +347,13 @@ class Monitor:
         speed_status, speed_kmh = self._speed_kmh(now)
         new_data = False
         for ch in self.channels.values():
-            if ch.welch.segments_total != ch.segments_seen and ch.welch.n_segments > 0:
+            if self._due(ch):
                 ch.segments_seen = ch.welch.segments_total
                 ch.psd = ch.welch.psd()
-                tones = find_tones(ch.welch.f, ch.psd, self.peak_params, ch.welch.n_segments)
+                tones = self._tones.find(ch.psd, ch.welch.n_segments)
                 ch.peaks = attribute(tones, self.catalogue)
+                ch.wrms = math.sqrt(max(float(self._w_comfort @ ch.psd), 0.0))
+                ch.vrms = math.sqrt(max(float(self._w_velocity @ ch.psd), 0.0)) * 1e3
                 new_data = True
         ref = self.channels.get("equipment") or self.channels.get("floor")
         if ref is not None:
@@ -350,6 +361,19 @@ class Monitor:
         if new_data:
             self._update_items(speed_kmh)
         return self._report(now, speed_status, speed_kmh)
+
+    def _due(self, ch: _Channel) -> bool:
+        """Analyse a channel's averaged PSD every ``analysis_interval_s`` of data.
+
+        The averaged window (``n_averages`` segments) is longer than the interval, so every
+        sample takes part in an analysis; the first full window is analysed at once.
+        """
+        new = ch.welch.segments_total - ch.segments_seen
+        if new <= 0 or ch.welch.n_segments == 0:
+            return False
+        every = max(1, round(self.p.analysis_interval_s * self.p.sample_rate_hz / self.welch_params.hop))
+        first_full = ch.welch.n_segments == self.p.n_averages and ch.segments_seen < self.p.n_averages
+        return new >= every or first_full or ch.welch.n_segments < self.p.n_averages
 
     def _update_items(self, speed_kmh: float | None) -> None:
         full = {n: ch.welch.n_segments >= self.p.n_averages for n, ch in self.channels.items()}
@@ -390,8 +414,7 @@ class Monitor:
                     f"{a.peak.frequency_hz:.2f} Hz {a.source}{'' if a.source == UNKNOWN else f' {a.harmonic}x'}"
                     for a in ch.peaks[:4]
                 )
-            wrms = weighted_rms(f, ch.psd) if ch.welch.n_segments else math.nan
-            vrms = velocity_rms(f, ch.psd) * 1e3 if ch.welch.n_segments else math.nan
+            wrms, vrms = ch.wrms, ch.vrms
             zone = iso10816_zone(vrms, self.p.machine_class) if math.isfinite(vrms) else ""
             channels[n] = ChannelReport(
                 n,
@@ -409,7 +432,7 @@ class Monitor:
         for item in self.catalogue.items:
             name = item.name
             tr = self._primary(name)
-            st = dataclasses.replace(tr.state)
+            st = copy.copy(tr.state)
             est = self.estimates[name]
             amp = dict(self.last_amp[name])
             ratio = dict(self.last_ratio[name])

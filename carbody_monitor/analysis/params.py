@@ -31,6 +31,9 @@ class AnalysisParams:
     prominence_db: float = param(10.0, unit="dB", gt=0, le=100, doc="peak prominence over the local floor")
     wlen_hz: float = param(8.0, unit="Hz", gt=0, le=100, doc="neighbourhood for prominence and floor")
     max_peaks: int = param(12, ge=1, le=100, doc="peaks reported per channel")
+    analysis_interval_s: float = param(
+        8.0, unit="s", ge=0, le=3600, doc="data time between analyses of the averaged PSD (0 = every segment)"
+    )
     baseline_s: float = param(120.0, unit="s", ge=0, le=1e6, doc="data seconds to learn the baseline")
     growth_ratio: float = param(1.15, unit="-", gt=1, le=10, doc="amplitude growth the detector is tuned to")
     sigma_floor: float = param(0.03, unit="-", gt=0, le=1, doc="floor of the baseline scatter of ln(A)")
@@ -39,7 +42,9 @@ class AnalysisParams:
     limit_gm: float = param(4.0, unit="g*m", gt=0, le=1000, doc="unbalance limit (new equipment: 4 g*m)")
     error_margin: float = param(0.2, unit="-", ge=0, le=10, doc="ERROR above limit*(1+margin)")
     speed_bin_kmh: float = param(25.0, unit="km/h", gt=0, le=500, doc="speed bin of the floor baseline")
-    flat_threshold: float = param(1e-6, unit="m/s^2", ge=0, doc="std below which a block is flat")
+    flat_threshold: float = param(
+        1e-6, unit="m/s^2", ge=0, doc="peak-to-peak range below which a block is flat (dead sensor)"
+    )
     stale_timeout_s: float = param(3.0, unit="s", gt=0, le=3600, doc="no data for this long: STALE")
     speed_timeout_s: float = param(5.0, unit="s", gt=0, le=3600, doc="no speed for this long: STALE")
     problem_hold_s: float = param(10.0, unit="s", gt=0, le=3600, doc="a problem keeps WARN this long")

@@ -53,62 +53,67 @@ class PeakParams:
     min_amplitude: float = 1e-5  # tones below this (0-pk, signal unit) are ignored: leakage, not machines
 
 
-def refine_frequency(psd: Array, k: int, df: float) -> float:
-    """Sub-bin frequency of the peak at bin ``k`` by a parabola through log power."""
-    if k <= 0 or k >= psd.size - 1:
-        return k * df
-    a, b, c = np.log(np.maximum(psd[k - 1 : k + 2], 1e-300))
-    den = a - 2 * b + c
-    delta = 0.5 * (a - c) / den if den < 0 else 0.0
-    return float((k + max(-0.5, min(0.5, delta))) * df)
+class ToneFinder:
+    """Finds tones in PSDs on one fixed frequency grid; band and window offsets computed once."""
 
+    def __init__(self, f: Array, params: PeakParams) -> None:
+        self.params = params
+        self.n = f.size
+        self.df = float(f[1] - f[0]) if f.size > 1 else 1.0
+        sel = np.flatnonzero((f >= params.f_min_hz) & (f <= params.f_max_hz))
+        self.lo, self.hi = (int(sel[0]), int(sel[-1]) + 1) if sel.size >= 3 else (0, 0)
+        self.wlen = max(round(params.wlen_hz / self.df) | 1, 3)
+        lobe = params.lobe_bins
+        half = max(self.wlen // 2, 2 * lobe + 4)  # at least 4 floor bins each side of the lobe
+        self.floor_offsets = np.r_[np.arange(-half, -2 * lobe), np.arange(2 * lobe + 1, half + 1)]
+        self.lobe_offsets = np.arange(-lobe, lobe + 1)
 
-def tone_amplitude(psd: Array, k: int, df: float, lobe: int, n_avg: int, floor: float) -> tuple[float, float]:
-    """Peak amplitude of the tone at bin ``k`` and its relative standard deviation.
-
-    ``A = sqrt(2·(Σ_{|j−k|≤lobe} PSD_j·Δf − floor·(2·lobe+1)·Δf))``. For the uncertainty, the
-    lobe power of a Welch average over ``n_avg`` segments has variance ≈ (2·P_t·P_n + P_n²)/n_avg
-    (tone P_t and noise P_n power in the lobe); the amplitude's relative std is half that of the power.
-    """
-    lo, hi = max(k - lobe, 0), min(k + lobe + 1, psd.size)
-    total = float(np.sum(psd[lo:hi]) * df)
-    p_noise = floor * (hi - lo) * df
-    p_tone = max(total - p_noise, 0.0)
-    amp = math.sqrt(2 * p_tone)
-    if p_tone <= 0:
-        return 0.0, math.inf
-    var = (2 * p_tone * p_noise + p_noise**2) / max(n_avg, 1)
-    return amp, 0.5 * math.sqrt(var) / p_tone
+    def find(self, psd: Array, n_averages: int = 1) -> list[Peak]:
+        """Tones of ``psd`` (unit²/Hz), strongest first, at most ``max_peaks``."""
+        p, n, df = self.params, self.n, self.df
+        if self.hi - self.lo < 3 or psd.size != n:
+            return []
+        band = psd[self.lo : self.hi]
+        if not band.any():
+            return []
+        db = 10 * np.log10(np.maximum(band, 1e-300))
+        idx, props = find_peaks(db, prominence=p.prominence_db, wlen=self.wlen)
+        if idx.size == 0:
+            return []
+        k = idx + self.lo
+        padded_floor = np.clip(k[:, None] + self.floor_offsets, 0, n - 1)
+        # noise floor: median of the prominence window without the tone's main lobe (±2·lobe)
+        floor = np.median(psd[padded_floor], axis=1)
+        # tone power: main-lobe sum minus the floor under it (Parseval); std from the average
+        total = psd[np.clip(k[:, None] + self.lobe_offsets, 0, n - 1)].sum(axis=1) * df
+        p_noise = floor * self.lobe_offsets.size * df
+        p_tone = np.maximum(total - p_noise, 0.0)
+        amp = np.sqrt(2 * p_tone)
+        keep = (amp >= p.min_amplitude) & (p_tone > 0)
+        if not keep.any():
+            return []
+        k, amp, p_tone, p_noise, floor = k[keep], amp[keep], p_tone[keep], p_noise[keep], floor[keep]
+        prom = props["prominences"][keep]
+        rel = 0.5 * np.sqrt((2 * p_tone * p_noise + p_noise**2) / max(n_averages, 1)) / p_tone
+        snr = 10 * np.log10(p_tone / np.maximum(p_noise, 1e-300))
+        # sub-bin frequency: parabola through the log power of the three top bins
+        la = np.log(np.maximum(psd[np.maximum(k - 1, 0)], 1e-300))
+        lb = np.log(np.maximum(psd[k], 1e-300))
+        lc = np.log(np.maximum(psd[np.minimum(k + 1, n - 1)], 1e-300))
+        den = la - 2 * lb + lc
+        delta = np.clip(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5, 0.5)
+        freq = (k + delta) * df
+        order = np.argsort(-amp, kind="stable")[: p.max_peaks]
+        rows = zip(freq[order], amp[order], prom[order], floor[order], snr[order], rel[order], strict=True)
+        return [Peak(*map(float, row)) for row in rows]
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:
     """Tones of ``psd`` (density, unit²/Hz, at frequencies ``f``) in ``[f_min_hz, f_max_hz]``.
 
-    Returns at most ``max_peaks`` peaks, strongest first.
+    Returns at most ``max_peaks`` peaks, strongest first. The local noise floor of a peak is the
+    median of its prominence window (``wlen_hz``) without the tone's own main lobe.
     """
-    if f.size < 3 or not np.any(psd > 0):
+    if f.size < 3:
         return []
-    df = float(f[1] - f[0])
-    sel = np.flatnonzero((f >= params.f_min_hz) & (f <= params.f_max_hz))
-    if sel.size < 3:
-        return []
-    lo, hi = sel[0], sel[-1] + 1
-    db = 10 * np.log10(np.maximum(psd[lo:hi], 1e-300))
-    wlen = max(round(params.wlen_hz / df) | 1, 3)
-    idx, props = find_peaks(db, prominence=params.prominence_db, wlen=wlen)
-    peaks = []
-    half = wlen // 2
-    for i, prom in zip(idx, props["prominences"], strict=True):
-        k = int(i + lo)
-        a, b = max(k - half, 0), min(k + half + 1, psd.size)
-        neigh = np.concatenate(
-            [psd[a : max(k - 2 * params.lobe_bins, a)], psd[min(k + 2 * params.lobe_bins + 1, b) : b]]
-        )
-        floor = float(np.median(neigh)) if neigh.size else 0.0
-        amp, rel = tone_amplitude(psd, k, df, params.lobe_bins, n_averages, floor)
-        p_noise = floor * (2 * params.lobe_bins + 1) * df
-        snr = 10 * math.log10((amp**2 / 2) / p_noise) if p_noise > 0 and amp > 0 else math.inf
-        if amp >= params.min_amplitude:
-            peaks.append(Peak(refine_frequency(psd, k, df), amp, float(prom), floor, snr, rel))
-    peaks.sort(key=lambda p: p.amplitude, reverse=True)
-    return peaks[: params.max_peaks]
+    return ToneFinder(f, params).find(psd, n_averages)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import scipy.fft
 from numpy.typing import NDArray
 from scipy.signal import get_window
 
@@ -70,14 +71,21 @@ def enbw_bins(win: Array) -> float:
     return float(win.size * np.sum(win**2) / np.sum(win) ** 2)
 
 
-def segment_periodograms(x: Array, p: WelchParams, win: Array) -> Array:
-    """One-sided density periodograms (n_segments, n_freq) of the full segments of ``x``."""
+def segment_periodograms(x: Array, p: WelchParams, win: Array, scale: float | None = None) -> Array:
+    """One-sided density periodograms (n_segments, n_freq) of the full segments of ``x``.
+
+    ``scale`` = 1/(fs·Σw²) may be passed precomputed.
+    """
     if x.size < p.nperseg:
         return np.zeros((0, p.nperseg // 2 + 1))
-    segs = np.lib.stride_tricks.sliding_window_view(x, p.nperseg)[:: p.hop]
-    segs = segs - segs.mean(axis=1, keepdims=True)
-    spec = np.fft.rfft(segs * win, axis=1)
-    pxx = (spec.real**2 + spec.imag**2) * (1.0 / (p.fs * np.sum(win**2)))
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n_seg = (x.size - p.nperseg) // p.hop + 1
+    segs = np.lib.stride_tricks.as_strided(x, shape=(n_seg, p.nperseg), strides=(p.hop * 8, 8), writeable=False)
+    s = segs - segs.mean(axis=1, keepdims=True)
+    s *= win
+    spec = scipy.fft.rfft(s, axis=1)
+    pxx = spec.real**2 + spec.imag**2
+    pxx *= 1.0 / (p.fs * np.sum(win**2)) if scale is None else scale
     pxx[:, 1 : (None if p.nperseg % 2 else -1)] *= 2.0
     return pxx  # type: ignore[no-any-return]
 
@@ -99,6 +107,7 @@ class StreamingWelch:
     def __init__(self, params: WelchParams) -> None:
         self.p = params
         self.win = window_values(params.window, params.nperseg)
+        self._scale = 1.0 / (params.fs * float(np.sum(self.win**2)))
         self._pending = np.zeros(0)
         self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
         self._count = 0  # segments computed so far
@@ -125,7 +134,10 @@ class StreamingWelch:
         x = np.asarray(x, dtype=float)
         self.samples_in += x.size
         buf = np.concatenate([self._pending, x]) if self._pending.size else x
-        pxx = segment_periodograms(buf, self.p, self.win)
+        if buf.size < self.p.nperseg:
+            self._pending = buf.copy()
+            return 0
+        pxx = segment_periodograms(buf, self.p, self.win, self._scale)
         n_new = pxx.shape[0]
         if n_new:
             k = self.p.n_averages

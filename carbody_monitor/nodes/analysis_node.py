@@ -19,7 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
@@ -122,6 +122,10 @@ class AnalysisNode(Node):
         self.monitor = Monitor(p, vehicle, load_catalogue(p.catalogue or None), baselines)
         self.add_on_set_parameters_callback(validating_callback(self, AnalysisParams, "analysis_node", self._retune))
         self._subs = []
+        # sensor-data QoS (best effort), with a queue deep enough for a second of IMU samples so
+        # that a busy executor (a PSD analysis takes milliseconds) does not drop samples
+        imu_qos = QoSProfile(depth=max(100, int(p.sample_rate_hz)), reliability=qos_profile_sensor_data.reliability)
+        block_qos = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability)
         for ch in p.channels:
             if p.format == "block":
                 self._subs.append(
@@ -129,14 +133,12 @@ class AnalysisNode(Node):
                         Float32MultiArray,
                         f"accel/{ch}",
                         functools.partial(self._on_block, ch),  # (msg, info): rclpy passes message info
-                        qos_profile_sensor_data,
+                        block_qos,
                     )
                 )
             else:
                 self._subs.append(
-                    self.create_subscription(
-                        Imu, f"accel/{ch}", functools.partial(self._on_imu, ch), qos_profile_sensor_data
-                    )
+                    self.create_subscription(Imu, f"accel/{ch}", functools.partial(self._on_imu, ch), imu_qos)
                 )
         self.create_subscription(Float64, "vehicle/speed", self._on_speed, 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
