@@ -158,7 +158,8 @@ def main() -> int:
         return 0
     print(f"{'check':<44} | {'result':>12} | target")
     print("-" * 72)
-    print(f"{'healthy %.1f h, 200-350 km/h, 4 g*m: false alarms' % h['hours']:<44} | {h['false_alarms']:>12d} | 0")
+    label = f"healthy {h['hours']:.1f} h, 200-350 km/h, 4 g*m: false alarms"
+    print(f"{label:<44} | {h['false_alarms']:>12d} | 0")
     for r in g:
         print(f"{'growth 4->8 g*m ' + r['kind'] + ': delay to WARN (s)':<44} | {r['delay_s']:>12.0f} | <= 120")
     for r in e:
