@@ -61,7 +61,8 @@ class SimNode(Node):
         self.next_speed_t = 0.0
         self.next_truth_t = 0.0
         self.frames = {c: f"{p.frame_prefix}{c}_accel" for c in CHANNELS}
-        period = min(self.engine.block_seconds / p.time_scale / 2, 0.01)
+        # one tick per block period of the steady clock; a late tick publishes every block it owes
+        period = max(self.engine.block_seconds / p.time_scale, 1e-3)
         self.create_timer(period, self._tick, clock=self.steady)
         self.get_logger().info(
             f"simulating car {self.engine.vehicle.car} ({self.engine.vehicle.monitored} monitored), "
