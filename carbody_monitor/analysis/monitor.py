@@ -130,6 +130,8 @@ class _Channel:
         self.peaks: list[Attributed] = []
         self.psd = np.zeros_like(self.welch.f)
         self.rate_ref: tuple[float, int] | None = None  # (arrival time, samples) at the start of the rate window
+        self.pending: tuple[Array, int, float] | None = None  # (PSD, segments, data time) to analyse
+        self.analysed_segments = 0
         self.wrms = math.nan  # ISO 2631-1 weighted RMS of the latest PSD, m/s²
         self.vrms = math.nan  # RMS velocity 10–1000 Hz of the latest PSD, mm/s
 
@@ -230,6 +232,7 @@ class Monitor:
 
     def _restart(self, ch: _Channel) -> None:
         ch.welch.reset()
+        ch.segments_seen = 0
 
     def _accept(self, ch: _Channel, x: Array, now: float) -> None:
         h = ch.health
@@ -241,8 +244,13 @@ class Monitor:
         h.flat = is_flat(x, self.p.flat_threshold)
         if is_clipped(x):
             h.report("clipped", now)
-        ch.welch.feed(x)
         ch.samples += x.size
+        if ch.welch.feed(x) and self._due(ch):
+            # snapshot the averaged PSD at this segment count: what is analysed then depends on
+            # the data only, not on when update() is called (node timer or offline loop)
+            ch.segments_seen = ch.welch.segments_total
+            t_end = ch.data_time - ch.welch.pending_samples / ch.welch.p.fs
+            ch.pending = (ch.welch.psd(), ch.welch.n_segments, t_end)
 
     def feed_block(
         self, channel: str, samples: Any, now: float, seq: int | None = None, declared_size: int | None = None
@@ -347,17 +355,16 @@ class Monitor:
         speed_status, speed_kmh = self._speed_kmh(now)
         new_data = False
         for ch in self.channels.values():
-            if self._due(ch):
-                ch.segments_seen = ch.welch.segments_total
-                ch.psd = ch.welch.psd()
-                tones = self._tones.find(ch.psd, ch.welch.n_segments)
+            if ch.pending is not None:
+                ch.psd, n_avg, t_end = ch.pending
+                ch.pending = None
+                ch.analysed_segments = n_avg
+                tones = self._tones.find(ch.psd, n_avg)
                 ch.peaks = attribute(tones, self.catalogue)
                 ch.wrms = math.sqrt(max(float(self._w_comfort @ ch.psd), 0.0))
                 ch.vrms = math.sqrt(max(float(self._w_velocity @ ch.psd), 0.0)) * 1e3
+                self.t_data = max(self.t_data, t_end)
                 new_data = True
-        ref = self.channels.get("equipment") or self.channels.get("floor")
-        if ref is not None:
-            self.t_data = ref.data_time
         if new_data:
             self._update_items(speed_kmh)
         return self._report(now, speed_status, speed_kmh)
@@ -366,17 +373,16 @@ class Monitor:
         """Analyse a channel's averaged PSD every ``analysis_interval_s`` of data.
 
         The averaged window (``n_averages`` segments) is longer than the interval, so every
-        sample takes part in an analysis; the first full window is analysed at once.
+        sample takes part in an analysis; while the window fills, every segment is analysed.
         """
-        new = ch.welch.segments_total - ch.segments_seen
-        if new <= 0 or ch.welch.n_segments == 0:
-            return False
+        if ch.welch.n_segments < self.p.n_averages:
+            return True
         every = max(1, round(self.p.analysis_interval_s * self.p.sample_rate_hz / self.welch_params.hop))
-        first_full = ch.welch.n_segments == self.p.n_averages and ch.segments_seen < self.p.n_averages
-        return new >= every or first_full or ch.welch.n_segments < self.p.n_averages
+        first_full = ch.segments_seen < self.p.n_averages
+        return first_full or ch.welch.segments_total - ch.segments_seen >= every
 
     def _update_items(self, speed_kmh: float | None) -> None:
-        full = {n: ch.welch.n_segments >= self.p.n_averages for n, ch in self.channels.items()}
+        full = {n: ch.analysed_segments >= self.p.n_averages for n, ch in self.channels.items()}
         for item in self.catalogue.items:
             name = item.name
             sensors = [s for s in SENSORS if s in self.channels and (s == "floor" or name == self.monitored)]
@@ -409,7 +415,7 @@ class Monitor:
         f = self.welch_params.frequencies()
         for n, ch in self.channels.items():
             level, msg = ch.health.status(now)
-            if ch.welch.n_segments and level == OK:
+            if ch.analysed_segments and level == OK:
                 msg = "ok, peaks: " + ", ".join(
                     f"{a.peak.frequency_hz:.2f} Hz {a.source}{'' if a.source == UNKNOWN else f' {a.harmonic}x'}"
                     for a in ch.peaks[:4]
@@ -425,7 +431,7 @@ class Monitor:
                 vrms,
                 zone,
                 dict(ch.health.counts),
-                ch.welch.n_segments,
+                ch.analysed_segments,
                 ch.data_time,
             )
         items = {}

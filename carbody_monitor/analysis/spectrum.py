@@ -120,6 +120,11 @@ class StreamingWelch:
         return min(self._count, self.p.n_averages)
 
     @property
+    def pending_samples(self) -> int:
+        """Samples fed after the start of the next segment (not yet in any periodogram's end)."""
+        return int(self._pending.size) - (self.p.noverlap if self._count else 0)
+
+    @property
     def segments_total(self) -> int:
         return self._count
 
