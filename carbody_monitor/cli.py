@@ -68,6 +68,97 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from carbody_monitor.bag.dataset import write_dataset
+    from carbody_monitor.model.parameters import load_vehicle_config
+
+    base = load_vehicle_config(args.config) if args.config else None
+    path = write_dataset(
+        args.scenario,
+        args.out,
+        args.duration,
+        args.seed,
+        args.sample_rate,
+        args.block_size,
+        args.format,
+        base,
+        args.compression,
+    )
+    print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from carbody_monitor.bag.analyze import analyze_safe, write_figures
+
+    jobs = [(str(b), args.config, args.vehicle, None, True) for b in args.bags]
+    if args.jobs > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            results = list(pool.map(analyze_safe, jobs))
+    else:
+        results = [analyze_safe(j) for j in jobs]
+    failed = [r for r in results if "error" in r]
+    for r in failed:
+        print(f"carbody-monitor: error: {r['error']}", file=sys.stderr)
+    for r in results:
+        for w in r.get("warnings", []):
+            print(f"carbody-monitor: warning: {r['bag']}: {w}", file=sys.stderr)
+    if args.out:
+        for r in results:
+            if "error" not in r:
+                for fig in write_figures(r, Path(args.out)):
+                    print(f"figure: {fig}", file=sys.stderr)
+    public = [
+        {k: v for k, v in r.items() if k not in ("psd", "frequency_hz", "trends", "truth_series")} for r in results
+    ]
+    if args.json:
+        print_json({"bags": public} if len(public) != 1 else public[0])
+    else:
+        for r in public:
+            if "error" in r:
+                continue
+            print(f"bag {r['bag']}: {r['duration_s']:.1f} s, {r['format']} at {r['sample_rate_hz']:g} Hz")
+            for topic, c in r["channels"].items():
+                peaks = ", ".join(
+                    f"{p['frequency_hz']:.2f} Hz {p['source']}{'' if not p['harmonic'] else ' %dx' % p['harmonic']}"
+                    for p in c["peaks"][:5]
+                )
+                print(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms']:.4f} m/s2; peaks: {peaks}")
+            for name, e in r["equipment"].items():
+                if e["unbalance_gm"] is None and e["status"] == "OK":
+                    continue
+                est = f"{e['unbalance_gm']:.2f} g*m" if e["unbalance_gm"] is not None else "-"
+                print(
+                    f"  {name}: {e['status']}, unbalance {est}, first WARN {e['first_warn_s']}, "
+                    f"first ERROR {e['first_error_s']}"
+                )
+    return 2 if failed and len(failed) == len(results) else 0
+
+
+def _cmd_bag(args: argparse.Namespace) -> int:
+    if args.bag_command == "info":
+        from carbody_monitor.bag.info import bag_info, format_info
+
+        info = bag_info(args.bag)
+        if args.json:
+            print_json(info)
+        else:
+            print(format_info(info))
+        return 0
+    from carbody_monitor.bag.recover import recover
+
+    res = recover(args.src, args.dst)
+    for w in res["warnings"]:
+        print(f"carbody-monitor: warning: {w}", file=sys.stderr)
+    print(
+        f"recovered {res['messages']} messages into {args.dst}: "
+        + ", ".join(f"{t} {n}" for t, n in res["topics"].items())
+    )
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     ns = argparse.Namespace(name="all", config=args.config, out=args.out, json=False)
     return _cmd_study(ns)
@@ -89,7 +180,50 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out", help="folder for the PNG figures (default: out)")
     s.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     s.set_defaults(func=_cmd_study)
+
+    from carbody_monitor.model.scenarios import SCENARIOS
+
+    ds = sub.add_parser("dataset", help="write a field-style bag straight from the model")
+    ds.add_argument("scenario", choices=sorted(SCENARIOS), metavar="SCENARIO", help=", ".join(sorted(SCENARIOS)))
+    ds.add_argument("--out", required=True, help="bag folder to create")
+    ds.add_argument("--duration", type=_positive, default=None, help="simulated seconds (default: the scenario's)")
+    ds.add_argument("--seed", type=int, default=1)
+    ds.add_argument("--sample-rate", type=_positive, default=2048.0, help="Hz (default 2048)")
+    ds.add_argument("--block-size", type=int, default=256, help="samples per block message (default 256)")
+    ds.add_argument("--format", choices=("block", "imu"), default="block")
+    ds.add_argument("--compression", choices=("zstd", "none"), default="zstd")
+    ds.add_argument("--config", default=None, help="vehicle YAML (default: packaged)")
+    ds.set_defaults(func=_cmd_dataset)
+
+    an = sub.add_parser("analyze", help="analyse bags offline (no ROS needed)")
+    an.add_argument("bags", nargs="+", metavar="BAG")
+    an.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
+    an.add_argument("--vehicle", default=None, help="vehicle YAML (default: the one stored in the bag)")
+    an.add_argument("--out", default=None, help="folder for PSD and trend figures")
+    an.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    an.add_argument("--jobs", type=int, default=1, help="worker processes for several bags")
+    an.set_defaults(func=_cmd_analyze)
+
+    bg = sub.add_parser("bag", help="bag tools: info, recover")
+    bsub = bg.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    bi = bsub.add_parser("info", help="topics, types, counts, duration, sample rate")
+    bi.add_argument("bag")
+    bi.add_argument("--json", action="store_true")
+    br = bsub.add_parser("recover", help="rebuild a valid bag from a crashed recording")
+    br.add_argument("src", metavar="IN")
+    br.add_argument("dst", metavar="OUT")
+    bg.set_defaults(func=_cmd_bag)
     return p
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"{text!r} (allowed: > 0)")
+    return v
 
 
 def main(argv: Sequence[str] | None = None) -> int:

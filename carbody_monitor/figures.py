@@ -84,3 +84,32 @@ def psd_figure(
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def trend_figure(trends: dict[str, Any], path: Path, title: str) -> Path:
+    """Each item's 1× amplitude against time, coloured by its alarm state, and its estimate."""
+    plt = _pyplot()
+    colours = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "tab:gray"}
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for name, tr in trends.items():
+        t = np.asarray(tr["t"])
+        a = np.asarray(tr["amplitude"], dtype=float)
+        ax1.plot(t, a, lw=0.8, label=name, color="0.4")
+        for st, c in colours.items():
+            m = np.asarray(tr["status"]) == st
+            if m.any():
+                ax1.scatter(t[m], a[m], s=6, color=c, label=f"{name} {st}")
+        ax2.plot(t, tr["estimate"], lw=1.0, label=name)
+    ax1.set_ylabel("1x amplitude (m/s², 0-pk)")
+    ax1.legend(fontsize=7, ncol=2)
+    ax1.grid(True, alpha=0.3)
+    ax2.set_ylabel("estimated unbalance (g·m)")
+    ax2.set_xlabel("time from bag start (s)")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -268,3 +268,33 @@ def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
     data = dict(load_yaml(p))
     data["source"] = str(p)
     return build(VehicleConfig, data, source=str(p))
+
+
+def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
+    """The configuration as YAML text that :func:`vehicle_config_from_yaml` reads back."""
+    import yaml
+
+    def plain(obj: Any) -> Any:
+        if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+            return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.name != "source"}
+        if isinstance(obj, dict):
+            return {k: plain(v) for k, v in obj.items()}
+        if isinstance(obj, (list, tuple)):
+            return [plain(v) for v in obj]
+        return obj
+
+    return str(yaml.safe_dump(plain(cfg), sort_keys=False))
+
+
+def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
+    """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: malformed YAML ({type(exc).__name__})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: top level must be a mapping")
+    data["source"] = source
+    return build(VehicleConfig, data, source=source)

@@ -1,0 +1,189 @@
+"""Reading rosbag2 MCAP bags: ours, rosbag2's own, split bags, folders without metadata.yaml.
+
+The MCAP files are read sequentially with :class:`mcap.stream_reader.StreamReader`, which needs
+no summary section: a truncated file (a recorder killed with ``kill -9``) is read up to its last
+complete record and what was lost is reported in :attr:`Bag.warnings`, never raised.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from carbody_monitor.bag.errors import BagError
+from carbody_monitor.bag.qos import Qos, parse_profiles
+from carbody_monitor.bag.writer import META_RECORD
+
+
+@dataclasses.dataclass
+class TopicMeta:
+    name: str
+    msgtype: str
+    count: int = 0
+    qos: list[Qos] = dataclasses.field(default_factory=list)
+    schema_encoding: str = ""
+    schema_data: bytes = b""
+
+
+@dataclasses.dataclass(frozen=True)
+class RawMessage:
+    """One stored message: topic, type, times (ns), publication sequence number, CDR bytes."""
+
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    publish_time_ns: int
+    sequence: int
+    data: bytes
+
+
+def _natural_key(p: Path) -> list[Any]:
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", p.name)]
+
+
+class Bag:
+    """An opened bag (folder or single ``.mcap`` file); iterate :meth:`messages`.
+
+    Raises
+    ------
+    BagError
+        When the path does not exist or holds no MCAP file.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.warnings: list[str] = []
+        self.metadata: dict[str, Any] = {}
+        if not self.path.exists():
+            raise BagError(f"{self.path}: no such file or folder")
+        if self.path.is_file():
+            if self.path.suffix != ".mcap":
+                raise BagError(f"{self.path}: not a bag (expected a rosbag2 folder or an .mcap file)")
+            self.files = [self.path]
+        else:
+            self.files = self._files_from_metadata() or sorted(self.path.glob("*.mcap"), key=_natural_key)
+            if not self.files:
+                raise BagError(f"{self.path}: not a bag (no .mcap file and no usable metadata.yaml)")
+        self.topics: dict[str, TopicMeta] = {}
+        self.custom_data: dict[str, str] = dict(self._info().get("custom_data") or {})
+        self._scan_done = False
+
+    # ------------------------------------------------------------------ metadata
+    def _info(self) -> dict[str, Any]:
+        return dict(self.metadata.get("rosbag2_bagfile_information") or {})
+
+    def _files_from_metadata(self) -> list[Path]:
+        meta = self.path / "metadata.yaml"
+        if not meta.is_file():
+            self.warnings.append(f"{meta}: missing; reading the .mcap files of the folder")
+            return []
+        try:
+            data = yaml.safe_load(meta.read_text())
+            info = data["rosbag2_bagfile_information"]
+            files = [self.path / str(f) for f in info.get("relative_file_paths") or []]
+            self.metadata = data
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
+            self.warnings.append(f"{meta}: malformed ({type(exc).__name__}); reading the .mcap files of the folder")
+            return []
+        if info.get("storage_identifier", "mcap") != "mcap":
+            raise BagError(f"{self.path}: storage_identifier = {info.get('storage_identifier')!r} (allowed: mcap)")
+        missing = [f.name for f in files if not f.is_file()]
+        if missing:
+            self.warnings.append(f"{meta}: lists missing files {', '.join(missing)}; reading the .mcap files present")
+            return []
+        return files
+
+    @property
+    def version(self) -> int | None:
+        v = self._info().get("version")
+        return int(v) if isinstance(v, int) else None
+
+    # ------------------------------------------------------------------ records
+    def _records(self, f: Path) -> Iterator[Any]:
+        try:
+            size = f.stat().st_size
+            with open(f, "rb") as fh:
+                reader = StreamReader(fh, record_size_limit=1 << 31)
+                try:
+                    yield from reader.records
+                except Exception as exc:  # truncated or corrupt tail: keep what was read
+                    lost = size - fh.tell()
+                    self.warnings.append(
+                        f"{f}: truncated or corrupt after byte {fh.tell()} of {size} "
+                        f"({type(exc).__name__}); {max(lost, 0)} bytes not readable"
+                    )
+        except OSError as exc:
+            raise BagError(f"{f}: cannot read ({exc.strerror})") from None
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+        """Every readable message, file by file, in stored order (optionally only ``topics``)."""
+        want = set(topics) if topics is not None else None
+        counts: dict[str, int] = {}
+        for f in self.files:
+            schemas: dict[int, Schema] = {}
+            channels: dict[int, Channel] = {}
+            for rec in self._records(f):
+                if isinstance(rec, Message):
+                    ch = channels.get(rec.channel_id)
+                    if ch is None:
+                        continue
+                    if want is not None and ch.topic not in want:
+                        continue
+                    sch = schemas.get(ch.schema_id)
+                    counts[ch.topic] = counts.get(ch.topic, 0) + 1
+                    yield RawMessage(
+                        ch.topic, sch.name if sch else "", rec.log_time, rec.publish_time, rec.sequence, rec.data
+                    )
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                    self._add_topic(rec, schemas.get(rec.schema_id))
+                elif isinstance(rec, Metadata):
+                    self._metadata_record(rec)
+        if want is None:
+            for name, n in counts.items():
+                self.topics[name].count = n
+            self._scan_done = True
+
+    def _add_topic(self, ch: Channel, sch: Schema | None) -> None:
+        if ch.topic in self.topics:
+            return
+        qos = parse_profiles(ch.metadata.get("offered_qos_profiles", "")) if ch.metadata else []
+        self.topics[ch.topic] = TopicMeta(
+            ch.topic, sch.name if sch else "", 0, qos, sch.encoding if sch else "", sch.data if sch else b""
+        )
+
+    def _metadata_record(self, rec: Metadata) -> None:
+        if rec.name == META_RECORD and not self.custom_data:
+            try:
+                self.custom_data = dict(json.loads(rec.metadata.get("custom_data", "{}")))
+            except ValueError:
+                self.warnings.append(f"{self.path}: unreadable {META_RECORD} metadata record")
+
+    def scan(self) -> dict[str, TopicMeta]:
+        """Read the whole bag once to know every topic and its message count."""
+        if not self._scan_done:
+            for _ in self.messages():
+                pass
+        return self.topics
+
+    def sample_rate_hz(self) -> float | None:
+        v = self.custom_data.get("carbody_monitor.sample_rate_hz")
+        try:
+            return float(v) if v is not None else None
+        except ValueError:
+            return None
+
+
+def open_bag(path: str | Path) -> Bag:
+    """Open a bag folder or an ``.mcap`` file."""
+    return Bag(path)
