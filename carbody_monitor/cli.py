@@ -91,6 +91,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
+    from carbody_monitor.analysis.monitor import peak_label
     from carbody_monitor.bag.analyze import analyze_safe, write_figures
 
     jobs = [(str(b), args.config, args.vehicle, None, True) for b in args.bags]
@@ -122,8 +123,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             print(f"bag {r['bag']}: {r['duration_s']:.1f} s, {r['format']} at {r['sample_rate_hz']:g} Hz")
             for topic, c in r["channels"].items():
                 peaks = ", ".join(
-                    f"{p['frequency_hz']:.2f} Hz {p['source']}{'' if not p['harmonic'] else ' %dx' % p['harmonic']}"
-                    for p in c["peaks"][:5]
+                    f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
                 )
                 print(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms']:.4f} m/s2; peaks: {peaks}")
             for name, e in r["equipment"].items():

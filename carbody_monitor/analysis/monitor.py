@@ -93,6 +93,11 @@ class Report:
         }
 
 
+def peak_label(source: str, harmonic: int) -> str:
+    """``fan 2x`` for an attributed peak, ``unknown`` otherwise."""
+    return source if source == UNKNOWN or not harmonic else f"{source} {harmonic}x"
+
+
 def peak_json(a: Attributed) -> dict[str, Any]:
     return {
         "frequency_hz": round(a.peak.frequency_hz, 4),
@@ -417,8 +422,7 @@ class Monitor:
             level, msg = ch.health.status(now)
             if ch.analysed_segments and level == OK:
                 msg = "ok, peaks: " + ", ".join(
-                    f"{a.peak.frequency_hz:.2f} Hz {a.source}{'' if a.source == UNKNOWN else f' {a.harmonic}x'}"
-                    for a in ch.peaks[:4]
+                    f"{a.peak.frequency_hz:.2f} Hz {peak_label(a.source, a.harmonic)}" for a in ch.peaks[:4]
                 )
             wrms, vrms = ch.wrms, ch.vrms
             zone = iso10816_zone(vrms, self.p.machine_class) if math.isfinite(vrms) else ""

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor.analysis.catalogue import load_catalogue
-from carbody_monitor.analysis.monitor import Monitor, Report, item_json, peak_json
+from carbody_monitor.analysis.monitor import Monitor, Report, item_json, peak_json, peak_label
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.messages import (
@@ -156,9 +156,9 @@ def analyze_bag(
                 truth_series.append((now - (t0 or now), decode_truth(m.data)))
         except Exception:  # a message that does not decode is counted, not fatal
             decode_errors += 1
-    for ch, (st, z) in imu_buf.items():
-        if z:
-            monitor.feed_imu(ch, st, z, now)
+    for ch, (stamps, zs) in imu_buf.items():
+        if zs:
+            monitor.feed_imu(ch, stamps, zs, now)
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = report(now)
