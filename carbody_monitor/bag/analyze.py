@@ -216,10 +216,7 @@ def write_figures(result: dict[str, Any], out: Path) -> list[Path]:
     sel = f <= 200
     psd = {t: np.asarray(p)[sel] for t, p in result["psd"].items()}
     peaks = {
-        t: [
-            (p["frequency_hz"], f"{p['source']}" + (f" {p['harmonic']}x" if p["harmonic"] else ""))
-            for p in c["peaks"][:6]
-        ]
+        t: [(p["frequency_hz"], peak_label(p["source"], p["harmonic"])) for p in c["peaks"][:6]]
         for t, c in result["channels"].items()
     }
     paths = [psd_figure(f[sel], psd, peaks, out / f"{stem}_psd.png", f"{stem}: PSD with identified peaks")]
