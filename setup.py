@@ -41,6 +41,8 @@ setup(
             "carbody-monitor = carbody_monitor.cli:main",
             "sim_node = sim_node.node:main",
             "analysis_node = carbody_monitor.nodes.analysis_node:main",
+            "recorder_node = carbody_monitor.nodes.recorder_node:main",
+            "player_node = carbody_monitor.nodes.player_node:main",
         ],
     },
 )

@@ -15,20 +15,17 @@ import array
 import sys
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
-from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.scenarios import CHANNELS
-from carbody_monitor.nodes.ros_params import declare_dataclass, help_requested, read_dataclass, validating_callback
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, validating_callback
 from sim_node.engine import Block, SimEngine, imu_stamps
 from sim_node.params import LIVE, SimParams, load_sim_params
 
@@ -133,21 +130,7 @@ class SimNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if help_requested("sim_node", __doc__.splitlines()[0] if __doc__ else "", argv):
-        return 0
-    rclpy.init(args=argv)
-    code = 0
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except CarbodyMonitorError as exc:
-        print(f"sim_node: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        rclpy.try_shutdown()
-    return code
+    return run_node("sim_node", __doc__, SimNode, argv)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-EXECUTABLES = ["carbody-monitor", "sim_node", "analysis_node"]
+EXECUTABLES = ["carbody-monitor", "sim_node", "analysis_node", "recorder_node", "player_node"]
 
 
 @pytest.fixture(scope="module")

@@ -15,9 +15,7 @@ import sys
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
@@ -27,9 +25,8 @@ from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor, Report
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.trend import load_baselines
-from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.parameters import load_vehicle_config
-from carbody_monitor.nodes.ros_params import declare_dataclass, help_requested, read_dataclass, validating_callback
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, validating_callback
 
 LEVELS = {
     "OK": DiagnosticStatus.OK,
@@ -199,21 +196,7 @@ class AnalysisNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if help_requested("analysis_node", __doc__.splitlines()[0] if __doc__ else "", argv):
-        return 0
-    rclpy.init(args=argv)
-    code = 0
-    try:
-        node = AnalysisNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except CarbodyMonitorError as exc:
-        print(f"analysis_node: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        rclpy.try_shutdown()
-    return code
+    return run_node("analysis_node", __doc__, AnalysisNode, argv)
 
 
 if __name__ == "__main__":

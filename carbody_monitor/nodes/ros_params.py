@@ -14,6 +14,7 @@ import typing
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
+import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -71,10 +72,20 @@ def _from_ros(value: Any, tp: Any) -> Any:
     if type(None) in typing.get_args(tp) and value == "":
         return None
     if origin is tuple:
-        return list(value)
+        return list(value) if value is not None else []
     if args and origin is not tuple and float in args and isinstance(value, int):
         return float(value)
     return value
+
+
+def _value(node: Node, name: str) -> Any:
+    """A parameter's value; None for one declared with a type only and never set."""
+    from rclpy.exceptions import ParameterUninitializedException
+
+    try:
+        return node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return None
 
 
 def declare_dataclass(node: Node, cls: type, defaults: Any, live: Iterable[str] = (), skip: Iterable[str] = ()) -> None:
@@ -86,6 +97,8 @@ def declare_dataclass(node: Node, cls: type, defaults: Any, live: Iterable[str] 
             continue
         value = _to_ros(getattr(defaults, f.name))
         d = descriptor(f, hints[f.name], read_only=f.name not in live_set)
+        if value == []:  # an empty list has no element type: declare the type itself
+            value = Parameter.Type(d.type)
         node.declare_parameter(f.name, value, d)
 
 
@@ -96,7 +109,7 @@ def read_dataclass(
     hints = typing.get_type_hints(cls)
     skip_set = set(skip)
     data = {
-        f.name: _from_ros(node.get_parameter(f.name).value, hints[f.name])
+        f.name: _from_ros(_value(node, f.name), hints[f.name])
         for f in dataclasses.fields(cls)
         if f.name not in skip_set
     }
@@ -112,7 +125,7 @@ def validating_callback(
 
     def callback(params: list[Parameter]) -> SetParametersResult:
         current = {
-            f.name: _from_ros(node.get_parameter(f.name).value, hints[f.name])
+            f.name: _from_ros(_value(node, f.name), hints[f.name])
             for f in dataclasses.fields(cls)
             if f.name not in skip and node.has_parameter(f.name)
         }
@@ -145,3 +158,38 @@ def help_requested(prog: str, description: str, argv: Sequence[str] | None = Non
         parser.print_help()
         return True
     return False
+
+
+def run_node(
+    name: str,
+    doc: str | None,
+    factory: Callable[[], Node],
+    argv: list[str] | None = None,
+    closer: Callable[[Node], None] | None = None,
+) -> int:
+    """The ``main()`` of every node: --help, init, spin, clean shutdown, one-line errors (exit 2).
+
+    A configuration mistake (a bad parameter value or type, a bad file) ends in one line on
+    stderr, never a traceback; SIGINT and SIGTERM end with exit code 0.
+    """
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+
+    if help_requested(name, doc.splitlines()[0] if doc else "", argv):
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (CarbodyMonitorError, ParameterException) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None and closer is not None:
+            closer(node)
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,114 @@
+"""player_node: replays any rosbag2 MCAP bag at its recorded timing × ``rate``.
+
+Raw CDR bytes are published as recorded. Topics can be included/excluded and prefixed (replay
+as another car); ``/clock`` can be published with the bag time. Types that are not installed
+here are skipped with one warning listing them. Playback runs in its own thread, which waits
+on the steady clock until each message's due time; the executor thread only serves ROS.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from carbody_monitor.bag.node_params import PlayerParams
+from carbody_monitor.bag.reader import Bag, open_bag
+from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.nodes.recorder_node import message_class
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node
+from sim_node.node import stamp
+
+
+def publisher_qos(bag: Bag, topic: str) -> QoSProfile:
+    """The first offered QoS of the recorded topic (reliable, depth 100 when unknown)."""
+    offered = bag.topics[topic].qos
+    q = offered[0] if offered else None
+    return QoSProfile(
+        depth=max(q.depth if q and q.depth > 0 else 100, 10),
+        reliability=ReliabilityPolicy.BEST_EFFORT
+        if q and q.reliability == "best_effort"
+        else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL
+        if q and q.durability == "transient_local"
+        else DurabilityPolicy.VOLATILE,
+    )
+
+
+class PlayerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("player_node")
+        declare_dataclass(self, PlayerParams, PlayerParams())
+        self.p: PlayerParams = read_dataclass(self, PlayerParams, "player_node parameters")
+        if not self.p.bag:
+            raise CarbodyMonitorError("player_node: parameter bag is empty (give -p bag:=PATH)")
+        self.bag = open_bag(self.p.bag)
+        for w in self.bag.warnings:
+            self.get_logger().warning(w)
+        self.bag.scan()
+        for w in self.bag.warnings:
+            self.get_logger().warning(w)
+        include = set(self.p.topics)
+        self.pubs: dict[str, Any] = {}
+        skipped = []
+        for name, t in sorted(self.bag.topics.items()):
+            if (include and name not in include) or name in self.p.exclude:
+                continue
+            cls = message_class(t.msgtype)
+            if cls is None:
+                skipped.append(f"{name} [{t.msgtype}]")
+                continue
+            out = (self.p.prefix.rstrip("/") + "/" + name.lstrip("/")) if self.p.prefix else name
+            self.pubs[name] = self.create_publisher(cls, out, publisher_qos(self.bag, name))
+        if skipped:
+            self.get_logger().warning(f"skipping topics whose types are not installed: {', '.join(skipped)}")
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if self.p.clock else None
+        self.errors: list[float] = []
+        self.published = 0
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._play, daemon=True)
+        self.thread.start()
+
+    def _play(self) -> None:
+        time.sleep(self.p.start_delay_s)
+        while rclpy.ok(context=self.context):
+            t0_bag: int | None = None
+            start = time.monotonic()
+            for m in self.bag.messages(self.pubs.keys()):
+                if not rclpy.ok(context=self.context):
+                    return
+                if t0_bag is None:
+                    t0_bag = m.log_time_ns
+                due = start + (m.log_time_ns - t0_bag) * 1e-9 / self.p.rate
+                delay = due - time.monotonic()
+                if delay > 0.002:
+                    time.sleep(delay - 0.001)
+                while time.monotonic() < due:  # the last millisecond: spin for precision
+                    pass
+                self.errors.append(time.monotonic() - due)
+                if self.clock_pub is not None:
+                    self.clock_pub.publish(ClockMsg(clock=stamp(m.log_time_ns * 1e-9)))
+                self.pubs[m.topic].publish(m.data)
+                self.published += 1
+            if not self.p.loop:
+                break
+        if self.errors:
+            med = statistics.median(self.errors) * 1e3
+            self.get_logger().info(f"played {self.published} messages; median publish-time error {med:.3f} ms")
+        self.done.set()
+        self.context.try_shutdown()  # played to the end: the node's work is done
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("player_node", __doc__, PlayerNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,135 @@
+"""recorder_node: records topics of any type as raw CDR into a rosbag2 v9 MCAP bag.
+
+Types and offered QoS are discovered from the graph; the bag gets ``custom_data`` with the sample
+rate and the vehicle configuration used. SIGINT/SIGTERM close the bag (metadata.yaml written);
+after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
+``carbody-monitor bag recover``.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import sys
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from carbody_monitor.bag.errors import BagError
+from carbody_monitor.bag.node_params import RecorderParams
+from carbody_monitor.bag.qos import Qos
+from carbody_monitor.bag.writer import BagWriter
+from carbody_monitor.model.parameters import load_vehicle_config, vehicle_config_to_yaml
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node
+
+
+def message_class(msgtype: str) -> Any:
+    """The Python class of ``pkg/msg/Type``, or None when that package is not installed."""
+    pkg, _, name = msgtype.partition("/msg/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def to_bag_qos(q: Any) -> Qos:
+    def ns(d: Any) -> int:
+        return int(d.nanoseconds) if d is not None and d.nanoseconds < 2**62 else 0
+
+    return Qos(
+        history=q.history.name.lower(),
+        depth=int(q.depth),
+        reliability=q.reliability.name.lower(),
+        durability=q.durability.name.lower(),
+        deadline_ns=ns(q.deadline),
+        lifespan_ns=ns(q.lifespan),
+        liveliness=q.liveliness.name.lower(),
+        liveliness_lease_ns=ns(q.liveliness_lease_duration),
+    )
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder_node")
+        declare_dataclass(self, RecorderParams, RecorderParams())
+        p: RecorderParams = read_dataclass(self, RecorderParams, "recorder_node parameters")
+        self.p = p
+        out = p.output or f"rec_{self.get_clock().now().nanoseconds // 1_000_000_000}"
+        vehicle = load_vehicle_config(p.vehicle_config or None)
+        custom = {
+            "carbody_monitor.sample_rate_hz": f"{p.sample_rate_hz:g}",
+            "carbody_monitor.vehicle_config": vehicle_config_to_yaml(vehicle),
+            "carbody_monitor.recorded_by": "recorder_node",
+        }
+        self.writer = BagWriter(
+            out,
+            compression=p.compression,
+            split_size_bytes=int(p.split_size_mb * 1e6),
+            split_duration_s=p.split_duration_s,
+            flush_period_s=p.flush_period_s,
+            custom_data=custom,
+        )
+        self.wanted = {self.resolve_topic_name(t) for t in p.topics}
+        self.subs: dict[str, Any] = {}
+        self.skipped: set[str] = set()
+        self.count = 0
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(p.discovery_period_s, self._discover, clock=self.steady)
+        self.create_timer(p.flush_period_s, self.writer.flush, clock=self.steady)
+        self.get_logger().info(f"recording {', '.join(sorted(self.wanted))} into {out}")
+        self._discover()
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self.wanted or topic in self.subs or not types:
+                continue
+            msgtype = types[0]
+            cls = message_class(msgtype)
+            if cls is None:
+                if topic not in self.skipped:
+                    self.get_logger().warning(f"cannot record {topic}: type {msgtype} is not installed")
+                    self.skipped.add(topic)
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            offered = [to_bag_qos(i.qos_profile) for i in infos]
+            reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=1000,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.VOLATILE,
+            )
+            try:
+                self.writer.add_topic(topic, msgtype, offered)
+            except BagError as exc:  # not in the Jazzy type store: record without a definition
+                self.get_logger().warning(f"{topic}: {exc}; recording without a message definition")
+                self.writer.add_topic(topic, msgtype, offered, ("", ""))
+            self.subs[topic] = self.create_subscription(
+                cls, topic, functools.partial(self._on_msg, topic), qos, raw=True
+            )
+            self.get_logger().info(f"recording {topic} [{msgtype}]")
+
+    def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+        seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
+        self.writer.write(topic, self.get_clock().now().nanoseconds, data, int(seq))
+        self.count += 1
+
+    def close(self) -> None:
+        self.writer.close()
+        # the ROS context may already be shut down (signal): report on stderr, not rosout
+        print(f"recorder_node: closed {self.writer.path} ({self.count} messages)", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("recorder_node", __doc__, RecorderNode, argv, closer=_close)
+
+
+def _close(node: Node) -> None:
+    if isinstance(node, RecorderNode):
+        node.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""carbody-monitor dataset / analyze / bag info / bag recover from the command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "rosbag2-test-bags"
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "carbody_monitor.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def growth_bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bags") / "growth"
+    res = cli("dataset", "unbalance-growth", "--out", str(out), "--duration", "300", "--seed", "2")
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_analyze_json_contract_and_alarm_after_growth(growth_bag, tmp_path):
+    res = cli("analyze", str(growth_bag), "--json", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    eq = doc["equipment"]["ventilator_980"]
+    assert set(eq) >= {"status", "unbalance_gm", "first_warn_s", "first_error_s"}
+    # the scenario holds 4 g*m for 40 % of the run (120 s here), then ramps to 12 g*m
+    assert eq["first_warn_s"] is not None and eq["first_warn_s"] > 120
+    assert eq["status"] == "ERROR" and eq["unbalance_gm"] == pytest.approx(12.0, rel=0.1)
+    peaks = doc["channels"]["/accel/equipment"]["peaks"]
+    assert {"frequency_hz", "amplitude", "source", "harmonic"} <= set(peaks[0])
+    assert peaks[0]["source"] == "ventilator_980" and peaks[0]["harmonic"] == 1
+    assert (tmp_path / "growth_psd.png").is_file() and (tmp_path / "growth_trend.png").is_file()
+
+
+def test_several_bags_in_parallel(growth_bag, tmp_path):
+    other = tmp_path / "parked"
+    assert cli("dataset", "parked-before-cleaning", "--out", str(other), "--duration", "30").returncode == 0
+    res = cli("analyze", str(growth_bag), str(other), "--jobs", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    docs = json.loads(res.stdout)["bags"]
+    assert [Path(d["bag"]).name for d in docs] == ["growth", "parked"]
+    srcs = {p["source"] for p in docs[1]["channels"]["/accel/floor"]["peaks"]}
+    assert {"transformer_fan", "motor_fan", "ventilator", "unknown"} <= srcs
+
+
+def test_bag_info_on_rosbag2_bags():
+    res = cli("bag", "info", str(SHARED / "wbag"), "--json")
+    assert res.returncode == 0
+    info = json.loads(res.stdout)
+    assert info["message_count"] == 6074 and len(info["files"]) == 5
+    res = cli("bag", "info", str(SHARED / "talker"))
+    assert "/topic" in res.stdout and "std_msgs/msg/String" in res.stdout
+
+
+def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    data = (growth_bag / "growth_0.mcap").read_bytes()
+    (cut / "cut_0.mcap").write_bytes(data[: len(data) // 2])
+    res = cli("analyze", str(cut), "--json")
+    assert res.returncode == 0, res.stderr
+    assert "truncated or corrupt" in res.stderr and "Traceback" not in res.stderr
+    assert 100 < json.loads(res.stdout)["duration_s"] < 200
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["analyze", "/no/such/bag"], "/no/such/bag: no such file"),
+        (["analyze", str(SHARED / "talker")], "no accelerometer topics"),
+        (["bag", "info", "/etc/hostname"], "not a bag"),
+        (["dataset", "nope", "--out", "/tmp/x"], "invalid choice"),
+        (["dataset", "parked", "--out", "/tmp/x", "--duration", "-3"], "allowed: > 0"),
+    ],
+)
+def test_mistakes_exit_2_with_one_line(args, fragment):
+    res = cli(*args)
+    assert res.returncode == 2
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln]
+    assert len(lines) == 1 and fragment in lines[0], res.stderr

@@ -1,0 +1,94 @@
+"""player_node over real rclpy: timing, rosbag2's own bags, skipped types, prefix, and offline = online analysis."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile
+from rosutil import Probe, start, stop
+from std_msgs.msg import Float32MultiArray, String
+from test_bag_io import SHARED
+
+from carbody_monitor.bag.analyze import analyze_bag
+from carbody_monitor.bag.dataset import write_dataset
+from carbody_monitor.bag.reader import open_bag
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    return write_dataset("validation-initial", tmp_path_factory.mktemp("p") / "vi", duration_s=20.0, seed=8)
+
+
+def test_replay_timing_median_error_under_1_ms(short_bag):
+    with Probe() as probe:
+        got: list[tuple[int, int]] = []
+        probe.node.create_subscription(
+            Float32MultiArray,
+            "/car05/accel/floor",
+            lambda m, info: got.append((info["source_timestamp"], len(m.data))),
+            QoSProfile(depth=1000),
+        )
+        proc = start("player_node", f"bag:={short_bag}", "prefix:=/car05", "topics:=[/accel/floor]")
+        try:
+            probe.spin_until(lambda: len(got) >= 160, 60.0)
+            proc.wait(timeout=30)  # it stops by itself at the end of the bag
+        finally:
+            code, _, err = stop(proc)
+    assert code == 0, err
+    recorded = [m.log_time_ns for m in open_bag(short_bag).messages(["/accel/floor"])]
+    assert len(got) == len(recorded) == 160
+    sent = np.array([g[0] for g in got], dtype=np.int64)
+    rec = np.array(recorded, dtype=np.int64)
+    err_ms = ((sent - sent[0]) - (rec - rec[0])) * 1e-6
+    assert statistics.median(np.abs(err_ms)) < 1.0
+    assert "median publish-time error" in err
+
+
+def test_rosbag2_split_bag_replays_and_unknown_types_are_skipped():
+    with Probe() as probe:
+        got: list[str] = []
+        probe.node.create_subscription(String, "/chatter", lambda m: got.append(m.data), QoSProfile(depth=5000))
+        proc = start("player_node", f"bag:={SHARED / 'multiple_files'}", "rate:=5.0")
+        try:
+            probe.spin_until(lambda: len(got) >= 3177, 60.0)
+        finally:
+            stop(proc)
+    assert len(got) == 3177
+    proc = start("player_node", f"bag:={SHARED / 'cdr_test'}")
+    proc.wait(timeout=30)  # nothing it can play: it ends by itself
+    code, _, err = stop(proc)
+    assert code == 0
+    assert "skipping topics whose types are not installed" in err and "test_msgs/msg/BasicTypes" in err
+
+
+def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
+    offline = analyze_bag(str(short_bag))
+    with Probe() as probe:
+        last: dict[str, dict[str, str]] = {}
+
+        def on(msg):
+            for s in msg.status:
+                last[s.name] = {kv.key: kv.value for kv in s.values} | {"_message": s.message}
+
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", on, 10)
+        node = start("analysis_node", "use_sim_time:=true")
+        time.sleep(2.0)
+        player = start("player_node", f"bag:={short_bag}", "clock:=true", "rate:=2.0")
+        try:
+            assert player.wait(timeout=90) == 0
+            probe.spin_for(3.0)
+        finally:
+            stop(player)
+            stop(node)
+    online = last["equipment/ventilator_980"]
+    off = offline["equipment"]["ventilator_980"]
+    assert float(online["unbalance_gm"]) == pytest.approx(off["unbalance_gm"], rel=1e-3)
+    assert float(online["frequency_hz"]) == pytest.approx(off["frequency_hz"], abs=1e-3)
+    assert online["state"] == off["status"]
+    on_peaks = [float(last["accel/equipment"][f"peak{i}_hz"]) for i in range(3)]
+    off_peaks = [p["frequency_hz"] for p in offline["channels"]["/accel/equipment"]["peaks"][:3]]
+    np.testing.assert_allclose(on_peaks, off_peaks, atol=1e-3)
