@@ -167,6 +167,11 @@ class Monitor:
     ) -> None:
         self.p = params
         self.vehicle = vehicle
+        fitted = {e.name for e in vehicle.equipment}
+        if fitted & {i.name for i in catalogue.items}:
+            # attribute only to what is fitted to this car; the rest of the catalogue would
+            # claim unrelated peaks (track, car-body modes) near its nominal frequencies
+            catalogue = dataclasses.replace(catalogue, items=tuple(i for i in catalogue.items if i.name in fitted))
         self.catalogue = catalogue
         self.welch_params = WelchParams(
             params.sample_rate_hz, params.nperseg, params.noverlap, params.n_averages, params.window

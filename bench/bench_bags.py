@@ -1,0 +1,121 @@
+"""Benchmark of the bag layer against the ``mcap`` library's raw writer and reader, in one process.
+
+The same serialized messages (three 256-sample accelerometer block topics at 2048 Hz plus the
+speed at 10 Hz) are written by ``BagWriter`` (rosbag2 layout, metadata, timed chunk flushes) and
+by a bare ``mcap.writer.Writer``, and read back by ``Bag.messages()`` and by
+``mcap.reader.make_reader(...).iter_messages()``. Then ``carbody-monitor analyze`` is timed on a
+10-minute dataset and scaled to one hour of data. Target: within 2x of raw mcap.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from carbody_monitor.bag.analyze import analyze_bag
+from carbody_monitor.bag.dataset import write_dataset
+from carbody_monitor.bag.messages import BLOCK, FLOAT64, block_cdr, float64_cdr
+from carbody_monitor.bag.reader import open_bag
+from carbody_monitor.bag.types import msgdef
+from carbody_monitor.bag.writer import BagWriter
+
+
+def messages(seconds: float) -> list[tuple[str, int, bytes]]:
+    rng = np.random.default_rng(0)
+    out = []
+    n_blocks = int(seconds * 8)
+    for k in range(n_blocks):
+        t = 1_000_000_000 + k * 125_000_000
+        for ch in ("floor", "center", "equipment"):
+            out.append((f"/accel/{ch}", t, block_cdr(rng.standard_normal(256).astype(np.float32))))
+        out.append(("/vehicle/speed", t, float64_cdr(83.3)))  # 8 Hz here; the contract says 10 Hz
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=600.0, help="simulated seconds of messages")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    msgs = messages(args.seconds)
+    size_mb = sum(len(m[2]) for m in msgs) / 1e6
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        t0 = time.perf_counter()
+        with BagWriter(tmp / "ours", compression="zstd") as w:
+            w.add_topic("/accel/floor", BLOCK)
+            w.add_topic("/accel/center", BLOCK)
+            w.add_topic("/accel/equipment", BLOCK)
+            w.add_topic("/vehicle/speed", FLOAT64)
+            for topic, t, data in msgs:
+                w.write(topic, t, data)
+        t_write_ours = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        with open(tmp / "raw.mcap", "wb") as f:
+            raw = Writer(f, compression=CompressionType.ZSTD)
+            raw.start(profile="ros2", library="bench")
+            chans = {}
+            for topic, typ in (("/accel/floor", BLOCK), ("/accel/center", BLOCK), ("/accel/equipment", BLOCK),
+                               ("/vehicle/speed", FLOAT64)):
+                sid = raw.register_schema(typ, "ros2msg", msgdef(typ)[0].encode())
+                chans[topic] = raw.register_channel(topic, "cdr", sid)
+            for topic, t, data in msgs:
+                raw.add_message(chans[topic], log_time=t, data=data, publish_time=t)
+            raw.finish()
+        t_write_raw = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        n_ours = sum(1 for _ in open_bag(tmp / "ours").messages())
+        t_read_ours = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        with open(tmp / "raw.mcap", "rb") as f:
+            n_raw = sum(1 for _ in make_reader(f).iter_messages(log_time_order=False))
+        t_read_raw = time.perf_counter() - t0
+        assert n_ours == n_raw == len(msgs)
+
+        print("writing a 10-min dataset for analyze ...", file=sys.stderr)
+        ds = write_dataset("constant-300", tmp / "ds", duration_s=600.0, seed=1)
+        t0 = time.perf_counter()
+        analyze_bag(str(ds))
+        t_analyze = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    n = len(msgs)
+    res = {
+        "messages": n,
+        "megabytes": size_mb,
+        "write_ours_mb_s": size_mb / t_write_ours,
+        "write_raw_mb_s": size_mb / t_write_raw,
+        "write_ratio": t_write_ours / t_write_raw,
+        "write_ours_msgs_s": n / t_write_ours,
+        "read_ours_mb_s": size_mb / t_read_ours,
+        "read_raw_mb_s": size_mb / t_read_raw,
+        "read_ratio": t_read_ours / t_read_raw,
+        "read_ours_msgs_s": n / t_read_ours,
+        "analyze_s_per_hour": t_analyze * 6,
+    }
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    print(f"{'figure':<34} | {'ours':>12} | {'raw mcap':>12} | {'ratio':>6} | target")
+    print(f"{'write (MB/s)':<34} | {res['write_ours_mb_s']:>12.1f} | {res['write_raw_mb_s']:>12.1f} | "
+          f"{res['write_ratio']:>6.2f} | <= 2")
+    print(f"{'read (MB/s)':<34} | {res['read_ours_mb_s']:>12.1f} | {res['read_raw_mb_s']:>12.1f} | "
+          f"{res['read_ratio']:>6.2f} | <= 2")
+    print(f"{'write / read (messages/s)':<34} | {res['write_ours_msgs_s']:>5.0f}/{res['read_ours_msgs_s']:<6.0f} |")
+    print(f"{'analyze (s per hour of data)':<34} | {res['analyze_s_per_hour']:>12.1f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
