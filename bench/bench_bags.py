@@ -65,8 +65,12 @@ def main() -> int:
             raw = Writer(f, compression=CompressionType.ZSTD)
             raw.start(profile="ros2", library="bench")
             chans = {}
-            for topic, typ in (("/accel/floor", BLOCK), ("/accel/center", BLOCK), ("/accel/equipment", BLOCK),
-                               ("/vehicle/speed", FLOAT64)):
+            for topic, typ in (
+                ("/accel/floor", BLOCK),
+                ("/accel/center", BLOCK),
+                ("/accel/equipment", BLOCK),
+                ("/vehicle/speed", FLOAT64),
+            ):
                 sid = raw.register_schema(typ, "ros2msg", msgdef(typ)[0].encode())
                 chans[topic] = raw.register_channel(topic, "cdr", sid)
             for topic, t, data in msgs:
@@ -108,10 +112,14 @@ def main() -> int:
         print(json.dumps(res))
         return 0
     print(f"{'figure':<34} | {'ours':>12} | {'raw mcap':>12} | {'ratio':>6} | target")
-    print(f"{'write (MB/s)':<34} | {res['write_ours_mb_s']:>12.1f} | {res['write_raw_mb_s']:>12.1f} | "
-          f"{res['write_ratio']:>6.2f} | <= 2")
-    print(f"{'read (MB/s)':<34} | {res['read_ours_mb_s']:>12.1f} | {res['read_raw_mb_s']:>12.1f} | "
-          f"{res['read_ratio']:>6.2f} | <= 2")
+    print(
+        f"{'write (MB/s)':<34} | {res['write_ours_mb_s']:>12.1f} | {res['write_raw_mb_s']:>12.1f} | "
+        f"{res['write_ratio']:>6.2f} | <= 2"
+    )
+    print(
+        f"{'read (MB/s)':<34} | {res['read_ours_mb_s']:>12.1f} | {res['read_raw_mb_s']:>12.1f} | "
+        f"{res['read_ratio']:>6.2f} | <= 2"
+    )
     print(f"{'write / read (messages/s)':<34} | {res['write_ours_msgs_s']:>5.0f}/{res['read_ours_msgs_s']:<6.0f} |")
     print(f"{'analyze (s per hour of data)':<34} | {res['analyze_s_per_hour']:>12.1f} |")
     return 0

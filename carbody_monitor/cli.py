@@ -160,18 +160,22 @@ def _cmd_bag(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    ns = argparse.Namespace(name="all", config=args.config, out=args.out, json=False)
-    return _cmd_study(ns)
+    from carbody_monitor.nodes.demo import format_report, run_demo
+
+    report = run_demo(args.duration, args.out, args.time_scale, studies=not args.no_studies)
+    print(format_report(report))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="carbody-monitor", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    d = sub.add_parser("demo", help="the main job: run the studies and write their figures")
-    d.add_argument("--duration", type=float, default=None, help="simulated duration, s")
-    d.add_argument("--config", default=None, help="vehicle YAML (default: packaged config/vehicle.yaml)")
-    d.add_argument("--out", default="out", help="output folder (default: out)")
+    d = sub.add_parser("demo", help="the main job: simulator, monitor and recorder end to end")
+    d.add_argument("--duration", type=_positive, default=900.0, help="simulated seconds (default 900)")
+    d.add_argument("--time-scale", type=_positive, default=20.0, help="simulated s per wall s (default 20)")
+    d.add_argument("--out", default="out", help="output folder for the bag, figures and report (default: out)")
+    d.add_argument("--no-studies", action="store_true", help="skip the study figures")
     d.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("study", help="run a parameter study of the vertical model")

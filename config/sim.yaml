@@ -5,6 +5,7 @@ sim_node:
   ros__parameters:
     vehicle_config: ""          # "" = packaged config/vehicle.yaml
     scenario: ""
+    scenario_duration_s: 0.0   # s, stretch the scenario's profiles to this long (0 = its own)
     car: ""
     monitored: ""
     format: block               # block | imu

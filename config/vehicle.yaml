@@ -83,6 +83,39 @@ cars:
       harmonic2_ratio: 0.2      # ASSUMPTION (the field data shows 75 Hz too)
       note: "ventilating device of 980 kg, the validation case"
 
+  in_service:     # the demo car: the validation ventilator monitored, other rotating equipment running
+    - name: ventilator_980
+      mass_kg: 980.0
+      x_m: 1.0
+      k_mount_n_per_m: 5.853e6
+      xi_mount: 0.1
+      rotor_hz: 37.5
+      unbalance_gm: 4.0         # new equipment at the 4 g*m limit
+      harmonic2_ratio: 0.2      # ASSUMPTION
+      note: "the monitored ventilating device"
+    - name: transformer_fan
+      mass_kg: 450.0            # ASSUMPTION
+      x_m: -5.0                 # ASSUMPTION
+      f_mount_hz: 8.0           # ASSUMPTION
+      rotor_hz: 52.4
+      unbalance_gm: 3.0         # ASSUMPTION
+      note: "cooling fan of the traction transformer"
+    - name: motor_fan
+      mass_kg: 120.0            # ASSUMPTION
+      x_m: 6.5                  # ASSUMPTION
+      f_mount_hz: 12.0          # ASSUMPTION
+      rotor_rpm: 2910.0
+      unbalance_gm: 3.0         # ASSUMPTION
+      note: "cooling fan of the traction motor"
+    - name: air_conditioner
+      mass_kg: 600.0            # ASSUMPTION
+      x_m: -7.5                 # ASSUMPTION
+      f_mount_hz: 10.0          # ASSUMPTION
+      xi_mount: 0.08            # ASSUMPTION
+      rotor_rpm: 6000.0
+      unbalance_gm: 2.0         # ASSUMPTION
+      note: "air conditioner"
+
 studies:
   item: ventilator_980
   speeds_kmh: [200.0, 250.0, 300.0, 350.0, 400.0]

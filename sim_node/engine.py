@@ -31,6 +31,8 @@ def vehicle_for(p: SimParams) -> tuple[VehicleConfig, Scenario | None]:
     """The vehicle configuration and scenario the parameters select."""
     base = load_vehicle_config(p.vehicle_config or None)
     sc = scenario(p.scenario) if p.scenario else None
+    if sc is not None and p.scenario_duration_s > 0:
+        sc = sc.scaled(p.scenario_duration_s)
     cfg = sc.vehicle(base) if sc else base
     if p.car or p.monitored:
         cfg = cfg.with_car(p.car or cfg.car, p.monitored or None)

@@ -23,6 +23,9 @@ class SimParams:
 
     vehicle_config: str = param("", doc="vehicle YAML ('' = packaged config/vehicle.yaml)")
     scenario: str = param("", choices=SCENARIO_NAMES, doc="named preset ('' = manual speed and unbalance)")
+    scenario_duration_s: float = param(
+        0.0, unit="s", ge=0, le=1e7, doc="stretch the scenario to this long (0 = its own)"
+    )
     car: str = param("", doc="car of the vehicle config ('' = the scenario's or the config's)")
     monitored: str = param("", doc="item carrying the equipment sensor ('' = the scenario's or the config's)")
     format: str = param("block", choices=("block", "imu"), doc="accelerometer message format")

@@ -16,7 +16,7 @@ def write(tmp_path, text):
 
 def test_packaged_config_has_both_cars_and_default_vehicle(cfg):
     assert cfg.vehicle.m_c == 44000.0
-    assert set(cfg.cars) == {"field_test_1", "validation"}
+    assert set(cfg.cars) == {"field_test_1", "validation", "in_service"}
     v = cfg.item("ventilator_980")
     assert v.mass_kg == 980.0
     assert v.mount_frequency == pytest.approx(12.3, abs=0.05)

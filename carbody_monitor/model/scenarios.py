@@ -226,6 +226,15 @@ SCENARIOS: dict[str, Scenario] = {
             unbalance_points=((0.0, 4.0), (240.0, 4.0), (600.0, 12.0)),
         ),
         Scenario(
+            "demo-growth",
+            "in service at 300 km/h with all equipment running; the ventilator's unbalance grows 4 -> 14 g*m",
+            "in_service",
+            "ventilator_980",
+            900.0,
+            ((0.0, 300.0),),
+            unbalance_points=((0.0, 4.0), (240.0, 4.0), (900.0, 14.0)),
+        ),
+        Scenario(
             "speed-run",
             "accelerate 0 -> 350 km/h, cruise, brake to a stop",
             "validation",

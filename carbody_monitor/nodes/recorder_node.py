@@ -75,6 +75,7 @@ class RecorderNode(Node):
         self.subs: dict[str, Any] = {}
         self.skipped: set[str] = set()
         self.count = 0
+        self.held: list[tuple[str, bytes, int]] = []
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period_s, self._discover, clock=self.steady)
         self.create_timer(p.flush_period_s, self.writer.flush, clock=self.steady)
@@ -113,7 +114,15 @@ class RecorderNode(Node):
 
     def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
-        self.writer.write(topic, self.get_clock().now().nanoseconds, data, int(seq))
+        now = self.get_clock().now().nanoseconds
+        if now == 0:  # use_sim_time and no /clock yet: hold the message until time starts
+            self.held.append((topic, data, int(seq)))
+            return
+        for held in self.held:
+            self.writer.write(held[0], now, held[1], held[2])
+            self.count += 1
+        self.held.clear()
+        self.writer.write(topic, now, data, int(seq))
         self.count += 1
 
     def close(self) -> None:
