@@ -88,8 +88,11 @@ class Watcher:
         n.create_subscription(Clock, "/clock", self._on_clock, 10)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         n.create_subscription(DiagnosticArray, "sim/truth", self._on_truth, 10)
-        n.create_subscription(Float64, "vehicle/speed", lambda m: setattr(self, "speed", m.data * 3.6), 10)
+        n.create_subscription(Float64, "vehicle/speed", self._on_speed, 10)
         n.create_subscription(Float32MultiArray, "psd/floor", self._on_psd, 10)
+
+    def _on_speed(self, m: Any) -> None:
+        self.speed = m.data * 3.6
 
     def _on_clock(self, m: Any) -> None:
         t = m.clock.sec + m.clock.nanosec * 1e-9
