@@ -1,4 +1,8 @@
-"""Run every benchmark in bench/ and print one table: figure, ours, baseline, ratio, target."""
+"""Run every benchmark in bench/ and print one table: figure, ours, baseline, ratio, target.
+
+Each benchmark runs the project and its named baseline side by side in one process and prints
+JSON with --json; this script collects them. Takes about five minutes on 2 cores.
+"""
 
 from __future__ import annotations
 
@@ -6,32 +10,95 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 
 
-def run(script: str, *args: str) -> dict:
+def run(script: str, *args: str) -> dict[str, Any]:
+    print(f"running {script} ...", file=sys.stderr, flush=True)
     res = subprocess.run([sys.executable, str(HERE / script), "--json", *args], capture_output=True, text=True)
     if res.returncode != 0:
-        print(res.stderr, file=sys.stderr)
+        print(res.stderr[-2000:], file=sys.stderr)
         return {}
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    return dict(json.loads(res.stdout.strip().splitlines()[-1]))
 
 
 def main() -> int:
-    rows = []
+    rows: list[tuple[str, str, str, str, str]] = []
     m = run("bench_model.py")
     if m:
+        rows += [
+            ("model: synthesis of 1 h x 3 outputs", f"{m['realtime_factor']:.0f}x RT", "real time", "", ">= 1000x"),
+            ("model: synthesis vs lsim, same inputs", "", "scipy lsim", f"{m['lsim_ratio']:.1f}x", ">= 20x faster"),
+            ("model: max relative difference to lsim", f"{m['max_rel_difference']:.1e}", "scipy lsim", "", "<= 1e-6"),
+        ]
+    a = run("bench_analysis.py")
+    if a:
+        rows += [
+            (
+                "analysis: monitor over 1 h x 3 channels",
+                f"{a['ours_s']:.2f} s",
+                f"welch {a['welch_s']:.2f} s",
+                f"{a['cost_ratio']:.2f}",
+                "<= 2x welch",
+            ),
+            ("analysis: real-time factor", f"{a['realtime_factor']:.0f}x RT", "real time", "", ">= 1000x"),
+        ]
+    d = run("bench_detection.py")
+    if d:
+        rows.append(("detection: false alarms, 1 h healthy", str(d["healthy"]["false_alarms"]), "", "", "0"))
+        for g in d["growth"]:
+            rows.append(
+                (f"detection: delay to WARN, 4->8 g*m {g['kind']}", f"{g['delay_s']:.0f} s", "", "", "<= 120 s")
+            )
+        worst = max(abs(e["error_percent"]) for e in d["estimate"])
+        rows.append(("detection: worst estimate error (4/8/15 g*m)", f"{worst:.1f} %", "truth", "", "+-20 %"))
+        found = sum(1 for s in d["peaks"]["sources"] if s["error_bins"] is not None)
+        worst_bin = max(s["error_bins"] for s in d["peaks"]["sources"] if s["error_bins"] is not None)
+        rows.append(("detection: field test 1 sources found", f"{found}/5", "", "", "5/5"))
+        rows.append(("detection: worst peak frequency error", f"{worst_bin:.3f} bin", "", "", "< 0.1 bin"))
+    s = run("bench_sim_node.py")
+    if s:
         rows.append(
-            ("synthesis real-time factor (1 h, 3 outputs)", f"{m['realtime_factor']:.0f}x", "real time", "", ">= 1000x")
+            ("sim_node: max time_scale, block, no loss", f"{s['max_time_scale']['block']:g}x", "1x", "", ">= 50x")
         )
-        rows.append(("synthesis vs scipy.signal.lsim, same inputs", "", "lsim", f"{m['lsim_ratio']:.1f}x", ">= 20x"))
-        rows.append(("largest relative difference to lsim", f"{m['max_rel_difference']:.1e}", "lsim", "", "<= 1e-6"))
+        rows.append(("sim_node: CPU at 1x, block", f"{100 * s['cpu_at_1x']['block']:.1f} %", "one core", "", "< 5 %"))
+        rows.append(("sim_node: max time_scale, imu 1 kHz", f"{s['max_time_scale']['imu']:g}x", "1x", "", "(report)"))
+        rows.append(
+            ("sim_node: CPU at 1x, imu 1 kHz", f"{100 * s['cpu_at_1x']['imu']:.1f} %", "one core", "", "(report)")
+        )
+    b = run("bench_bags.py")
+    if b:
+        rows += [
+            (
+                "bags: write",
+                f"{b['write_ours_mb_s']:.0f} MB/s",
+                f"mcap {b['write_raw_mb_s']:.0f} MB/s",
+                f"{b['write_ratio']:.2f}",
+                "<= 2x",
+            ),
+            (
+                "bags: read",
+                f"{b['read_ours_mb_s']:.0f} MB/s",
+                f"mcap {b['read_raw_mb_s']:.0f} MB/s",
+                f"{b['read_ratio']:.2f}",
+                "<= 2x",
+            ),
+            ("bags: analyze per hour of data", f"{b['analyze_s_per_hour']:.1f} s", "", "", "(report)"),
+        ]
+    k = run("soak.py")
+    if k:
+        rows.append(
+            ("soak: 1 h sim -> analysis -> recorder", f"{k['blocks_lost']} lost", f"x{k['time_scale']:g}", "", "0 lost")
+        )
+        for n, g in k["rss_growth_mb"].items():
+            rows.append((f"soak: RSS growth {n}", f"{g:+.1f} MB", "start of run", "", "< 10 MB"))
     w = max(len(r[0]) for r in rows) if rows else 10
-    print(f"{'figure':<{w}} | {'ours':>10} | {'baseline':>10} | {'ratio':>8} | target")
-    print("-" * (w + 50))
+    print(f"{'figure':<{w}} | {'ours':>12} | {'baseline':>16} | {'ratio':>6} | target")
+    print("-" * (w + 60))
     for r in rows:
-        print(f"{r[0]:<{w}} | {r[1]:>10} | {r[2]:>10} | {r[3]:>8} | {r[4]}")
+        print(f"{r[0]:<{w}} | {r[1]:>12} | {r[2]:>16} | {r[3]:>6} | {r[4]}")
     return 0
 
 
