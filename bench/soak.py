@@ -36,7 +36,7 @@ def start(module: str, *params: str, log: Path) -> subprocess.Popen[bytes]:
     cmd = [sys.executable, "-m", module, "--ros-args"]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT)  # noqa: SIM115
+    return subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT)
 
 
 def main() -> int:

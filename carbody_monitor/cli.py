@@ -159,6 +159,86 @@ def _cmd_bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not vals or any(not (0 < v <= 600) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} (allowed: speeds 0 < v <= 600 km/h)")
+    return vals
+
+
+def _cmd_advise(args: argparse.Namespace) -> int:
+    from carbody_monitor.model.advisor import Advisor, AdvisorSettings
+    from carbody_monitor.model.parameters import load_vehicle_config
+
+    cfg = load_vehicle_config(args.config)
+    if args.car:
+        cfg = cfg.with_car(args.car, args.item)
+    item = cfg.item(args.item)
+    x_bounds = (-(cfg.vehicle.L / 2 - 1.0), cfg.vehicle.L / 2 - 1.0) if args.location else None
+    settings = AdvisorSettings(
+        speeds_kmh=args.speeds,
+        weight_center=args.weight_center,
+        weight_floor=args.weight_floor,
+        max_deflection_m=args.max_deflection_mm * 1e-3,
+        max_stroke_m=args.max_stroke_mm * 1e-3,
+        margin=args.margin,
+        x_bounds_m=x_bounds,
+    )
+    print(
+        f"advise {item.name}: searching mount frequency and damping"
+        + (" and location" if args.location else "")
+        + " ...",
+        file=sys.stderr,
+    )
+    adv = Advisor(cfg, item.name, settings, args.unbalance_gm).advise()
+    doc = adv.to_json()
+    if args.out:
+        from carbody_monitor.figures import advice_map
+
+        fig = advice_map(
+            adv.grid,
+            (adv.current["f_mount_hz"], adv.current["xi_mount"]),
+            (adv.recommended["f_mount_hz"], adv.recommended["xi_mount"]),
+            Path(args.out) / f"advise_{item.name}.png",
+            f"mount of {item.name}",
+        )
+        doc["figure"] = str(fig)
+        print(f"figure: {fig}", file=sys.stderr)
+    if args.json:
+        print_json(doc)
+        return 0
+    c, r, iso, dva = adv.current, adv.recommended, adv.isolation, adv.dva_effect
+    print(f"{item.name} (rotor {iso['rotor_hz']:g} Hz), speeds {', '.join(f'{v:g}' for v in settings.speeds_kmh)} km/h")
+    print(
+        f"  current:     f_e {c['f_mount_hz']:.2f} Hz, xi {c['xi_mount']:.3f}, x {c['x_m']:.2f} m, "
+        f"k {c['k_mount_n_per_m'] / 1e6:.3f} MN/m -> objective {adv.objective_current:.5f} m/s2"
+    )
+    print(
+        f"  recommended: f_e {r['f_mount_hz']:.2f} Hz, xi {r['xi_mount']:.3f}, x {r['x_m']:.2f} m, "
+        f"k {r['k_mount_n_per_m'] / 1e6:.3f} MN/m -> objective {adv.objective_recommended:.5f} m/s2 "
+        f"({doc['improvement_percent']:.1f} % better)"
+    )
+    print(
+        f"  rotor line on the floor: {1e3 * iso['floor_1x_current']:.3f} -> {1e3 * iso['floor_1x_recommended']:.3f}"
+        f" mm/s2 ({iso['isolation_percent']:.1f} % isolation); band {iso['band_hz_lo']:.1f}-{iso['band_hz_hi']:.1f} Hz"
+        f" at {iso['band_speed_kmh']:g} km/h: {iso['band_reduction_percent']:.1f} % lower"
+    )
+    print(
+        f"  DVA effect at the first bending ({dva['first_bending_hz']:.2f} Hz): centre FRF peak "
+        f"{dva['reduction_percent']:.1f} % lower"
+    )
+    print("  sensitivity (objective change): " + ", ".join(f"{k} {v:+.1f} %" for k, v in adv.sensitivity.items()))
+    print(
+        f"  constraints: static deflection {r['static_deflection_mm']:.1f} mm <= {args.max_deflection_mm:g} mm, "
+        f"stroke RMS {adv.constraints['stroke_rms_mm']:.3f} mm <= {args.max_stroke_mm:g} mm, "
+        f"f_e >= {100 * args.margin:.0f} % away from 1x and 2x"
+    )
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from carbody_monitor.nodes.demo import format_report, run_demo
 
@@ -207,6 +287,22 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     an.add_argument("--jobs", type=int, default=1, help="worker processes for several bags")
     an.set_defaults(func=_cmd_analyze)
+
+    ad = sub.add_parser("advise", help="recommend mount frequency, damping (and location) of a rotating item")
+    ad.add_argument("item", help="equipment item of the vehicle config")
+    ad.add_argument("--config", default=None, help="vehicle YAML (default: packaged)")
+    ad.add_argument("--car", default=None, help="car of the vehicle config (default: the config's)")
+    ad.add_argument("--speeds", type=_floats, default=(200.0, 300.0, 350.0), help="km/h, e.g. 200,300,350")
+    ad.add_argument("--unbalance-gm", type=float, default=None, help="unbalance to design for (default: the item's)")
+    ad.add_argument("--location", action="store_true", help="also search the location x_e")
+    ad.add_argument("--weight-center", type=float, default=1.0, help="objective weight of the centre RMS")
+    ad.add_argument("--weight-floor", type=float, default=1.0, help="objective weight of the floor RMS")
+    ad.add_argument("--max-deflection-mm", type=_positive, default=25.0, help="static deflection limit (mm)")
+    ad.add_argument("--max-stroke-mm", type=_positive, default=5.0, help="RMS mount displacement limit (mm)")
+    ad.add_argument("--margin", type=float, default=0.2, help="relative distance of f_e from 1x and 2x")
+    ad.add_argument("--json", action="store_true")
+    ad.add_argument("--out", default=None, help="folder for the objective map")
+    ad.set_defaults(func=_cmd_advise)
 
     bg = sub.add_parser("bag", help="bag tools: info, recover")
     bsub = bg.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)

@@ -113,3 +113,29 @@ def trend_figure(trends: dict[str, Any], path: Path, title: str) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def advice_map(
+    grid: dict[str, Any], current: tuple[float, float], best: tuple[float, float], path: Path, title: str
+) -> Path:
+    """Objective over (f_e, ξ_e) with the optimum and the current mount marked (infeasible cells blank)."""
+    plt = _pyplot()
+    f = np.asarray(grid["f_hz"])
+    xi = np.asarray(grid["xi"])
+    z = np.asarray(grid["objective"], dtype=float)
+    z[~np.isfinite(z)] = np.nan
+    fig, ax = plt.subplots(figsize=(8, 5))
+    cs = ax.contourf(f, xi, z.T, levels=20, cmap="viridis")
+    fig.colorbar(cs, ax=ax, label="objective: mean weighted RMS (m/s²)")
+    ax.plot(*current, "wo", ms=9, mec="k", label=f"current {current[0]:.1f} Hz, ξ {current[1]:.2f}")
+    ax.plot(*best, "r*", ms=14, mec="k", label=f"recommended {best[0]:.1f} Hz, ξ {best[1]:.2f}")
+    ax.set_xscale("log")
+    ax.set_xlabel("mount frequency f_e (Hz)")
+    ax.set_ylabel("mount damping ratio ξ_e")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -79,3 +79,9 @@ def test_validation_rotor_line_isolation_follows_mount_transmissibility(cfg):
     # a 44 t car body is nearly rigid ground for a 980 kg item: isolation ≈ 1 − T(7.1 Hz)/T(12.3 Hz)
     expected = 100 * (1 - t(7.1) / t(12.3))
     assert line["isolation_percent"] == pytest.approx(expected, abs=3.0)
+
+
+def test_unbalance_lines_grow_linearly_with_unbalance(cfg):
+    lines = run_study("unbalance", cfg).extra["rms_floor_lines"]
+    assert lines[0] == 0.0
+    assert lines[2] == pytest.approx(2 * lines[1], rel=1e-6) and lines[3] == pytest.approx(3 * lines[1], rel=1e-6)

@@ -105,12 +105,20 @@ def rms_grid(
     return center, floor
 
 
+def line_rms_floor(cfg: VehicleConfig, item: Equipment) -> float:
+    """RMS (m/s²) of the item's unbalance lines alone on the floor above it (independent of speed)."""
+    model = assemble(cfg.vehicle, [item])
+    return float(rms_response(model, [carbody(item.x_m)], cfg.track, 0.0).lines[0])
+
+
 def _sweep(
     cfg: VehicleConfig, name: str, parameter: str, values: Sequence[Any], make: Callable[[Any], Equipment]
 ) -> StudyResult:
     items = [make(v) for v in values]
     c, f = rms_grid(cfg, items, cfg.studies.speeds_kmh, label=name)
-    return StudyResult(name, cfg.studies.item, parameter, tuple(values), cfg.studies.speeds_kmh, c, f)
+    # the unbalance lines alone, so that their share is visible next to the track response
+    extra = {"rms_floor_lines": [round(line_rms_floor(cfg, i), 9) for i in items]}
+    return StudyResult(name, cfg.studies.item, parameter, tuple(values), cfg.studies.speeds_kmh, c, f, extra)
 
 
 def unbalance_study(cfg: VehicleConfig) -> StudyResult:

@@ -1,0 +1,70 @@
+"""Suspension advisor: the optimiser against Den Hartog's absorber, constraints, the 980 kg case, bad input."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from carbody_monitor.errors import StudyError
+from carbody_monitor.model.advisor import Advisor, AdvisorSettings, optimise
+
+
+@pytest.mark.parametrize("mu", [0.05, 0.1])
+def test_optimiser_finds_den_hartog_absorber(mu):
+    # primary SDOF (m = k = 1, undamped) with a damped absorber of mass mu; minimise the peak
+    # primary amplitude X1/(F/k) over frequency (the H-infinity problem Den Hartog solved)
+    w = np.linspace(0.6, 1.4, 4001)
+
+    def peak(p):
+        ratio, zeta = p
+        wa = ratio
+        ka, ca = mu * wa**2, 2 * zeta * mu * wa
+        za = ka + 1j * w * ca
+        x1 = (za - mu * w**2) / ((1 - w**2) * (za - mu * w**2) - mu * w**2 * za)
+        return float(np.abs(x1).max())
+
+    best, _, _ = optimise(peak, [(0.8, 1.1), (0.01, 0.4)], [np.linspace(0.8, 1.1, 13), np.linspace(0.02, 0.4, 9)])
+    assert best[0] == pytest.approx(1 / (1 + mu), rel=0.01)
+    assert best[1] == pytest.approx(math.sqrt(3 * mu / (8 * (1 + mu) ** 3)), rel=0.15)
+
+
+@pytest.fixture(scope="module")
+def advice_980(cfg):
+    return Advisor(cfg, "ventilator_980", AdvisorSettings()).advise()
+
+
+def test_980_kg_ventilator_gets_a_clearly_softer_mount(advice_980):
+    a = advice_980
+    assert a.recommended["f_mount_hz"] < 0.85 * a.current["f_mount_hz"]  # 12.3 Hz today
+    assert a.objective_recommended < a.objective_current
+    assert a.isolation["isolation_percent"] > 20 and a.isolation["band_hz_lo"] == 35.0
+    assert set(a.sensitivity) == {"f_mount +10%", "f_mount -10%", "xi_mount +10%", "xi_mount -10%"}
+    assert all(v >= -1e-6 for v in a.sensitivity.values())  # an optimum: every nudge is worse or equal
+
+
+def test_constraints_are_respected(cfg):
+    s = AdvisorSettings(max_deflection_m=0.004, margin=0.3, speeds_kmh=(300.0,))
+    a = Advisor(cfg, "ventilator_980", s).advise()
+    f = a.recommended["f_mount_hz"]
+    assert 9.80665 / (2 * math.pi * f) ** 2 <= 0.004 + 1e-9
+    assert abs(f - 37.5) / 37.5 >= 0.3 - 1e-9 and abs(f - 75.0) / 75.0 >= 0.3 - 1e-9
+    assert a.constraints["stroke_rms_mm"] <= 5.0
+
+
+def test_bad_inputs(cfg):
+    with pytest.raises(StudyError, match="speeds_kmh"):
+        AdvisorSettings(speeds_kmh=(0.0,))
+    res = subprocess.run(
+        [sys.executable, "-m", "carbody_monitor.cli", "advise", "nope"], capture_output=True, text=True
+    )
+    assert res.returncode == 2 and "no equipment 'nope'" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    res = subprocess.run(
+        [sys.executable, "-m", "carbody_monitor.cli", "advise", "ventilator_980", "--speeds", "a,b"],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 2 and "comma-separated" in res.stderr
