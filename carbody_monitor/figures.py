@@ -22,6 +22,15 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(fig: Any, path: Path) -> Path:
+    """Lay out, write as PNG (creating the folder) and release a figure."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
 def study_figure(result: StudyResult, path: Path, history: dict[str, Any] | None = None) -> Path:
     """RMS against speed for each swept value, centre and floor; the validation time history if given."""
     plt = _pyplot()
@@ -54,11 +63,7 @@ def study_figure(result: StudyResult, path: Path, history: dict[str, Any] | None
             ax.legend(fontsize=8)
             ax.grid(True, alpha=0.3)
     fig.suptitle(f"study {result.study}: {result.item}")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def psd_figure(
@@ -79,11 +84,7 @@ def psd_figure(
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def trend_figure(trends: dict[str, Any], path: Path, title: str) -> Path:
@@ -108,11 +109,7 @@ def trend_figure(trends: dict[str, Any], path: Path, title: str) -> Path:
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def advice_map(
@@ -134,8 +131,4 @@ def advice_map(
     ax.set_ylabel("mount damping ratio ξ_e")
     ax.set_title(title)
     ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
