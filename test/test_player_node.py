@@ -43,7 +43,9 @@ def test_replay_timing_median_error_under_1_ms(short_bag):
     assert len(got) == len(recorded) == 160
     sent = np.array([g[0] for g in got], dtype=np.int64)
     rec = np.array(recorded, dtype=np.int64)
-    err_ms = ((sent - sent[0]) - (rec - rec[0])) * 1e-6
+    # publish time against the recorded offset, up to the constant start offset of the replay
+    offset_ms = (sent - rec) * 1e-6
+    err_ms = offset_ms - np.median(offset_ms)
     assert statistics.median(np.abs(err_ms)) < 1.0
     assert "median publish-time error" in err
 

@@ -84,4 +84,5 @@ def test_validation_rotor_line_isolation_follows_mount_transmissibility(cfg):
 def test_unbalance_lines_grow_linearly_with_unbalance(cfg):
     lines = run_study("unbalance", cfg).extra["rms_floor_lines"]
     assert lines[0] == 0.0
-    assert lines[2] == pytest.approx(2 * lines[1], rel=1e-6) and lines[3] == pytest.approx(3 * lines[1], rel=1e-6)
+    # the JSON values are rounded to 1e-9 m/s^2
+    assert lines[2] == pytest.approx(2 * lines[1], abs=2e-9) and lines[3] == pytest.approx(3 * lines[1], abs=3e-9)
