@@ -150,3 +150,14 @@ def test_bad_paths_give_one_line_errors_or_warnings(case, tmp_path, dataset):
     (p / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
     bag = open_bag(p)
     assert "malformed" in bag.warnings[0] and sum(1 for _ in bag.messages()) > 0
+
+
+def test_split_by_size(tmp_path):
+    with BagWriter(tmp_path / "s", split_size_bytes=200_000) as w:
+        w.add_topic("/accel/floor", BLOCK)
+        for i in range(600):
+            w.write("/accel/floor", 1_000_000_000 + i * 1_000_000, block_cdr(np.full(256, i, dtype=np.float32)))
+    files = sorted((tmp_path / "s").glob("*.mcap"))
+    assert len(files) >= 3 and all(f.stat().st_size < 300_000 for f in files)
+    got = [decode_block(m.data)[0][0] for m in open_bag(tmp_path / "s").messages()]
+    assert got == list(range(600))

@@ -155,3 +155,17 @@ def test_imu_rate_mismatch_out_of_order_and_gap(params, cfg, data):
     # the dropped sample leaves a 1-sample hole, then 200 are missing
     assert rep.channels["equipment"].counts["gap"] == 201
     assert rep.channels["equipment"].status == "WARN"
+
+
+def test_block_rate_mismatch_is_detected(params, cfg, data):
+    mon = make(params, cfg)
+    # 2048-sample blocks arriving every 0.9 s: samples come 11 % faster than 2048 Hz
+    for k in range(40):
+        now = 0.9 * (k + 1)
+        mon.feed_block("floor", data[k % len(data)]["floor"], now, seq=k)
+    rep = mon.update(36.0)
+    assert rep.channels["floor"].counts["rate_mismatch"] >= 1 and rep.channels["floor"].status == "WARN"
+    ok = make(params, cfg)
+    for k in range(40):
+        ok.feed_block("floor", data[k % len(data)]["floor"], 1.0 * (k + 1), seq=k)
+    assert ok.update(40.0).channels["floor"].counts["rate_mismatch"] == 0

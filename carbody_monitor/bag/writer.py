@@ -110,6 +110,7 @@ class BagWriter:
         self._writer.start(profile="ros2", library="carbody_monitor")
         self.files.append(FileInfo(name))
         self._channels = {}
+        self._unflushed = 0  # bytes of messages in the open (not yet written) chunk
         self._writer.add_metadata(META_RECORD, self._meta_record())
         for t in self.topics.values():
             self._register(t)
@@ -161,7 +162,7 @@ class BagWriter:
             raise BagError(f"{self.path}: topic {topic} was not added before writing")
         f = self.files[-1]
         if f.count and (
-            (self.split_size and self._stream.tell() >= self.split_size)
+            (self.split_size and self._stream.tell() + self._unflushed >= self.split_size)
             or (self.split_ns and f.start_ns is not None and log_time_ns - f.start_ns >= self.split_ns)
         ):
             self._close_file()
@@ -176,6 +177,7 @@ class BagWriter:
             sequence=sequence & 0xFFFFFFFF,
         )
         self.topics[topic].count += 1
+        self._unflushed += len(data) + 31  # message record header: opcode, length, channel, seq, times
         f.count += 1
         f.start_ns = log_time_ns if f.start_ns is None else min(f.start_ns, log_time_ns)
         f.end_ns = log_time_ns if f.end_ns is None else max(f.end_ns, log_time_ns)
@@ -190,6 +192,7 @@ class BagWriter:
         if self._writer is not None:
             self._writer.flush()
             self._stream.flush()
+            self._unflushed = 0
 
     @property
     def message_count(self) -> int:
