@@ -22,3 +22,36 @@ def test_short_demo_alarms_after_the_growth(tmp_path):
     assert topics["/accel/floor"].count > 100 and "/diagnostics" in topics and "/sim/truth" in topics
     assert "first WARN" in format_report(r)
     assert (tmp_path / "demo_trend.png").is_file() and (tmp_path / "demo_floor_psd.png").is_file()
+
+
+def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "d"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "carbody_monitor.cli", "demo", "--out", str(out), "--no-studies"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    end = time.monotonic() + 60
+    while time.monotonic() < end and not (out / "demo_bag" / "demo_bag_0.mcap").is_file():
+        time.sleep(0.5)
+    time.sleep(4.0)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
+    assert (out / "demo_bag" / "metadata.yaml").is_file()
+    import os
+
+    pids = [int(line.split()[1]) for line in (out / "logs" / "pids.txt").read_text().splitlines()]
+    assert len(pids) == 3
+    for pid in pids:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            continue
+        raise AssertionError(f"process {pid} is still running")

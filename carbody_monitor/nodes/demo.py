@@ -67,11 +67,13 @@ class Watcher:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float32MultiArray, Float64
 
         self.context = Context()
-        rclpy.init(context=self.context)
+        # keep Python's own SIGINT handling: Ctrl-C must reach run_demo's clean-up as KeyboardInterrupt
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node("demo_watcher", context=self.context)
         self.exec = SingleThreadedExecutor(context=self.context)
         self.exec.add_node(self.node)
@@ -215,6 +217,7 @@ def run_demo(
                 logs,
             )
         )
+        (logs / "pids.txt").write_text("".join(f"{p.name} {p.p.pid}\n" for p in procs))
         last_print = 0.0
         wall_limit = time.monotonic() + duration_s / time_scale * 3 + 60
         while watcher.t < duration_s and time.monotonic() < wall_limit:
