@@ -11,13 +11,11 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
 from carbody_monitor.errors import CarbodyMonitorError
-
-Handler = Callable[[argparse.Namespace], int]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -92,6 +90,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from carbody_monitor.analysis.monitor import peak_label
+    from carbody_monitor.analysis.trend import save_baselines
     from carbody_monitor.bag.analyze import analyze_safe, write_figures
 
     jobs = [(str(b), args.config, args.vehicle, None, True) for b in args.bags]
@@ -111,8 +110,16 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             if "error" not in r:
                 for fig in write_figures(r, Path(args.out)):
                     print(f"figure: {fig}", file=sys.stderr)
+    if args.save_baseline:
+        ok = [r for r in results if "error" not in r]
+        if len(ok) != 1:
+            print("carbody-monitor: error: --save-baseline needs exactly one analysable bag", file=sys.stderr)
+            return 2
+        save_baselines(args.save_baseline, ok[0]["baselines"])
+        print(f"baseline: {args.save_baseline}", file=sys.stderr)
     public = [
-        {k: v for k, v in r.items() if k not in ("psd", "frequency_hz", "trends", "truth_series")} for r in results
+        {k: v for k, v in r.items() if k not in ("psd", "frequency_hz", "trends", "truth_series", "baselines")}
+        for r in results
     ]
     if args.json:
         print_json({"bags": public} if len(public) != 1 else public[0])
@@ -286,6 +293,12 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--out", default=None, help="folder for PSD and trend figures")
     an.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     an.add_argument("--jobs", type=int, default=1, help="worker processes for several bags")
+    an.add_argument(
+        "--save-baseline",
+        default=None,
+        metavar="FILE",
+        help="write the learned 1x baselines (JSON) for analysis_node's baseline_file",
+    )
     an.set_defaults(func=_cmd_analyze)
 
     ad = sub.add_parser("advise", help="recommend mount frequency, damping (and location) of a rotating item")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -85,3 +86,19 @@ def test_mistakes_exit_2_with_one_line(args, fragment):
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.strip().splitlines() if ln]
     assert len(lines) == 1 and fragment in lines[0], res.stderr
+
+
+def test_saved_baseline_is_loaded_by_the_monitor(growth_bag, tmp_path, cfg):
+    from carbody_monitor.analysis.catalogue import load_catalogue
+    from carbody_monitor.analysis.monitor import Monitor
+    from carbody_monitor.analysis.params import load_analysis_params
+    from carbody_monitor.analysis.trend import load_baselines
+
+    path = tmp_path / "baseline.json"
+    res = cli("analyze", str(growth_bag), "--save-baseline", str(path))
+    assert res.returncode == 0, res.stderr
+    base = load_baselines(path)
+    mean, std = base["ventilator_980"]["equipment"].get(0)
+    assert 0.2 < math.exp(mean) < 0.3 and std < 0.05  # the 4 g*m 1x line, ~0.25 m/s^2 0-pk
+    mon = Monitor(load_analysis_params(), cfg.with_car("validation", "ventilator_980"), load_catalogue(), base)
+    assert not mon.trends["ventilator_980"]["equipment"].state.learning

@@ -43,28 +43,16 @@ def wk_weighting(f_hz: ArrayLike) -> Array:
     return np.abs(hh * hl * ht * hs)  # type: ignore[no-any-return]
 
 
-def _integrate(f: Array, y: Array, band: tuple[float, float]) -> float:
-    sel = (f >= band[0]) & (f <= band[1])
-    if np.count_nonzero(sel) < 2:
-        return 0.0
-    return float(np.trapezoid(y[sel], f[sel]))
-
-
-def weighted_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (0.4, 100.0), wk2: Array | None = None) -> float:
-    """ISO 2631-1 W_k-weighted RMS acceleration (m/s²) from an acceleration PSD ((m/s²)²/Hz).
-
-    ``wk2`` may pass precomputed ``wk_weighting(f_hz)**2`` when the grid is reused.
-    """
-    w2 = wk_weighting(f_hz) ** 2 if wk2 is None else wk2
-    return math.sqrt(max(_integrate(f_hz, w2 * psd, band), 0.0))
+def weighted_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (0.4, 100.0)) -> float:
+    """ISO 2631-1 W_k-weighted RMS acceleration (m/s²) from an acceleration PSD ((m/s²)²/Hz)."""
+    f = np.asarray(f_hz, dtype=float)
+    return math.sqrt(max(float(band_weights(f, wk_weighting(f) ** 2, band) @ psd), 0.0))
 
 
 def velocity_rms(f_hz: Array, psd: Array, band: tuple[float, float] = (10.0, 1000.0)) -> float:
     """RMS velocity (m/s) in ``band`` from an acceleration PSD ((m/s²)²/Hz)."""
     f = np.asarray(f_hz, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vel = np.where(f > 0, psd / (2 * np.pi * np.maximum(f, 1e-12)) ** 2, 0.0)
-    return math.sqrt(max(_integrate(f, vel, band), 0.0))
+    return math.sqrt(max(float(band_weights(f, velocity_gain2(f), band) @ psd), 0.0))
 
 
 def iso10816_zone(v_rms_mm_s: float, machine_class: str = "I") -> str:

@@ -25,13 +25,12 @@ from carbody_monitor.analysis.health import ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
 from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams
-from carbody_monitor.analysis.trend import ERROR, OK, STALE, WARN, Baseline, ItemState, ItemTrend, TrendParams
+from carbody_monitor.analysis.trend import OK, STALE, WARN, Baseline, ItemState, ItemTrend, TrendParams
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate, UnbalanceEstimator
 from carbody_monitor.model.parameters import VehicleConfig
 
 Array = NDArray[np.float64]
 SENSORS = ("equipment", "floor")
-_LEVEL = {OK: 0, WARN: 1, ERROR: 2, STALE: 3}
 
 
 @dataclasses.dataclass
@@ -474,8 +473,3 @@ class Monitor:
     def baselines(self) -> dict[str, dict[str, Baseline]]:
         """Learned baselines (item → sensor), to save and load later."""
         return {n: {s: t.baseline for s, t in by.items() if t.baseline.frozen} for n, by in self.trends.items()}
-
-
-def worst(levels: list[str]) -> str:
-    """The most severe of diagnostic levels (OK < WARN < ERROR < STALE)."""
-    return max(levels, key=lambda lv: _LEVEL[lv]) if levels else OK

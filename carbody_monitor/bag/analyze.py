@@ -191,6 +191,8 @@ def analyze_bag(
             if c in topics
         },
         "equipment": equipment,
+        # learned 1x baselines, item -> sensor -> Baseline (saved with trend.save_baselines)
+        "baselines": {n: by for n, by in monitor.baselines().items() if by},
         "truth": truth_series[-1][1] if truth_series else None,
         "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_series],
         "trends": {n: dataclasses.asdict(t) for n, t in trends.items() if any(np.isfinite(t.amplitude))},

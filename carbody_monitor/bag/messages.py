@@ -14,7 +14,6 @@ BLOCK = "std_msgs/msg/Float32MultiArray"
 IMU = "sensor_msgs/msg/Imu"
 FLOAT64 = "std_msgs/msg/Float64"
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
-ACCEL_TYPES = (BLOCK, IMU)
 
 
 def _t(name: str) -> Any:

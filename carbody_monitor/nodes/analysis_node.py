@@ -142,7 +142,6 @@ class AnalysisNode(Node):
         self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, f"psd/{ch}", 10) for ch in p.channels}
         self._imu_buf: dict[str, tuple[list[float], list[float]]] = {ch: ([], []) for ch in p.channels}
         self.prefix = f"{self.get_namespace().rstrip('/')}/".lstrip("/")
-        self.last_report: Report | None = None
         self.create_timer(p.report_period_s, self._on_timer)
         self.get_logger().info(
             f"monitoring {', '.join(p.channels)} ({p.format}, {p.sample_rate_hz:g} Hz), "
@@ -181,7 +180,6 @@ class AnalysisNode(Node):
             self._flush_imu(ch)
         now = self.get_clock().now()
         rep = self.monitor.update(now.nanoseconds * 1e-9)
-        self.last_report = rep
         arr = DiagnosticArray()
         arr.header.stamp = now.to_msg()
         arr.status = report_to_diagnostics(rep, self.prefix)
