@@ -10,7 +10,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile
 from rosutil import Probe, start, stop
-from std_msgs.msg import Float32MultiArray, String
+from std_msgs.msg import Float32MultiArray, Float64, String
 from test_bag_io import SHARED
 
 from carbody_monitor.bag.analyze import analyze_bag
@@ -94,3 +94,18 @@ def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
     on_peaks = [float(last["accel/equipment"][f"peak{i}_hz"]) for i in range(3)]
     off_peaks = [p["frequency_hz"] for p in offline["channels"]["/accel/equipment"]["peaks"][:3]]
     np.testing.assert_allclose(on_peaks, off_peaks, atol=1e-3)
+
+
+def test_loop_replays_again(tmp_path):
+    bag = write_dataset("parked", tmp_path / "p", duration_s=2.0, seed=1)
+    n_bag = sum(1 for m in open_bag(bag).messages() if m.topic == "/vehicle/speed")
+    with Probe() as probe:
+        got: list[float] = []
+        probe.node.create_subscription(Float64, "/vehicle/speed", lambda m: got.append(m.data), QoSProfile(depth=100))
+        proc = start("player_node", f"bag:={bag}", "loop:=true", "rate:=4.0", "topics:=[/vehicle/speed]")
+        try:
+            probe.spin_until(lambda: len(got) > 2 * n_bag, 30.0)
+        finally:
+            code, _, err = stop(proc)
+    assert len(got) > 2 * n_bag, f"{len(got)} received, the bag holds {n_bag}"
+    assert code == 0, err
