@@ -72,13 +72,22 @@ def psd_figure(
     """PSDs (log scale) with labelled peaks, like a field-test spectrum."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.5))
-    for name, p in psd.items():
-        ax.semilogy(f_hz, p, lw=0.8, label=name)
+    for n, (name, p) in enumerate(psd.items()):
+        (line,) = ax.semilogy(f_hz, p, lw=0.8, label=name)
+        dy = 6 + 20 * n  # stack the labels of successive curves instead of overprinting them
         for fr, label in peaks.get(name, []):
             k = int(np.argmin(np.abs(f_hz - fr)))
             ax.annotate(
-                f"{fr:.2f} Hz\n{label}", (fr, p[k]), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7
+                f"{fr:.2f} Hz\n{label}",
+                (fr, p[k]),
+                textcoords="offset points",
+                xytext=(0, dy),
+                ha="center",
+                fontsize=7,
+                color=line.get_color(),
             )
+    top = max(float(np.max(p)) for p in psd.values()) if psd else 1.0
+    ax.set_ylim(top=top * 10 ** (1 + len(psd)))  # head-room for the stacked labels
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("PSD ((m/s²)²/Hz)")
     ax.set_title(title)
