@@ -15,7 +15,6 @@ import array
 import sys
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -25,16 +24,11 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
 from carbody_monitor.model.scenarios import CHANNELS
-from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, validating_callback
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, stamp, validating_callback
 from sim_node.engine import Block, SimEngine, imu_stamps
 from sim_node.params import LIVE, SimParams, load_sim_params
 
 MAX_BLOCKS_PER_TICK = 400
-
-
-def stamp(t: float) -> Time:
-    sec = int(np.floor(t))
-    return Time(sec=sec, nanosec=round((t - sec) * 1e9) % 1_000_000_000)
 
 
 class SimNode(Node):

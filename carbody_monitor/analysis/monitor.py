@@ -189,7 +189,7 @@ class Monitor:
             params.speed_bin_kmh,
         )
         self.channels = {c: _Channel(c, self.welch_params, params) for c in params.channels}
-        f = self.welch_params.frequencies()
+        self.f = f = self.welch_params.frequencies()  # the fixed PSD grid, Hz
         self._tones = ToneFinder(f, self.peak_params)
         # ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz, as dot-product weights
         self._w_comfort = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0))
@@ -219,7 +219,7 @@ class Monitor:
         """Apply new detection thresholds live (structural settings stay as they were)."""
         self.p = params
         self.peak_params = dataclasses.replace(self.peak_params, prominence_db=params.prominence_db)
-        self._tones = ToneFinder(self.welch_params.frequencies(), self.peak_params)
+        self._tones = ToneFinder(self.f, self.peak_params)
         self.trend_params = dataclasses.replace(
             self.trend_params,
             growth_ratio=params.growth_ratio,
@@ -421,7 +421,6 @@ class Monitor:
 
     def _report(self, now: float, speed_status: str, speed_kmh: float | None) -> Report:
         channels = {}
-        f = self.welch_params.frequencies()
         for n, ch in self.channels.items():
             level, msg = ch.health.status(now)
             if ch.analysed_segments and level == OK:
@@ -468,7 +467,7 @@ class Monitor:
             if status == WARN:
                 msg += " - growth detected"
             items[name] = ItemReport(name, status, msg, self.last_freq[name], amp, ratio, est, st)
-        return Report(now, channels, items, speed_status, self.speed_mps, f)
+        return Report(now, channels, items, speed_status, self.speed_mps, self.f)
 
     def baselines(self) -> dict[str, dict[str, Baseline]]:
         """Learned baselines (item → sensor), to save and load later."""

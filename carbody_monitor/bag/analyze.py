@@ -197,7 +197,7 @@ def analyze_bag(
         "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_series],
         "trends": {n: dataclasses.asdict(t) for n, t in trends.items() if any(np.isfinite(t.amplitude))},
         "psd": {topics[c]: monitor.channels[c].psd.tolist() for c in topics if c in monitor.channels},
-        "frequency_hz": monitor.welch_params.frequencies().tolist(),
+        "frequency_hz": monitor.f.tolist(),
     }
 
 

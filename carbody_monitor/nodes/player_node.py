@@ -23,8 +23,7 @@ from carbody_monitor.bag.node_params import PlayerParams
 from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.recorder_node import message_class
-from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node
-from sim_node.node import stamp
+from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, stamp
 
 
 def publisher_qos(bag: Bag, topic: str) -> QoSProfile:

@@ -9,12 +9,14 @@ loader refuses, with the same one-line reason.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import typing
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -193,3 +195,9 @@ def run_node(
             closer(node)
         rclpy.try_shutdown()
     return code
+
+
+def stamp(t_s: float) -> Time:
+    """builtin_interfaces/Time of a time in seconds (nanoseconds rounded, never 1e9)."""
+    sec = math.floor(t_s)
+    return Time(sec=int(sec), nanosec=round((t_s - sec) * 1e9) % 1_000_000_000)
