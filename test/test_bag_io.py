@@ -161,3 +161,16 @@ def test_split_by_size(tmp_path):
     assert len(files) >= 3 and all(f.stat().st_size < 300_000 for f in files)
     got = [decode_block(m.data)[0][0] for m in open_bag(tmp_path / "s").messages()]
     assert got == list(range(600))
+
+
+def test_scan_from_summaries_matches_a_full_read_and_keeps_custom_data(dataset):
+    single = dataset / f"{dataset.name}_0.mcap"  # a bare .mcap file: custom_data only in the file
+    fast = open_bag(single)
+    fast.scan()
+    full = open_bag(single)
+    for _ in full.messages():
+        pass
+    assert {t: (m.msgtype, m.count) for t, m in fast.topics.items()} == {
+        t: (m.msgtype, m.count) for t, m in full.topics.items()
+    }
+    assert fast.sample_rate_hz() == 2048.0 and "carbody_monitor.vehicle_config" in fast.custom_data

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -169,11 +170,41 @@ class Bag:
             except ValueError:
                 self.warnings.append(f"{self.path}: unreadable {META_RECORD} metadata record")
 
+    def _topics_from_summaries(self) -> bool:
+        """Topics and counts from the files' summary sections, without reading the messages.
+
+        False when a file has no usable summary (a truncated or summary-less file).
+        """
+        topics: dict[str, TopicMeta] = {}
+        for f in self.files:
+            try:
+                with open(f, "rb") as fh:
+                    reader = make_reader(fh)
+                    summary = reader.get_summary()
+                    if summary is not None:
+                        for rec in reader.iter_metadata():  # custom_data of files without metadata.yaml
+                            self._metadata_record(rec)
+            except Exception:  # truncated or corrupt: only a full read can tell what is there
+                return False
+            if summary is None or summary.statistics is None:
+                return False
+            for cid, ch in summary.channels.items():
+                sch = summary.schemas.get(ch.schema_id)
+                if ch.topic not in topics:
+                    qos = parse_profiles(ch.metadata.get("offered_qos_profiles", "")) if ch.metadata else []
+                    topics[ch.topic] = TopicMeta(
+                        ch.topic, sch.name if sch else "", 0, qos, sch.encoding if sch else "", sch.data if sch else b""
+                    )
+                topics[ch.topic].count += summary.statistics.channel_message_counts.get(cid, 0)
+        self.topics = topics
+        return True
+
     def scan(self) -> dict[str, TopicMeta]:
-        """Read the whole bag once to know every topic and its message count."""
-        if not self._scan_done:
+        """Every topic and its message count: from the summaries, else by reading the bag once."""
+        if not self._scan_done and not self._topics_from_summaries():
             for _ in self.messages():
                 pass
+        self._scan_done = True
         return self.topics
 
     def sample_rate_hz(self) -> float | None:
