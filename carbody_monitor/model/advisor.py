@@ -95,8 +95,8 @@ def optimise(
 
 
 def stroke_rms(cfg: VehicleConfig, item: Equipment, speed_mps: float) -> float:
-    """RMS displacement (m) of the item relative to the floor under it: track + unbalance lines."""
-    model = assemble(cfg.vehicle, [i if i.name != item.name else item for i in cfg.equipment] or [item])
+    """RMS displacement (m) of ``item`` (fitted to ``cfg``) relative to the floor under it: track + lines."""
+    model = assemble(cfg.vehicle, cfg.equipment)  # cfg already carries ``item`` (Advisor.car_with)
     outs = [equipment(item.name), carbody(item.x_m)]
     f = frequency_grid(speed_mps, cfg.track, 200.0) if speed_mps > 0 else np.zeros(0)
     var = 0.0
