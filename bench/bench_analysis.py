@@ -25,7 +25,7 @@ from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import load_analysis_params
 from carbody_monitor.model.parameters import load_vehicle_config
-from carbody_monitor.model.scenarios import CarSimulation
+from carbody_monitor.sim.car import CarSimulation
 
 
 def main() -> int:

@@ -23,7 +23,8 @@ from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor, Report
 from carbody_monitor.analysis.params import load_analysis_params
 from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config
-from carbody_monitor.model.scenarios import CarSimulation, scenario
+from carbody_monitor.model.scenarios import scenario
+from carbody_monitor.sim.car import CarSimulation
 
 FS = 2048.0
 BLOCK = 2048  # 1 s blocks

@@ -69,19 +69,13 @@ def _cmd_study(args: argparse.Namespace) -> int:
 def _cmd_dataset(args: argparse.Namespace) -> int:
     from carbody_monitor.bag.dataset import write_dataset
     from carbody_monitor.model.parameters import load_vehicle_config
+    from carbody_monitor.schema import build
+    from carbody_monitor.sim.params import SimParams
 
     base = load_vehicle_config(args.config) if args.config else None
-    path = write_dataset(
-        args.scenario,
-        args.out,
-        args.duration,
-        args.seed,
-        args.sample_rate,
-        args.block_size,
-        args.format,
-        base,
-        args.compression,
-    )
+    settings = {"seed": args.seed, "sample_rate_hz": args.sample_rate, "block_size": args.block_size}
+    params = build(SimParams, {**settings, "format": args.format}, source="carbody-monitor dataset")
+    path = write_dataset(args.scenario, args.out, args.duration, params, base, args.compression)
     print(f"wrote {path}", file=sys.stderr)
     return 0
 

@@ -36,12 +36,21 @@ def param(
     choices: tuple[str, ...] | None = None,
     doc: str = "",
     default_factory: Any = dataclasses.MISSING,
+    live: bool = False,
 ) -> Any:
-    """Declare a dataclass field with its unit, range and description."""
-    meta = {"unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "doc": doc}
+    """Declare a dataclass field with its unit, range and description.
+
+    ``live`` marks a setting a running node may change (a ROS parameter that is not read-only).
+    """
+    meta = {"unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "doc": doc, "live": live}
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
+
+
+def live_fields(cls: type) -> tuple[str, ...]:
+    """Names of the fields of a parameter dataclass declared ``live``."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("live"))  # type: ignore[arg-type]
 
 
 def range_text(meta: typing.Mapping[str, Any]) -> str:
@@ -190,3 +199,33 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
     return data
+
+
+def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` mapping of ``node`` in a ROS 2 parameter file.
+
+    Accepted keys, as rcl's parameter-file parser matches them for a node of any namespace:
+    ``/**/<node>``, ``/**``, ``<node>`` and ``/<node>`` (the last two match only a node without a
+    namespace in ROS itself; the shipped files use ``/**/<node>``). Sections that match are merged
+    in that order of increasing precedence: ``/**`` first, then the node's own.
+    """
+    keys = ("/**", f"/**/{node}", node, f"/{node}")
+    found = [k for k in keys if k in data]
+    if not found:
+        raise ConfigError(
+            f"{source}: no '/**/{node}: ros__parameters:' section (found: {', '.join(map(str, data)) or 'nothing'})"
+        )
+    merged: dict[str, Any] = {}
+    for key in found:
+        sec = data[key]
+        if not isinstance(sec, dict) or not isinstance(sec.get("ros__parameters", 0), (dict, type(None))):
+            raise ConfigError(f"{source}: {key} must hold a ros__parameters mapping")
+        merged.update(sec["ros__parameters"] or {})
+    return merged
+
+
+def load_node_params(cls: type[T], path: str | Path, node: str, overrides: dict[str, Any] | None = None) -> T:
+    """A node's parameter dataclass from a ROS 2 parameter file, validated (one-line errors)."""
+    data = ros_section(load_yaml(path), str(path), node)
+    data.update(overrides or {})
+    return build(cls, data, source=str(path), path=f"/**/{node}.ros__parameters")

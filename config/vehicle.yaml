@@ -25,96 +25,73 @@ track:
   wavelength_min_m: 2.0
   wavelength_max_m: 200.0
 
-# The equipment of each car of field-tests.md. `car` selects the one fitted; `monitored`
-# the item that carries the equipment accelerometer (the floor sensor sits above it).
+# Every underframe item, defined once: mass, mount, rotor and the values of its installation.
+equipment:
+  ventilator:
+    mass_kg: 300.0            # ASSUMPTION
+    x_m: -4.0                 # ASSUMPTION
+    f_mount_hz: 9.0           # ASSUMPTION
+    xi_mount: 0.1             # ASSUMPTION
+    rotor_hz: 24.5            # field test 1 (equipment 24.5 Hz, floor 24.36 Hz)
+    unbalance_gm: 3.0         # ASSUMPTION
+    note: "ventilating device of field test 1"
+  transformer_fan:
+    mass_kg: 450.0            # ASSUMPTION
+    x_m: 1.0                  # ASSUMPTION (studies hold 1 m from the centre)
+    f_mount_hz: 8.0           # ASSUMPTION
+    xi_mount: 0.1             # ASSUMPTION
+    rotor_hz: 52.4            # field test 1 (equipment 52.4 Hz, floor 52.46 Hz, strongest)
+    unbalance_gm: 12.0        # ASSUMPTION (before cleaning; the monitored unbalanced rotor)
+    harmonic2_ratio: 0.1      # ASSUMPTION
+    note: "cooling fan of the traction transformer"
+  motor_fan:
+    mass_kg: 120.0            # ASSUMPTION
+    x_m: 6.5                  # ASSUMPTION
+    f_mount_hz: 12.0          # ASSUMPTION
+    xi_mount: 0.1             # ASSUMPTION
+    rotor_rpm: 2910.0         # field test 1 (floor 48.99 Hz)
+    unbalance_gm: 4.0         # ASSUMPTION
+    note: "cooling fan of the traction motor"
+  air_conditioner:
+    mass_kg: 600.0            # ASSUMPTION
+    x_m: -7.5                 # ASSUMPTION
+    f_mount_hz: 10.0          # ASSUMPTION
+    xi_mount: 0.08            # ASSUMPTION
+    rotor_rpm: 6000.0         # field test 1 (floor 99.96 Hz)
+    unbalance_gm: 2.0         # ASSUMPTION
+    note: "air conditioner compressor/fan"
+  unidentified:
+    mass_kg: 200.0            # ASSUMPTION
+    x_m: 3.0                  # ASSUMPTION
+    f_mount_hz: 10.0          # ASSUMPTION
+    rotor_hz: 28.71           # field test 1 floor peak of no catalogued source
+    unbalance_gm: 2.0         # ASSUMPTION
+    note: "the unattributed 28.71 Hz floor peak of field test 1; not in the analysis catalogue"
+  ventilator_980:
+    mass_kg: 980.0            # field test 2
+    x_m: 1.0                  # ASSUMPTION (the studies' 1 m from the centre)
+    k_mount_n_per_m: 5.853e6  # initial mount, 12.3 Hz (optimised: 1.951e6 N/m, 7.1 Hz)
+    xi_mount: 0.1             # ASSUMPTION
+    rotor_hz: 37.5            # field test 2 dominant frequency
+    unbalance_gm: 10.0        # field test 2 assumed unbalance
+    harmonic2_ratio: 0.2      # ASSUMPTION (the field data shows 75 Hz too)
+    note: "ventilating device of 980 kg, the validation case"
+
+# The items fitted to each car of field-tests.md, by name; a car may change the installation
+# (x_m, unbalance_gm, phase_deg, harmonic2_ratio, harmonic2_phase_deg) of an item it fits.
+# `car` selects the one fitted; `monitored` the item that carries the equipment accelerometer
+# (the floor sensor sits above it).
 car: validation
 monitored: ventilator_980
 
 cars:
-  field_test_1:   # parked vehicle, equipment running, before/after cleaning
-    - name: ventilator
-      mass_kg: 300.0            # ASSUMPTION
-      x_m: -4.0                 # ASSUMPTION
-      f_mount_hz: 9.0           # ASSUMPTION
-      xi_mount: 0.1             # ASSUMPTION
-      rotor_hz: 24.5            # field test 1 (equipment 24.5 Hz, floor 24.36 Hz)
-      unbalance_gm: 3.0         # ASSUMPTION
-      note: "ventilating device of field test 1"
-    - name: transformer_fan
-      mass_kg: 450.0            # ASSUMPTION
-      x_m: 1.0                  # ASSUMPTION (studies hold 1 m from the centre)
-      f_mount_hz: 8.0           # ASSUMPTION
-      xi_mount: 0.1             # ASSUMPTION
-      rotor_hz: 52.4            # field test 1 (equipment 52.4 Hz, floor 52.46 Hz, strongest)
-      unbalance_gm: 12.0        # ASSUMPTION (before cleaning; the monitored unbalanced rotor)
-      harmonic2_ratio: 0.1      # ASSUMPTION
-      note: "cooling fan of the traction transformer, the monitored unbalanced rotor"
-    - name: motor_fan
-      mass_kg: 120.0            # ASSUMPTION
-      x_m: 6.5                  # ASSUMPTION
-      f_mount_hz: 12.0          # ASSUMPTION
-      xi_mount: 0.1             # ASSUMPTION
-      rotor_rpm: 2910.0         # field test 1 (floor 48.99 Hz)
-      unbalance_gm: 4.0         # ASSUMPTION
-      note: "cooling fan of the traction motor"
-    - name: air_conditioner
-      mass_kg: 600.0            # ASSUMPTION
-      x_m: -7.5                 # ASSUMPTION
-      f_mount_hz: 10.0          # ASSUMPTION
-      xi_mount: 0.08            # ASSUMPTION
-      rotor_rpm: 6000.0         # field test 1 (floor 99.96 Hz)
-      unbalance_gm: 2.0         # ASSUMPTION
-      note: "air conditioner compressor/fan"
-    - name: unidentified
-      mass_kg: 200.0            # ASSUMPTION
-      x_m: 3.0                  # ASSUMPTION
-      f_mount_hz: 10.0          # ASSUMPTION
-      rotor_hz: 28.71           # field test 1 floor peak of no catalogued source
-      unbalance_gm: 2.0         # ASSUMPTION
-      note: "the unattributed 28.71 Hz floor peak of field test 1; not in the analysis catalogue"
-  validation:     # field test 2 on a new line at 300 km/h
-    - name: ventilator_980
-      mass_kg: 980.0            # field test 2
-      x_m: 1.0                  # ASSUMPTION (the studies' 1 m from the centre)
-      k_mount_n_per_m: 5.853e6  # initial mount, 12.3 Hz (optimised: 1.951e6 N/m, 7.1 Hz)
-      xi_mount: 0.1             # ASSUMPTION
-      rotor_hz: 37.5            # field test 2 dominant frequency
-      unbalance_gm: 10.0        # field test 2 assumed unbalance
-      harmonic2_ratio: 0.2      # ASSUMPTION (the field data shows 75 Hz too)
-      note: "ventilating device of 980 kg, the validation case"
-
+  field_test_1: [ventilator, transformer_fan, motor_fan, air_conditioner, unidentified]   # parked, before/after cleaning
+  validation: [ventilator_980]   # field test 2 on a new line at 300 km/h
   in_service:     # the demo car: the validation ventilator monitored, other rotating equipment running
-    - name: ventilator_980
-      mass_kg: 980.0
-      x_m: 1.0
-      k_mount_n_per_m: 5.853e6
-      xi_mount: 0.1
-      rotor_hz: 37.5
-      unbalance_gm: 4.0         # new equipment at the 4 g*m limit
-      harmonic2_ratio: 0.2      # ASSUMPTION
-      note: "the monitored ventilating device"
-    - name: transformer_fan
-      mass_kg: 450.0            # ASSUMPTION
-      x_m: -5.0                 # ASSUMPTION
-      f_mount_hz: 8.0           # ASSUMPTION
-      rotor_hz: 52.4
-      unbalance_gm: 3.0         # ASSUMPTION
-      note: "cooling fan of the traction transformer"
-    - name: motor_fan
-      mass_kg: 120.0            # ASSUMPTION
-      x_m: 6.5                  # ASSUMPTION
-      f_mount_hz: 12.0          # ASSUMPTION
-      rotor_rpm: 2910.0
-      unbalance_gm: 3.0         # ASSUMPTION
-      note: "cooling fan of the traction motor"
-    - name: air_conditioner
-      mass_kg: 600.0            # ASSUMPTION
-      x_m: -7.5                 # ASSUMPTION
-      f_mount_hz: 10.0          # ASSUMPTION
-      xi_mount: 0.08            # ASSUMPTION
-      rotor_rpm: 6000.0
-      unbalance_gm: 2.0         # ASSUMPTION
-      note: "air conditioner"
+    - {item: ventilator_980, unbalance_gm: 4.0}       # new equipment at the 4 g*m limit
+    - {item: transformer_fan, x_m: -5.0, unbalance_gm: 3.0, harmonic2_ratio: 0.0}   # ASSUMPTION
+    - {item: motor_fan, unbalance_gm: 3.0}            # ASSUMPTION
+    - air_conditioner
 
 studies:
   item: ventilator_980

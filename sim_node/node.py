@@ -1,12 +1,14 @@
 """sim_node: synthetic accelerometer streams of a car from the vertical model.
 
 Publishes ``accel/floor``, ``accel/center``, ``accel/equipment`` (block or imu format),
-``vehicle/speed`` (std_msgs/Float64, m/s), ``sim/truth`` (diagnostic_msgs/DiagnosticArray: the
-true unbalance, rotor frequency and speed) and, when ``time_scale`` is not 1, ``/clock``.
+``accel/stream_info`` (latched: sample rate, block size, format and the time of the first
+sample), ``vehicle/speed`` (std_msgs/Float64, m/s), ``sim/truth`` (diagnostic_msgs/DiagnosticArray:
+the true unbalance, rotor frequency and speed) and, when ``time_scale`` is not 1, ``/clock``.
 
 Block k carries samples k·N … (k+1)·N−1 and is published when the simulated time reaches
 t0 + (k+1)·N/fs; the simulated time advances at ``time_scale`` × the steady clock, so a late
-timer publishes the blocks it owes (catch-up) and never drifts.
+timer publishes the blocks it owes (catch-up) and never drifts. The stream itself comes from
+:class:`carbody_monitor.sim.engine.SimEngine`, the same engine ``carbody-monitor dataset`` uses.
 """
 
 from __future__ import annotations
@@ -15,18 +17,22 @@ import array
 import sys
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
-from carbody_monitor.model.scenarios import CHANNELS
-from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, stamp, validating_callback
-from sim_node.engine import Block, SimEngine, imu_stamps
-from sim_node.params import LIVE, SimParams, load_sim_params
+from carbody_monitor import contract
+from carbody_monitor.bag.messages import diagnostics_cdr
+from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
+from carbody_monitor.contract import CHANNELS
+from carbody_monitor.diagnostics import Status, stream_statuses, truth_statuses
+from carbody_monitor.nodes.ros_io import rclpy_qos, stamp
+from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
+from carbody_monitor.sim.engine import Block, SimEngine
+from carbody_monitor.sim.params import SimParams, load_sim_params
 
 MAX_BLOCKS_PER_TICK = 400
 
@@ -36,22 +42,23 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_node")
-        declare_dataclass(self, SimParams, load_sim_params(), live=LIVE)
-        p: SimParams = read_dataclass(self, SimParams, "sim_node parameters")
+        self.binding = ParameterBinding(self, SimParams, load_sim_params())
+        p: SimParams = self.binding.value
         self.engine = SimEngine(p)
-        self.add_on_set_parameters_callback(validating_callback(self, SimParams, "sim_node", self.engine.apply))
-        qos = qos_profile_sensor_data if p.format == "imu" else QoSProfile(depth=100)
+        self.binding.on_change(self.engine.apply)
         msg_type = Imu if p.format == "imu" else Float32MultiArray
-        self.accel = {c: self.create_publisher(msg_type, f"accel/{c}", qos) for c in CHANNELS}
-        self.speed_pub = self.create_publisher(Float64, "vehicle/speed", 10)
-        self.truth_pub = self.create_publisher(DiagnosticArray, "sim/truth", 10)
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if p.time_scale != 1.0 else None
+        qos = rclpy_qos(accel_qos(p.format))
+        self.accel = {c: self.create_publisher(msg_type, contract.accel_topic(c), qos) for c in CHANNELS}
+        self.info_pub = self.create_publisher(DiagnosticArray, contract.STREAM_INFO_TOPIC, rclpy_qos(STREAM_INFO_QOS))
+        self.speed_pub = self.create_publisher(Float64, contract.SPEED_TOPIC, rclpy_qos(SPEED_QOS))
+        self.truth_pub = self.create_publisher(DiagnosticArray, contract.TRUTH_TOPIC, rclpy_qos(TRUTH_QOS))
+        self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC, 10) if p.time_scale != 1.0 else None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.t_base = self.get_clock().now().nanoseconds * 1e-9  # ROS time of simulated t = 0
+        start_ns = self.get_clock().now().nanoseconds  # ROS time of simulated t = 0
+        self.t_base = start_ns * 1e-9
         self.steady_start = self.steady.now().nanoseconds * 1e-9
-        self.next_speed_t = 0.0
-        self.next_truth_t = 0.0
-        self.frames = {c: f"{p.frame_prefix}{c}_accel" for c in CHANNELS}
+        self.frames = {c: contract.frame_id(c, p.frame_prefix) for c in CHANNELS}
+        self._publish_statuses(self.info_pub, self.t_base, stream_statuses(self.engine.stream_info(start_ns)))
         # one tick per block period of the steady clock; a late tick publishes every block it owes
         period = max(self.engine.block_seconds / p.time_scale, 1e-3)
         self.create_timer(period, self._tick, clock=self.steady)
@@ -61,6 +68,9 @@ class SimNode(Node):
             + (f", scenario {p.scenario}" if p.scenario else "")
         )
 
+    def _publish_statuses(self, pub: object, t_s: float, statuses: list[Status]) -> None:
+        pub.publish(diagnostics_cdr(t_s, statuses))  # type: ignore[attr-defined]  # raw CDR: one encoder
+
     def _sim_target(self) -> float:
         elapsed = self.steady.now().nanoseconds * 1e-9 - self.steady_start
         return elapsed * self.engine.p.time_scale
@@ -69,24 +79,23 @@ class SimNode(Node):
         target = self._sim_target()
         eng = self.engine
         for _ in range(MAX_BLOCKS_PER_TICK):
-            t_end = (eng.k + 1) * eng.block_seconds
-            if t_end > target:
+            if eng.time + eng.block_seconds > target:
                 break
-            self._publish(eng.next_block(), t_end)
+            self._publish(eng.next_block())
 
-    def _publish(self, blk: Block, t_end: float) -> None:
+    def _publish(self, blk: Block) -> None:
         p = self.engine.p
         if p.format == "block":
             for c, x in blk.channels.items():
                 m = Float32MultiArray()
-                m.layout.dim = [MultiArrayDimension(label="samples", size=x.size, stride=x.size)]
+                m.layout.dim = [MultiArrayDimension(label=contract.SAMPLES_LABEL, size=x.size, stride=x.size)]
                 m.data = array.array("f", x.astype(np.float32).tobytes())
                 self.accel[c].publish(m)
         else:
-            times = imu_stamps(blk, p.sample_rate_hz, self.t_base)
+            times = (self.t_base + blk.sample_times(p.sample_rate_hz)).tolist()
             for c, x in blk.channels.items():
                 pub, frame = self.accel[c], self.frames[c]
-                for ti, zi in zip(times.tolist(), (x + p.gravity_ms2).tolist(), strict=True):
+                for ti, zi in zip(times, (x + p.gravity_ms2).tolist(), strict=True):
                     m = Imu()
                     m.header.stamp = stamp(ti)
                     m.header.frame_id = frame
@@ -94,33 +103,12 @@ class SimNode(Node):
                     m.linear_acceleration.z = zi
                     pub.publish(m)
         if self.clock_pub is not None:
-            self.clock_pub.publish(ClockMsg(clock=stamp(self.t_base + t_end)))
-        if t_end >= self.next_speed_t:
-            self.speed_pub.publish(Float64(data=blk.speed_kmh / 3.6))
-            self.next_speed_t += 1.0 / p.speed_rate_hz
-        if t_end >= self.next_truth_t:
-            self.truth_pub.publish(self._truth(blk, t_end))
-            self.next_truth_t += 1.0 / p.truth_rate_hz
-
-    def _truth(self, blk: Block, t_end: float) -> DiagnosticArray:
-        arr = DiagnosticArray()
-        arr.header.stamp = stamp(self.t_base + t_end)
-        for name, tr in blk.truth.items():
-            st = DiagnosticStatus(
-                level=DiagnosticStatus.OK,
-                name=f"sim/truth/{name}",
-                hardware_id=name,
-                message="ground truth of the simulator",
-            )
-            st.values = [
-                KeyValue(key="unbalance_gm", value=f"{tr['unbalance_gm']:.6g}"),
-                KeyValue(key="rotor_hz", value=f"{tr['rotor_hz']:.6g}"),
-                KeyValue(key="speed_kmh", value=f"{blk.speed_kmh:.6g}"),
-                KeyValue(key="sim_time_s", value=f"{blk.t_start:.6f}"),
-                KeyValue(key="monitored", value=str(name == self.engine.vehicle.monitored).lower()),
-            ]
-            arr.status.append(st)
-        return arr
+            self.clock_pub.publish(ClockMsg(clock=stamp(self.t_base + blk.t_end)))
+        for _, v in blk.speeds:
+            self.speed_pub.publish(Float64(data=v))
+        if blk.truth is not None:
+            st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, self.engine.vehicle.monitored)
+            self._publish_statuses(self.truth_pub, self.t_base + blk.t_end, st)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,7 @@ from rosutil import Probe, start, stop
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
-from carbody_monitor.model.scenarios import CarSimulation
+from carbody_monitor.sim.car import CarSimulation
 
 SMALL = (
     "nperseg:=2048",

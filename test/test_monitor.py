@@ -8,7 +8,7 @@ import pytest
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.model.scenarios import CarSimulation
+from carbody_monitor.sim.car import CarSimulation
 
 FS = 2048.0
 BLOCK = 2048

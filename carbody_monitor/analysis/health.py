@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.trend import ERROR, OK, STALE, WARN
+from carbody_monitor.contract import ERROR, OK, STALE, WARN
 
 Array = NDArray[np.float64]
 

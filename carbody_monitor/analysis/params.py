@@ -1,6 +1,7 @@
-"""Analysis parameters, read from ``config/analysis.yaml`` (section ``analysis_node.ros__parameters``).
+"""Analysis parameters, read from ``config/analysis.yaml`` (section ``/**/analysis_node: ros__parameters``).
 
-The same file configures the analysis node and the offline ``carbody-monitor analyze``.
+The same file configures the analysis node and the offline ``carbody-monitor analyze``. Fields
+declared ``live`` can be changed on a running node; the others are read-only.
 """
 
 from __future__ import annotations
@@ -9,18 +10,27 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from carbody_monitor.errors import ConfigError
+from carbody_monitor import contract
 from carbody_monitor.paths import config_path
-from carbody_monitor.schema import build, load_yaml, param
+from carbody_monitor.schema import live_fields, load_node_params, param
 
 
 @dataclasses.dataclass(frozen=True)
 class AnalysisParams:
     """Every analysis setting, with unit and range."""
 
-    sample_rate_hz: float = param(2048.0, unit="Hz", gt=0, le=100000, doc="accelerometer sample rate")
-    format: str = param("block", choices=("block", "imu"), doc="accelerometer message format")
-    channels: tuple[str, ...] = param(default_factory=lambda: ("floor", "center", "equipment"), doc="accel/<channel>")
+    sample_rate_hz: float = param(
+        contract.SAMPLE_RATE_HZ,
+        unit="Hz",
+        gt=0,
+        le=100000,
+        doc="accelerometer sample rate when the stream publishes no accel/stream_info",
+    )
+    format: str = param("block", choices=contract.FORMATS, doc="accelerometer message format")
+    channels: tuple[str, ...] = param(default_factory=lambda: contract.CHANNELS, doc="accel/<channel>")
+    stream_info_timeout_s: float = param(
+        2.0, unit="s", ge=0, le=60, doc="hold data this long for accel/stream_info before using sample_rate_hz"
+    )
     expected_block_size: int = param(0, ge=0, le=1 << 20, doc="samples per block message (0: any)")
     nperseg: int = param(8192, ge=64, le=1 << 20, doc="Welch segment length (samples)")
     noverlap: int = param(4096, ge=0, le=1 << 20, doc="Welch overlap (samples)")
@@ -28,19 +38,21 @@ class AnalysisParams:
     window: str = param("hann", choices=("hann", "hamming", "blackman", "flattop", "boxcar"), doc="Welch window")
     f_min_hz: float = param(5.0, unit="Hz", ge=0, doc="lower edge of the peak search")
     f_max_hz: float = param(200.0, unit="Hz", gt=0, doc="upper edge of the peak search")
-    prominence_db: float = param(10.0, unit="dB", gt=0, le=100, doc="peak prominence over the local floor")
+    prominence_db: float = param(10.0, unit="dB", gt=0, le=100, doc="peak prominence over the local floor", live=True)
     wlen_hz: float = param(8.0, unit="Hz", gt=0, le=100, doc="neighbourhood for prominence and floor")
     max_peaks: int = param(12, ge=1, le=100, doc="peaks reported per channel")
     analysis_interval_s: float = param(
         8.0, unit="s", ge=0, le=3600, doc="data time between analyses of the averaged PSD (0 = every segment)"
     )
     baseline_s: float = param(120.0, unit="s", ge=0, le=1e6, doc="data seconds to learn the baseline")
-    growth_ratio: float = param(1.15, unit="-", gt=1, le=10, doc="amplitude growth the detector is tuned to")
+    growth_ratio: float = param(1.15, unit="-", gt=1, le=10, doc="amplitude growth the detector is tuned to", live=True)
     sigma_floor: float = param(0.03, unit="-", gt=0, le=1, doc="floor of the baseline scatter of ln(A)")
-    cusum_h: float = param(5.0, unit="-", gt=0, le=1000, doc="CUSUM alarm threshold")
-    min_duration_s: float = param(5.0, unit="s", ge=0, le=3600, doc="time a condition must hold to change state")
-    limit_gm: float = param(4.0, unit="g*m", gt=0, le=1000, doc="unbalance limit (new equipment: 4 g*m)")
-    error_margin: float = param(0.2, unit="-", ge=0, le=10, doc="ERROR above limit*(1+margin)")
+    cusum_h: float = param(5.0, unit="-", gt=0, le=1000, doc="CUSUM alarm threshold", live=True)
+    min_duration_s: float = param(
+        5.0, unit="s", ge=0, le=3600, doc="time a condition must hold to change state", live=True
+    )
+    limit_gm: float = param(4.0, unit="g*m", gt=0, le=1000, doc="unbalance limit (new equipment: 4 g*m)", live=True)
+    error_margin: float = param(0.2, unit="-", ge=0, le=10, doc="ERROR above limit*(1+margin)", live=True)
     speed_bin_kmh: float = param(25.0, unit="km/h", gt=0, le=500, doc="speed bin of the floor baseline")
     flat_threshold: float = param(
         1e-6, unit="m/s^2", ge=0, doc="peak-to-peak range below which a block is flat (dead sensor)"
@@ -55,7 +67,7 @@ class AnalysisParams:
     catalogue: str = param("", doc="catalogue YAML ('' = packaged config/catalogue.yaml)")
     baseline_file: str = param("", doc="JSON baseline to load instead of learning ('' = learn)")
     report_period_s: float = param(1.0, unit="s", gt=0, le=3600, doc="diagnostics period")
-    publish_psd: bool = param(True, doc="publish psd/<channel>")
+    publish_psd: bool = param(True, doc="publish psd/<channel>", live=True)
 
     def __post_init__(self) -> None:
         if self.noverlap >= self.nperseg:
@@ -67,23 +79,9 @@ class AnalysisParams:
 
 
 NODE = "analysis_node"
-
-
-def ros_section(data: dict[str, Any], source: str, node: str = NODE) -> dict[str, Any]:
-    """The ``<node>: ros__parameters:`` mapping of a ROS 2 parameter file (``/**`` also accepted)."""
-    for key in (node, f"/{node}", "/**"):
-        if key in data:
-            sec = data[key]
-            if not isinstance(sec, dict) or "ros__parameters" not in sec:
-                raise ConfigError(f"{source}: {key} must hold a ros__parameters mapping")
-            params = sec["ros__parameters"]
-            return dict(params) if params else {}
-    raise ConfigError(f"{source}: no '{node}: ros__parameters:' section (found: {', '.join(map(str, data))})")
+LIVE = live_fields(AnalysisParams)
 
 
 def load_analysis_params(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> AnalysisParams:
     """Load the analysis parameters from a ROS 2 parameter file (default ``config/analysis.yaml``)."""
-    p = Path(path) if path is not None else config_path("analysis.yaml")
-    data = ros_section(load_yaml(p), str(p))
-    data.update(overrides or {})
-    return build(AnalysisParams, data, source=str(p), path=f"{NODE}.ros__parameters")
+    return load_node_params(AnalysisParams, path or config_path("analysis.yaml"), NODE, overrides)

@@ -1,4 +1,4 @@
-"""Trending of 1× amplitudes against a learned baseline, growth detection and alarm states.
+"""Trending of 1× amplitudes against a learned baseline: the CUSUM the growth detector judges.
 
 Growth detector: a one-sided **CUSUM** (Page, 1954) on the log amplitude ratio to baseline,
 standardised by the baseline's scatter::
@@ -18,10 +18,7 @@ cleaning) clears the alarm in bounded time. ``κ = ln(growth_ratio)/(2σ)`` tune
 The floor baseline is binned by vehicle speed, because track excitation under the 1× line
 changes with speed; the equipment baseline is not (the item's own response dominates).
 
-States: OK → WARN when the CUSUM has stayed above ``h`` for ``min_duration_s``; → ERROR when
-the estimated unbalance has stayed above ``limit × (1 + error_margin)`` for ``min_duration_s``;
-back down when the CUSUM falls below ``h/2`` (WARN) and the estimate below the limit (ERROR),
-each for ``min_duration_s`` (hysteresis).
+The alarm states built on it are the detectors of :mod:`carbody_monitor.analysis.detectors`.
 """
 
 from __future__ import annotations
@@ -34,9 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.errors import ConfigError
-
-OK, WARN, ERROR, STALE = "OK", "WARN", "ERROR", "STALE"
 
 
 @dataclasses.dataclass
@@ -86,43 +82,21 @@ class Cusum:
         return self.s
 
 
-@dataclasses.dataclass(frozen=True)
-class TrendParams:
-    """Growth-detection settings."""
+class SensorTrend:
+    """Baseline and CUSUM of one item's 1× amplitude on one sensor (floor: speed-binned baseline)."""
 
-    baseline_s: float = 120.0  # data seconds used to learn the baseline
-    growth_ratio: float = 1.15  # amplitude growth the CUSUM is tuned to
-    sigma_floor: float = 0.03  # floor of the baseline scatter of ln(A)
-    cusum_h: float = 5.0
-    min_duration_s: float = 5.0
-    limit_gm: float = 4.0
-    error_margin: float = 0.2
-    speed_bin_kmh: float = 25.0
-
-
-@dataclasses.dataclass
-class ItemState:
-    """What the monitor reports for one item."""
-
-    status: str = OK
-    cusum: float = 0.0
-    ratio: float = math.nan  # amplitude / baseline
-    first_warn_s: float | None = None
-    first_error_s: float | None = None
-    learning: bool = True
-
-
-class ItemTrend:
-    """Baseline, CUSUM and alarm state machine of one item's 1× amplitude on one sensor."""
-
-    def __init__(self, params: TrendParams, binned: bool) -> None:
-        self.p = params
+    def __init__(self, p: AnalysisParams, binned: bool) -> None:
         self.binned = binned
         self.baseline = Baseline()
-        self.cusum = Cusum(kappa=0.0, h=params.cusum_h)
-        self.state = ItemState()
+        self.cusum = Cusum(kappa=0.0, h=p.cusum_h)
+        self.ratio = math.nan  # amplitude / baseline
+        self.learning = True
         self._t_start: float | None = None
-        self._since: dict[str, float | None] = {"warn_on": None, "warn_off": None, "err_on": None, "err_off": None}
+        self.retune(p)
+
+    def retune(self, p: AnalysisParams) -> None:
+        self.p = p
+        self.cusum.h = p.cusum_h
 
     def speed_key(self, speed_kmh: float | None) -> int | None:
         if not self.binned:
@@ -133,63 +107,29 @@ class ItemTrend:
 
     def load_baseline(self, baseline: Baseline) -> None:
         self.baseline = baseline
-        self.state.learning = False
+        self.learning = False
 
-    def _held(self, key: str, cond: bool, t: float) -> bool:
-        if not cond:
-            self._since[key] = None
-            return False
-        if self._since[key] is None:
-            self._since[key] = t
-        since = self._since[key]
-        assert since is not None
-        return t - since >= self.p.min_duration_s
-
-    def update(self, t: float, amplitude: float, speed_kmh: float | None, estimate_gm: float | None) -> ItemState:
-        """Feed one 1× amplitude (0-pk) at data time ``t`` (s); returns the state."""
-        st = self.state
+    def update(self, t: float, amplitude: float, speed_kmh: float | None) -> float:
+        """Feed one 1× amplitude (0-pk) at data time ``t`` (s); returns the CUSUM."""
         key = self.speed_key(speed_kmh)
         if self._t_start is None:
             self._t_start = t
         if amplitude > 0 and key is not None:
             log_a = math.log(amplitude)
-            if st.learning:
+            if self.learning:
                 self.baseline.add(log_a, key)
                 if t - self._t_start >= self.p.baseline_s:
                     self.baseline.freeze()
-                    st.learning = False
+                    self.learning = False
             else:
                 base = self.baseline.get(key)
                 if base is not None:
                     mean, std = base
                     sigma = max(std, self.p.sigma_floor)
                     self.cusum.kappa = math.log(self.p.growth_ratio) / (2 * sigma)
-                    st.cusum = self.cusum.update((log_a - mean) / sigma)
-                    st.ratio = math.exp(log_a - mean)
-        self._step_state(t, estimate_gm)
-        return st
-
-    def _step_state(self, t: float, estimate_gm: float | None) -> None:
-        st, p = self.state, self.p
-        est = estimate_gm if estimate_gm is not None and math.isfinite(estimate_gm) else None
-        growth = self._held("warn_on", st.cusum > p.cusum_h, t)
-        calm = self._held("warn_off", st.cusum < p.cusum_h / 2, t)
-        high = self._held("err_on", est is not None and est > p.limit_gm * (1 + p.error_margin), t)
-        low = self._held("err_off", est is None or est < p.limit_gm, t)
-        if st.status == ERROR:
-            if low:
-                st.status = WARN if not calm else OK
-        elif high:
-            st.status = ERROR
-        elif st.status == WARN:
-            if calm:
-                st.status = OK
-        elif growth:
-            st.status = WARN
-        if st.status in (WARN, ERROR) and st.first_warn_s is None:
-            st.first_warn_s = t
-        if st.status == ERROR and st.first_error_s is None:
-            st.first_error_s = t
+                    self.cusum.update((log_a - mean) / sigma)
+                    self.ratio = math.exp(log_a - mean)
+        return self.cusum.s
 
 
 def save_baselines(path: str | Path, baselines: dict[str, dict[str, Baseline]]) -> None:

@@ -17,28 +17,24 @@ from typing import Any
 
 import numpy as np
 
+from carbody_monitor import contract
 from carbody_monitor.analysis.catalogue import load_catalogue
-from carbody_monitor.analysis.monitor import Monitor, Report, item_json, peak_json, peak_label
+from carbody_monitor.analysis.ingest import ImuBatcher
+from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
+from carbody_monitor.analysis.report import Report, peak_label
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import (
-    BLOCK,
-    DIAG,
-    FLOAT64,
-    IMU,
-    decode_block,
-    decode_float64,
-    decode_imu,
-    decode_truth,
-)
-from carbody_monitor.bag.reader import open_bag
+from carbody_monitor.bag.messages import decode_block, decode_diagnostics, decode_float64, decode_imu
+from carbody_monitor.bag.reader import Bag, open_bag
+from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
+from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_stream_info, parse_truth
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config, vehicle_config_from_yaml
 
 
 @dataclasses.dataclass
 class Trend:
-    """Per item: data time (s from bag start), 1× amplitude on the primary sensor, state, estimate."""
+    """Per item: data time (s from bag start), 1× amplitude on its sensor, state, estimate."""
 
     t: list[float] = dataclasses.field(default_factory=list)
     amplitude: list[float] = dataclasses.field(default_factory=list)
@@ -46,22 +42,40 @@ class Trend:
     estimate: list[float] = dataclasses.field(default_factory=list)
 
 
-def accel_topics(bag: Any) -> dict[str, str]:
+def accel_topics(bag: Bag) -> dict[str, str]:
     """channel name → topic for every ``.../accel/<channel>`` topic of a known accelerometer type."""
     out = {}
     for name, t in bag.topics.items():
-        parts = name.strip("/").split("/")
-        if len(parts) >= 2 and parts[-2] == "accel" and t.msgtype in (BLOCK, IMU):
-            out[parts[-1]] = name
+        ch = contract.channel_of(name)
+        if ch is not None and t.msgtype in (BLOCK, IMU):
+            out[ch] = name
     return out
 
 
-def _vehicle(bag: Any, config: str | None) -> VehicleConfig:
+def _topic(bag: Bag, suffix: str, msgtype: str) -> str | None:
+    return next((n for n, t in bag.topics.items() if n.endswith(suffix) and t.msgtype == msgtype), None)
+
+
+def stream_info(bag: Bag, warnings: list[str]) -> dict[str, StreamInfo]:
+    """The bag's ``accel/stream_info`` (its first message), {} when it has none or it is unreadable."""
+    topic = _topic(bag, contract.STREAM_INFO_TOPIC, DIAG)
+    if topic is None:
+        return {}
+    for m in bag.messages([topic]):
+        try:
+            return parse_stream_info(decode_diagnostics(m.data)[1])
+        except (StreamInfoError, ValueError, KeyError, TypeError) as exc:
+            warnings.append(f"{topic}: unreadable stream description ({exc}); using custom_data")
+        break
+    return {}
+
+
+def _vehicle(bag: Bag, config: str | None) -> VehicleConfig:
     if config:
         return load_vehicle_config(config)
-    text = bag.custom_data.get("carbody_monitor.vehicle_config")
+    text = bag.custom_data.get(CustomKey.VEHICLE_CONFIG)
     if text:
-        return vehicle_config_from_yaml(text, source=f"{bag.path} custom_data carbody_monitor.vehicle_config")
+        return vehicle_config_from_yaml(text, source=f"{bag.path} custom_data {CustomKey.VEHICLE_CONFIG}")
     return load_vehicle_config()
 
 
@@ -83,14 +97,19 @@ def analyze_bag(
         the bag's ``custom_data`` (else the packaged one).
     overrides : dict, optional
         Analysis parameters to override (e.g. ``sample_rate_hz``).
+
+    The sample rate is the one the stream described (``accel/stream_info`` in the bag), else the
+    bag's ``custom_data`` label, else the analysis configuration's.
     """
     bag = open_bag(path)
     bag.scan()
     topics = accel_topics(bag)
     if not topics:
         raise BagError(f"{path}: no accelerometer topics (.../accel/<channel> of {BLOCK} or {IMU})")
+    warnings = list(bag.warnings)
+    info = stream_info(bag, warnings)
     ov = dict(overrides or {})
-    fs = bag.sample_rate_hz()
+    fs = next(iter(info.values())).sample_rate_hz if info else bag.sample_rate_hz()
     if fs and "sample_rate_hz" not in ov:
         ov["sample_rate_hz"] = fs
     fmt = {bag.topics[t].msgtype for t in topics.values()}
@@ -100,14 +119,13 @@ def analyze_bag(
     vehicle = _vehicle(bag, vehicle_config)
     monitor = Monitor(params, vehicle, load_catalogue(params.catalogue or None))
     by_topic = {t: c for c, t in topics.items()}
-    speed_topic = next((n for n, t in bag.topics.items() if n.endswith("vehicle/speed") and t.msgtype == FLOAT64), None)
-    truth_topic = next((n for n, t in bag.topics.items() if n.endswith("sim/truth") and t.msgtype == DIAG), None)
-    trends = {i.name: Trend() for i in monitor.catalogue.items}
+    speed_topic = _topic(bag, contract.SPEED_TOPIC, FLOAT64)
+    truth_topic = _topic(bag, contract.TRUTH_TOPIC, DIAG)
+    trends = {name: Trend() for name in monitor.items}
     truth_series: list[tuple[float, dict[str, dict[str, str]]]] = []
-    imu_buf: dict[str, tuple[list[float], list[float]]] = {c: ([], []) for c in topics}
+    batcher = ImuBatcher()
     t0: float | None = None
     next_report = None
-    rep: Report | None = None
     n_msgs = 0
     n_total = sum(bag.topics[t].count for t in topics.values())
     decode_errors = 0
@@ -117,21 +135,20 @@ def analyze_bag(
         r = monitor.update(now)
         for name, it in r.items.items():
             tr = trends[name]
-            sensor = "equipment" if name == monitor.monitored and "equipment" in topics else "floor"
-            a = it.amplitude.get(sensor, math.nan)
             tr.t.append(now - (t0 or 0.0))
-            tr.amplitude.append(a)
+            tr.amplitude.append(it.amplitude.get(it.sensor, math.nan))
             tr.status.append(it.status)
             tr.estimate.append(it.estimate.unbalance_gm if it.estimate else math.nan)
         return r
 
+    now = 0.0
     for m in bag.messages(wanted):
         now = m.log_time_ns * 1e-9
         if t0 is None:
             t0 = now
             next_report = now + params.report_period_s
         while next_report is not None and now >= next_report:
-            rep = report(next_report)
+            report(next_report)
             next_report += params.report_period_s
         try:
             if m.topic in by_topic:
@@ -139,65 +156,47 @@ def analyze_bag(
                 n_msgs += 1
                 if m.msgtype == BLOCK:
                     x, declared = decode_block(m.data)
-                    monitor.feed_block(ch, x, now, seq=m.sequence or None, declared_size=declared)
+                    seq = m.sequence or None
+                    si = info.get(ch)
+                    t_first = si.block_start_s(seq) if si is not None and seq is not None else None
+                    monitor.feed_block(ch, x, now, seq=seq, declared_size=declared, t_first=t_first)
                 else:
-                    stamp, z = decode_imu(m.data)
-                    buf = imu_buf[ch]
-                    buf[0].append(stamp)
-                    buf[1].append(z)
-                    if len(buf[1]) >= 64:
-                        monitor.feed_imu(ch, buf[0], buf[1], now)
-                        imu_buf[ch] = ([], [])
+                    batch = batcher.add(ch, *decode_imu(m.data))
+                    if batch is not None:
+                        monitor.feed_imu(ch, *batch, now)
                 if progress and n_msgs % 20000 == 0:
                     print(f"{path}: {100 * n_msgs / max(n_total, 1):.0f} %", file=sys.stderr, flush=True)
             elif m.topic == speed_topic:
                 monitor.set_speed(decode_float64(m.data), now)
             elif m.topic == truth_topic:
-                truth_series.append((now - (t0 or now), decode_truth(m.data)))
+                truth_series.append((now - (t0 or now), parse_truth(decode_diagnostics(m.data)[1])))
         except Exception:  # a message that does not decode is counted, not fatal
             decode_errors += 1
-    for ch, (stamps, zs) in imu_buf.items():
-        if zs:
-            monitor.feed_imu(ch, stamps, zs, now)
+    for ch, stamps, zs in batcher.drain():
+        monitor.feed_imu(ch, stamps, zs, now)
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = report(now)
-    warnings = list(bag.warnings)
     if decode_errors:
         warnings.append(f"{decode_errors} messages could not be decoded and were skipped")
-    equipment = {}
-    for name, it in rep.items.items():
-        doc = item_json(it)
-        doc["first_warn_s"] = None if it.state.first_warn_s is None else it.state.first_warn_s - t0
-        doc["first_error_s"] = None if it.state.first_error_s is None else it.state.first_error_s - t0
-        equipment[name] = doc
+    doc = rep.to_json(psd=True, t0=t0)
     return {
         "bag": str(path),
         "duration_s": now - t0,
         "sample_rate_hz": params.sample_rate_hz,
+        "sample_rate_source": "stream_info" if info else "custom_data" if bag.sample_rate_hz() else "configuration",
         "format": params.format,
         "monitored": vehicle.monitored,
         "warnings": warnings,
-        "channels": {
-            topics[c]: {
-                "status": r.status,
-                "message": r.message,
-                "peaks": [peak_json(a) for a in r.peaks],
-                "weighted_rms": r.weighted_rms,
-                "velocity_rms_mm_s": r.velocity_rms_mm_s,
-                "counts": r.counts,
-            }
-            for c, r in rep.channels.items()
-            if c in topics
-        },
-        "equipment": equipment,
+        "channels": {topics[c]: r for c, r in doc["channels"].items() if c in topics},
+        "equipment": doc["equipment"],
         # learned 1x baselines, item -> sensor -> Baseline (saved with trend.save_baselines)
         "baselines": {n: by for n, by in monitor.baselines().items() if by},
         "truth": truth_series[-1][1] if truth_series else None,
         "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_series],
         "trends": {n: dataclasses.asdict(t) for n, t in trends.items() if any(np.isfinite(t.amplitude))},
-        "psd": {topics[c]: monitor.channels[c].psd.tolist() for c in topics if c in monitor.channels},
-        "frequency_hz": monitor.f.tolist(),
+        "psd": {topics[c]: p for c, p in doc.get("psd", {}).items() if c in topics},
+        "frequency_hz": doc["frequency_hz"],
     }
 
 

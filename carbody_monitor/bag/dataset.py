@@ -1,84 +1,96 @@
-"""Field-style datasets written straight from the model, faster than real time, deterministic per seed.
+"""Field-style datasets written straight from the simulation engine, faster than real time, deterministic per seed.
 
-The bag has the topics and formats of a live recording of ``sim_node``: ``/accel/floor``,
-``/accel/center``, ``/accel/equipment`` (block or imu), ``/vehicle/speed`` at 10 Hz and
-``/sim/truth`` at 1 Hz, stamped from ``start_ns``; ``custom_data`` holds the sample rate, the
-format, the scenario, the seed and the vehicle configuration used (YAML).
+The bag holds exactly what a recording of ``sim_node`` holds — the same engine makes the blocks,
+the speed samples and the truth records at the same rates: ``/accel/floor``, ``/accel/center``,
+``/accel/equipment`` (block or imu), ``/accel/stream_info``, ``/vehicle/speed`` and ``/sim/truth``,
+stamped from ``start_ns``. ``custom_data`` holds the sample rate, the format, the scenario, the seed
+and the vehicle configuration used (YAML).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
-from carbody_monitor.bag.messages import BLOCK, DIAG, FLOAT64, IMU, block_cdr, float64_cdr, imu_cdr, truth_cdr
-from carbody_monitor.bag.qos import Qos
+from carbody_monitor import contract
+from carbody_monitor.bag.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr
+from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 from carbody_monitor.bag.writer import BagWriter
-from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config, vehicle_config_to_yaml
-from carbody_monitor.model.scenarios import CHANNELS, run_blocks, scenario
+from carbody_monitor.contract import CHANNELS, CustomKey
+from carbody_monitor.diagnostics import stream_statuses, truth_statuses
+from carbody_monitor.model.parameters import VehicleConfig, vehicle_config_to_yaml
+from carbody_monitor.sim.engine import SimEngine
+from carbody_monitor.sim.params import SimParams
 
 START_NS = 1_700_000_000_000_000_000  # a fixed epoch: the same seed gives the same bag, byte for byte
+
+
+def _ns(start_ns: int, t_s: float) -> int:
+    return start_ns + round(t_s * 1e9)
 
 
 def write_dataset(
     name: str,
     out: str | Path,
     duration_s: float | None = None,
-    seed: int = 1,
-    fs: float = 2048.0,
-    block: int = 256,
-    fmt: str = "block",
+    params: SimParams | None = None,
     base: VehicleConfig | None = None,
     compression: str = "zstd",
     start_ns: int = START_NS,
 ) -> Path:
-    """Write the scenario ``name`` as a bag folder ``out``; returns its path."""
-    sc = scenario(name)
-    base = base or load_vehicle_config()
-    cfg = sc.vehicle(base)
-    dur = sc.duration_s if duration_s is None else duration_s
-    if duration_s is not None and sc.duration_s != duration_s:
-        sc = sc.scaled(duration_s)
+    """Write the scenario ``name`` as a bag folder ``out``; returns its path.
+
+    ``params`` are the simulator's settings (sample rate, block size, format, seed, noise, rates);
+    its ``scenario`` and ``scenario_duration_s`` are set from ``name`` and ``duration_s``.
+    """
+    p = dataclasses.replace(params or SimParams(), scenario=name, scenario_duration_s=duration_s or 0.0)
+    eng = SimEngine(p, base)
+    assert eng.scenario is not None
+    cfg = eng.vehicle
+    dur = eng.scenario.duration_s
     custom = {
-        "carbody_monitor.sample_rate_hz": f"{fs:g}",
-        "carbody_monitor.format": fmt,
-        "carbody_monitor.block_size": str(block),
-        "carbody_monitor.scenario": name,
-        "carbody_monitor.seed": str(seed),
-        "carbody_monitor.monitored": cfg.monitored,
-        "carbody_monitor.vehicle_config": vehicle_config_to_yaml(cfg),
+        CustomKey.SAMPLE_RATE_HZ: f"{p.sample_rate_hz:g}",
+        CustomKey.FORMAT: p.format,
+        CustomKey.BLOCK_SIZE: str(p.block_size),
+        CustomKey.SCENARIO: name,
+        CustomKey.SEED: str(p.seed),
+        CustomKey.MONITORED: cfg.monitored,
+        CustomKey.VEHICLE_CONFIG: vehicle_config_to_yaml(cfg),
+        CustomKey.RATE_SOURCE: "stream_info",
     }
-    accel_qos = [Qos(depth=100)] if fmt == "block" else [Qos(depth=5, reliability="best_effort")]
+    msgtype = contract.IMU if p.format == "imu" else contract.BLOCK
+    accel = {c: "/" + contract.accel_topic(c) for c in CHANNELS}
+    speed_t, truth_t, info_t = (
+        "/" + t for t in (contract.SPEED_TOPIC, contract.TRUTH_TOPIC, contract.STREAM_INFO_TOPIC)
+    )
     with BagWriter(out, compression=compression, custom_data=custom) as w:
-        for ch in CHANNELS:
-            w.add_topic(f"/accel/{ch}", BLOCK if fmt == "block" else IMU, accel_qos)
-        w.add_topic("/vehicle/speed", FLOAT64, [Qos(depth=10)])
-        w.add_topic("/sim/truth", DIAG, [Qos(depth=10)])
-        next_speed = next_truth = 0.0
+        for topic in accel.values():
+            w.add_topic(topic, msgtype, [accel_qos(p.format)])
+        w.add_topic(info_t, contract.DIAG, [STREAM_INFO_QOS])
+        w.add_topic(speed_t, contract.FLOAT64, [SPEED_QOS])
+        w.add_topic(truth_t, contract.DIAG, [TRUTH_QOS])
+        w.write(info_t, start_ns, diagnostics_cdr(start_ns * 1e-9, stream_statuses(eng.stream_info(start_ns))), 1)
         last_pct = -1
-        for t0, chans, speed_kmh, truth in run_blocks(sc, base, fs, block, seed, dur):
-            n = next(iter(chans.values())).size
-            t_end = t0 + n / fs
-            if fmt == "block":
-                ns = start_ns + round(t_end * 1e9)
-                for ch in CHANNELS:
-                    w.write(f"/accel/{ch}", ns, block_cdr(chans[ch]))
+        for blk in eng.blocks(dur):
+            end_ns = _ns(start_ns, blk.t_end)
+            if p.format == "block":
+                for ch, topic in accel.items():
+                    w.write(topic, end_ns, block_cdr(blk.channels[ch]), blk.index + 1)
             else:
-                for i in range(n):
-                    ti = t0 + i / fs
-                    ns = start_ns + round(ti * 1e9)
-                    for ch in CHANNELS:
-                        w.write(
-                            f"/accel/{ch}", ns, imu_cdr(start_ns * 1e-9 + ti, chans[ch][i] + 9.80665, f"{ch}_accel")
-                        )
-            while next_speed <= t_end:
-                w.write("/vehicle/speed", start_ns + round(t_end * 1e9), float64_cdr(speed_kmh / 3.6))
-                next_speed += 0.1
-            if t0 >= next_truth:
-                w.write("/sim/truth", start_ns + round(t0 * 1e9), truth_cdr(t0, truth, speed_kmh, cfg.monitored))
-                next_truth += 1.0
-            pct = int(100 * t_end / dur)
+                times = blk.sample_times(p.sample_rate_hz)
+                for i, ti in enumerate(times.tolist()):
+                    ns = _ns(start_ns, ti)
+                    for ch, topic in accel.items():
+                        z = float(blk.channels[ch][i]) + p.gravity_ms2
+                        w.write(topic, ns, imu_cdr(start_ns * 1e-9 + ti, z, contract.frame_id(ch, p.frame_prefix)))
+            for t, v in blk.speeds:
+                w.write(speed_t, _ns(start_ns, t), float64_cdr(v))
+            if blk.truth is not None:
+                st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, cfg.monitored)
+                w.write(truth_t, end_ns, diagnostics_cdr(start_ns * 1e-9 + blk.t_end, st))
+            pct = int(100 * blk.t_end / dur)
             if pct // 10 != last_pct // 10:
-                print(f"dataset {name}: {pct} %", file=sys.stderr, flush=True)
+                print(f"dataset {name}: {min(pct, 100)} %", file=sys.stderr, flush=True)
                 last_pct = pct
     return Path(out)

@@ -1,19 +1,19 @@
-"""The wire contract's messages as CDR bytes, and back (rosbags, Jazzy type store; no rclpy)."""
+"""The wire contract's messages as CDR bytes, and back (rosbags, Jazzy type store; no rclpy).
+
+The nodes publish the low-rate DiagnosticArray topics (``sim/truth``, ``accel/stream_info``,
+``/diagnostics``) as these bytes too, so each message has one encoder.
+"""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.bag.types import deserialize, serialize, typestore
-
-BLOCK = "std_msgs/msg/Float32MultiArray"
-IMU = "sensor_msgs/msg/Imu"
-FLOAT64 = "std_msgs/msg/Float64"
-DIAG = "diagnostic_msgs/msg/DiagnosticArray"
+from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, LEVEL_BYTES, LEVEL_NAMES, SAMPLES_LABEL, split_time
+from carbody_monitor.diagnostics import Status
 
 
 def _t(name: str) -> Any:
@@ -21,14 +21,14 @@ def _t(name: str) -> Any:
 
 
 def _time(t_s: float) -> Any:
-    sec = math.floor(t_s)
-    return _t("builtin_interfaces/msg/Time")(sec=int(sec), nanosec=round((t_s - sec) * 1e9) % 1_000_000_000)
+    sec, nanosec = split_time(t_s)
+    return _t("builtin_interfaces/msg/Time")(sec=sec, nanosec=nanosec)
 
 
 def block_cdr(samples: NDArray[Any]) -> bytes:
     """Float32MultiArray: one dimension ``samples`` (size = stride = N) of float32."""
     x = np.asarray(samples, dtype=np.float32)
-    dim = _t("std_msgs/msg/MultiArrayDimension")(label="samples", size=x.size, stride=x.size)
+    dim = _t("std_msgs/msg/MultiArrayDimension")(label=SAMPLES_LABEL, size=x.size, stride=x.size)
     layout = _t("std_msgs/msg/MultiArrayLayout")(dim=[dim], data_offset=0)
     return serialize(_t(BLOCK)(layout=layout, data=x), BLOCK)
 
@@ -56,28 +56,38 @@ def float64_cdr(v: float) -> bytes:
     return serialize(_t(FLOAT64)(data=float(v)), FLOAT64)
 
 
-def truth_cdr(t_s: float, truth: dict[str, dict[str, float]], speed_kmh: float, monitored: str) -> bytes:
-    """sim/truth: one DiagnosticStatus per item with its true unbalance, rotor frequency and the speed."""
+def diagnostics_cdr(t_s: float, statuses: list[Status], frame_id: str = "") -> bytes:
+    """DiagnosticArray stamped ``t_s`` (s) holding ``statuses``."""
     kv = _t("diagnostic_msgs/msg/KeyValue")
     st = _t("diagnostic_msgs/msg/DiagnosticStatus")
     status = [
         st(
-            level=0,
-            name=f"sim/truth/{name}",
-            message="ground truth of the simulator",
-            hardware_id=name,
-            values=[
-                kv(key="unbalance_gm", value=f"{tr['unbalance_gm']:.6g}"),
-                kv(key="rotor_hz", value=f"{tr['rotor_hz']:.6g}"),
-                kv(key="speed_kmh", value=f"{speed_kmh:.6g}"),
-                kv(key="sim_time_s", value=f"{t_s:.6f}"),
-                kv(key="monitored", value=str(name == monitored).lower()),
-            ],
+            level=LEVEL_BYTES[s.level],
+            name=s.name,
+            message=s.message,
+            hardware_id=s.hardware_id,
+            values=[kv(key=k, value=v) for k, v in s.values.items()],
         )
-        for name, tr in truth.items()
+        for s in statuses
     ]
-    hdr = _t("std_msgs/msg/Header")(stamp=_time(t_s), frame_id="")
+    hdr = _t("std_msgs/msg/Header")(stamp=_time(t_s), frame_id=frame_id)
     return serialize(_t(DIAG)(header=hdr, status=status), DIAG)
+
+
+def decode_diagnostics(data: bytes | memoryview) -> tuple[float, list[Status]]:
+    """(stamp s, statuses) of a DiagnosticArray."""
+    msg = deserialize(data, DIAG)
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return stamp, [
+        Status(
+            s.name,
+            LEVEL_NAMES.get(int(s.level), "ERROR"),
+            s.message,
+            s.hardware_id,
+            {kv.key: kv.value for kv in s.values},
+        )
+        for s in msg.status
+    ]
 
 
 def decode_block(data: bytes) -> tuple[NDArray[np.float64], int | None]:
@@ -95,9 +105,3 @@ def decode_imu(data: bytes) -> tuple[float, float]:
 
 def decode_float64(data: bytes) -> float:
     return float(deserialize(data, FLOAT64).data)
-
-
-def decode_truth(data: bytes) -> dict[str, dict[str, str]]:
-    """item → key → value of a sim/truth (or any DiagnosticArray) message."""
-    msg = deserialize(data, DIAG)
-    return {s.hardware_id or s.name: {kv.key: kv.value for kv in s.values} for s in msg.status}

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+from carbody_monitor import contract
 from carbody_monitor.schema import param
-
-DEFAULT_TOPICS = ("accel/floor", "accel/center", "accel/equipment", "vehicle/speed", "/diagnostics", "sim/truth")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -15,13 +14,19 @@ class RecorderParams:
 
     output: str = param("", doc="bag folder to create ('' = rec_<node time>)")
     topics: tuple[str, ...] = param(
-        default_factory=lambda: DEFAULT_TOPICS, doc="topics to record (relative: in the namespace)"
+        default_factory=lambda: contract.RECORDED_TOPICS, doc="topics to record (relative: in the namespace)"
     )
     compression: str = param("none", choices=("none", "zstd"), doc="MCAP chunk compression")
     split_size_mb: float = param(0.0, unit="MB", ge=0, le=1e6, doc="start a new file above this size (0 = never)")
     split_duration_s: float = param(0.0, unit="s", ge=0, le=1e7, doc="start a new file after this long (0 = never)")
     flush_period_s: float = param(1.0, unit="s", gt=0, le=60, doc="close and flush chunks at least this often")
-    sample_rate_hz: float = param(2048.0, unit="Hz", gt=0, le=100000, doc="accelerometer rate stored in custom_data")
+    sample_rate_hz: float = param(
+        contract.SAMPLE_RATE_HZ,
+        unit="Hz",
+        gt=0,
+        le=100000,
+        doc="accelerometer rate stored in custom_data when the stream publishes no accel/stream_info",
+    )
     vehicle_config: str = param("", doc="vehicle YAML stored in custom_data ('' = packaged)")
     discovery_period_s: float = param(1.0, unit="s", gt=0, le=60, doc="how often to look for new publishers")
 

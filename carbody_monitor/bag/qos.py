@@ -94,3 +94,16 @@ def parse_profiles(text: Any) -> list[Qos]:
             )
         )
     return out
+
+
+# The publisher profiles of the wire contract, as a bag stores them (the nodes convert them to rclpy).
+BLOCK_QOS = Qos(depth=100)  #: accel/<channel>, block format: reliable, so that gaps are real losses
+IMU_QOS = Qos(depth=5, reliability="best_effort")  #: accel/<channel>, imu: rclpy's sensor-data profile
+SPEED_QOS = Qos(depth=10)  #: vehicle/speed
+TRUTH_QOS = Qos(depth=10)  #: sim/truth
+STREAM_INFO_QOS = Qos(depth=1, durability="transient_local")  #: accel/stream_info, latched for late joiners
+
+
+def accel_qos(fmt: str) -> Qos:
+    """The accelerometer publisher profile of a format (``block`` or ``imu``)."""
+    return IMU_QOS if fmt == "imu" else BLOCK_QOS

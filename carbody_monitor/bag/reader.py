@@ -22,6 +22,7 @@ from mcap.stream_reader import StreamReader
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.qos import Qos, parse_profiles
 from carbody_monitor.bag.writer import META_RECORD
+from carbody_monitor.contract import CustomKey
 
 
 @dataclasses.dataclass
@@ -75,6 +76,7 @@ class Bag:
                 raise BagError(f"{self.path}: not a bag (no .mcap file and no usable metadata.yaml)")
         self.topics: dict[str, TopicMeta] = {}
         self.custom_data: dict[str, str] = dict(self._info().get("custom_data") or {})
+        self._custom_from_yaml = bool(self.custom_data)  # metadata.yaml is final; else the records, last wins
         self._scan_done = False
 
     # ------------------------------------------------------------------ metadata
@@ -164,9 +166,9 @@ class Bag:
         )
 
     def _metadata_record(self, rec: Metadata) -> None:
-        if rec.name == META_RECORD and not self.custom_data:
+        if rec.name == META_RECORD and not self._custom_from_yaml:
             try:
-                self.custom_data = dict(json.loads(rec.metadata.get("custom_data", "{}")))
+                self.custom_data.update(json.loads(rec.metadata.get("custom_data", "{}")))
             except ValueError:
                 self.warnings.append(f"{self.path}: unreadable {META_RECORD} metadata record")
 
@@ -208,7 +210,7 @@ class Bag:
         return self.topics
 
     def sample_rate_hz(self) -> float | None:
-        v = self.custom_data.get("carbody_monitor.sample_rate_hz")
+        v = self.custom_data.get(CustomKey.SAMPLE_RATE_HZ)
         try:
             return float(v) if v is not None else None
         except ValueError:

@@ -27,6 +27,7 @@ from mcap.writer import CompressionType, Writer
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.qos import Qos, dump_profiles
 from carbody_monitor.bag.types import msgdef
+from carbody_monitor.contract import CustomKey
 
 ROS_DISTRO = "jazzy"
 META_RECORD = "carbody_monitor"  # MCAP metadata record name holding custom_data and topics
@@ -141,7 +142,12 @@ class BagWriter:
 
     # ------------------------------------------------------------------ public
     def set_custom_data(self, key: str, value: str) -> None:
+        """Change one ``custom_data`` entry; also recorded at once in the open file (for recovery)."""
+        if self.custom_data.get(str(key)) == str(value):
+            return
         self.custom_data[str(key)] = str(value)
+        if self._writer is not None:
+            self._writer.add_metadata(META_RECORD, self._meta_record())
 
     def add_topic(
         self, topic: str, msgtype: str, qos: list[Qos] | None = None, definition: tuple[str, str] | None = None
@@ -237,7 +243,7 @@ class BagWriter:
                     }
                     for f in self.files
                 ],
-                "custom_data": dict(self.custom_data, **({"carbody_monitor.chunk_compression": comp} if comp else {})),
+                "custom_data": dict(self.custom_data, **({CustomKey.CHUNK_COMPRESSION: comp} if comp else {})),
                 "ros_distro": ROS_DISTRO,
             }
         }

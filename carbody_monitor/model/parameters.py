@@ -12,14 +12,14 @@ import math
 from pathlib import Path
 from typing import Any
 
+from carbody_monitor.contract import GM_TO_KGM
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.model.spectra import SPECTRA
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml, param
 
 #: Roots of cos(x)·cosh(x) = 1 are computed in :mod:`beam`; β1·L is needed here for EI.
 BETA1_L = 4.730040744862704
-
-GM_TO_KGM = 1e-3  #: 1 g·m = 1e-3 kg·m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,7 +150,7 @@ class Equipment:
 class TrackParams:
     """Vertical track irregularity: spectrum and wavelength band."""
 
-    spectrum: str = param("tbt3352", choices=("tbt3352", "german_low", "german_high"), doc="irregularity spectrum")
+    spectrum: str = param("tbt3352", choices=tuple(SPECTRA), doc="irregularity spectrum")
     wavelength_min_m: float = param(2.0, unit="m", gt=0, doc="shortest wavelength")
     wavelength_max_m: float = param(200.0, unit="m", gt=0, doc="longest wavelength")
 
@@ -251,6 +251,53 @@ class VehicleConfig:
         return self.with_equipment(tuple(item if e.name == item.name else e for e in self.equipment))
 
 
+#: Fields of an item a car may set for its own installation (the rest is the item's definition).
+INSTALLATION_FIELDS = ("x_m", "unbalance_gm", "phase_deg", "harmonic2_ratio", "harmonic2_phase_deg")
+
+
+def resolve_cars(data: dict[str, Any], source: str) -> dict[str, Any]:
+    """Expand ``equipment`` (items defined once) and ``cars`` (lists of item names) to full items.
+
+    A car entry is an item name, or ``{item: NAME, <installation field>: value, ...}``; a full item
+    mapping (with ``mass_kg``, the form of configurations embedded in older bags) is kept as it is.
+    """
+    defs = data.pop("equipment", None)
+    if defs is None:
+        return data
+    if not isinstance(defs, dict) or not all(isinstance(v, dict) for v in defs.values()):
+        raise ConfigError(f"{source}: equipment must map item names to their definitions")
+    cars = data.get("cars") or {}
+    if not isinstance(cars, dict):
+        raise ConfigError(f"{source}: cars must be a mapping of car names to lists of items")
+    resolved: dict[str, list[Any]] = {}
+    for car, entries in cars.items():
+        if not isinstance(entries, list):
+            raise ConfigError(f"{source}: cars.{car} must be a list of item names")
+        out = []
+        for k, entry in enumerate(entries):
+            where = f"cars.{car}[{k}]"
+            if isinstance(entry, dict) and "mass_kg" in entry:
+                out.append(entry)
+                continue
+            name, extra = (entry, {}) if isinstance(entry, str) else (None, dict(entry or {}))
+            if name is None:
+                name = extra.pop("item", None) if isinstance(entry, dict) else None
+            if name not in defs:
+                raise ConfigError(
+                    f"{source}: {where} = {name!r} is not an item of equipment (items: {', '.join(defs)})"
+                )
+            bad = sorted(set(extra) - set(INSTALLATION_FIELDS))
+            if bad:
+                raise ConfigError(
+                    f"{source}: {where}.{bad[0]} cannot be set per car "
+                    f"(allowed: {', '.join(INSTALLATION_FIELDS)}; the rest is defined once in equipment.{name})"
+                )
+            out.append({"name": name, **defs[name], **extra})
+        resolved[str(car)] = out
+    data["cars"] = resolved
+    return data
+
+
 def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
     """Load and validate a vehicle configuration file.
 
@@ -265,7 +312,7 @@ def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
         With a one-line message naming the file, key, value, unit and allowed range.
     """
     p = Path(path) if path is not None else config_path("vehicle.yaml")
-    data = dict(load_yaml(p))
+    data = resolve_cars(dict(load_yaml(p)), str(p))
     data["source"] = str(p)
     return build(VehicleConfig, data, source=str(p))
 
@@ -296,5 +343,6 @@ def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>
         raise ConfigError(f"{source}: malformed YAML ({type(exc).__name__})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: top level must be a mapping")
+    data = resolve_cars(data, source)
     data["source"] = source
     return build(VehicleConfig, data, source=source)

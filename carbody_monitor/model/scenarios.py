@@ -1,119 +1,19 @@
-"""Simulated accelerometer channels of one car, and the named scenarios of the field tests.
-
-:class:`CarSimulation` wraps the exact :class:`~carbody_monitor.model.synthesis.Synthesizer`
-with the three sensor channels of the wire contract (``floor`` above the monitored item,
-``center`` at x = 0, ``equipment`` on the monitored item) and accelerometer noise (white noise
-of a given density plus a small DC offset per sensor, seeded). The simulator node, the dataset
-writer and the benchmarks all use it.
+"""The named scenarios of the field tests.
 
 :class:`Scenario` holds a speed profile and the monitored item's unbalance profile as
-piecewise-linear functions of simulated time.
+piecewise-linear functions of simulated time; the simulation engine
+(:mod:`carbody_monitor.sim.engine`) runs them.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from carbody_monitor.errors import ConfigError
-from carbody_monitor.model.assembly import Output, assemble, carbody, equipment
-from carbody_monitor.model.parameters import GM_TO_KGM, VehicleConfig
-from carbody_monitor.model.synthesis import Synthesizer
-from carbody_monitor.model.track import realise
-
-Array = NDArray[np.float64]
-KMH = 1 / 3.6
-CHANNELS = ("floor", "center", "equipment")
-
-
-@dataclasses.dataclass(frozen=True)
-class SensorNoise:
-    """Accelerometer noise: white density (m/s²/√Hz) and a DC offset (m/s²)."""
-
-    density: float = 2e-4
-    offset: float = 0.0
-
-
-class CarSimulation:
-    """Streams the three accelerometer channels of one car.
-
-    Parameters
-    ----------
-    vehicle : VehicleConfig
-        The car as fitted; ``monitored`` carries the equipment sensor.
-    fs : float
-        Sample rate, Hz.
-    seed : int
-        Seed of the track realisation and of the sensor noise.
-    speed_kmh : float
-        Initial speed.
-    noise : dict, optional
-        channel → :class:`SensorNoise` (default: 2e-4 m/s²/√Hz, offsets of a few mm/s²).
-    track_points : int
-        Grid points of the periodic track realisation (period = points × λ_min/16).
-    """
-
-    def __init__(
-        self,
-        vehicle: VehicleConfig,
-        fs: float,
-        seed: int,
-        speed_kmh: float = 0.0,
-        noise: dict[str, SensorNoise] | None = None,
-        track_points: int = 1 << 22,
-    ) -> None:
-        self.vehicle = vehicle
-        self.fs = float(fs)
-        mon = vehicle.monitored_item
-        self.outputs: dict[str, Output] = {
-            "floor": carbody(mon.x_m),
-            "center": carbody(0.0),
-            "equipment": equipment(mon.name),
-        }
-        self.model = assemble(vehicle.vehicle, vehicle.equipment)
-        profile = realise(vehicle.track, seed=seed, n_points=track_points)
-        self.synth = Synthesizer(self.model, list(self.outputs.values()), self.fs, profile, speed_mps=speed_kmh * KMH)
-        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0xACCE1]))
-        default_offsets = {"floor": 0.004, "center": -0.003, "equipment": 0.006}
-        self.noise = noise or {c: SensorNoise(2e-4, default_offsets[c]) for c in CHANNELS}
-
-    @property
-    def time(self) -> float:
-        """Simulated time of the next sample, s."""
-        return self.synth.time
-
-    @property
-    def speed_kmh(self) -> float:
-        return self.synth.speed * 3.6
-
-    def set_speed_kmh(self, v: float) -> None:
-        self.synth.set_speed(v * KMH)
-
-    def set_unbalance_gm(self, item: str, gm: float) -> None:
-        self.synth.set_unbalance(item, gm * GM_TO_KGM)
-
-    def set_rotor_hz(self, item: str, f_hz: float) -> None:
-        self.synth.set_rotor_frequency(item, f_hz)
-
-    def step(self, n: int) -> dict[str, Array]:
-        """The next ``n`` samples of each channel, m/s² (gravity not included)."""
-        y = self.synth.step(n)
-        out = {}
-        for i, ch in enumerate(self.outputs):
-            nz = self.noise.get(ch, SensorNoise(0.0, 0.0))
-            sigma = nz.density * math.sqrt(self.fs / 2)
-            out[ch] = y[i] + nz.offset + (sigma * self.rng.standard_normal(n) if sigma > 0 else 0.0)
-        return out
-
-    def truth(self) -> dict[str, dict[str, float]]:
-        """True state of every item: unbalance (g·m) and rotor frequency (Hz), at the next sample."""
-        return {
-            name: {"unbalance_gm": r.unbalance / GM_TO_KGM, "rotor_hz": r.f_hz} for name, r in self.synth.rotors.items()
-        }
+from carbody_monitor.model.parameters import VehicleConfig
 
 
 def _interp(points: tuple[tuple[float, float], ...], t: float) -> float:
@@ -259,26 +159,3 @@ def scenario(name: str) -> Scenario:
     if name not in SCENARIOS:
         raise ConfigError(f"scenario = {name!r} is unknown (allowed: {', '.join(SCENARIOS)})")
     return SCENARIOS[name]
-
-
-def run_blocks(
-    sc: Scenario, base: VehicleConfig, fs: float, block: int, seed: int, duration_s: float | None = None
-) -> Any:
-    """Generate ``(t_start, channels, speed_kmh, truth)`` block by block for a scenario."""
-    cfg = sc.vehicle(base)
-    dur = sc.duration_s if duration_s is None else duration_s
-    sim = CarSimulation(cfg, fs, seed, speed_kmh=sc.speed_kmh(0.0))
-    n_total = round(dur * fs)
-    done = 0
-    while done < n_total:
-        n = min(block, n_total - done)
-        t0 = done / fs
-        t1 = (done + n) / fs
-        sim.set_speed_kmh(sc.speed_kmh(t1))
-        u = sc.unbalance_gm(t1)
-        if u is not None:
-            sim.set_unbalance_gm(cfg.monitored, u)
-        truth = sim.truth()
-        speed = sim.speed_kmh
-        yield t0, sim.step(n), speed, truth
-        done += n

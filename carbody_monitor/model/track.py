@@ -1,13 +1,7 @@
-"""Vertical track irregularity: spectra and seeded realisations.
+"""Vertical track irregularity: the configured spectrum in its band, and seeded realisations.
 
-Spectra are one-sided, in m²/(1/m) against the spatial frequency ``f_s`` in cycles/m.
-
-References
-----------
-TB/T 3352-2014, *PSD of ballastless track irregularities of high-speed railway* (Chinese
-high-speed ballastless track, the form used in vertical-model.md).
-Claus, H. and Schiehlen, W., "Modeling and simulation of railway bogie structural vibrations",
-Vehicle System Dynamics 29 (1998) — the German high-speed spectra.
+The spectra themselves are the table :data:`carbody_monitor.model.spectra.SPECTRA`; spectra are
+one-sided, in m²/(1/m) against the spatial frequency ``f_s`` in cycles/m.
 """
 
 from __future__ import annotations
@@ -19,43 +13,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from carbody_monitor.model.parameters import TrackParams
+from carbody_monitor.model.spectra import SPECTRA
 
 Array = NDArray[np.float64]
-
-# TB/T 3352-2014 vertical profile: S = A / f_s^n (mm²/(1/m)), pieces split at the break points.
-_TBT_BREAKS = (0.0187, 0.0474, 0.1533)
-_TBT_A = (1.0544e-5, 3.5588e-3, 1.9784e-2, 3.9488e-4)
-_TBT_N = (3.3891, 1.9271, 1.3643, 3.4516)
-
-GERMAN_AV = {"german_low": 4.032e-7, "german_high": 1.080e-6}  # m·rad
-GERMAN_OMEGA_C = 0.8246  # rad/m
-GERMAN_OMEGA_R = 0.0206  # rad/m
-
-
-def tbt3352_psd(fs: ArrayLike) -> Array:
-    """TB/T 3352-2014 ballastless-track vertical PSD, m²/(1/m), at ``fs`` in 1/m (> 0)."""
-    f = np.asarray(fs, dtype=float)
-    piece = np.searchsorted(_TBT_BREAKS, f)
-    a = np.take(_TBT_A, piece)
-    n = np.take(_TBT_N, piece)
-    with np.errstate(divide="ignore"):
-        return 1e-6 * a / f**n  # type: ignore[no-any-return]
-
-
-def german_psd(fs: ArrayLike, level: str = "german_low") -> Array:
-    """German high-speed spectrum converted to m²/(1/m): S(f_s) = 2π·S(Ω = 2π f_s)."""
-    omega = 2 * np.pi * np.asarray(fs, dtype=float)
-    av = GERMAN_AV[level]
-    s_omega = av * GERMAN_OMEGA_C**2 / ((omega**2 + GERMAN_OMEGA_R**2) * (omega**2 + GERMAN_OMEGA_C**2))
-    return 2 * np.pi * s_omega  # type: ignore[no-any-return]
-
 
 def spatial_psd(track: TrackParams, fs: ArrayLike) -> Array:
     """The configured spectrum at ``fs`` (1/m), zero outside the wavelength band."""
     f = np.asarray(fs, dtype=float)
     inside = (f >= 1 / track.wavelength_max_m) & (f <= 1 / track.wavelength_min_m)
     safe = np.where(inside, f, 1.0)
-    s = tbt3352_psd(safe) if track.spectrum == "tbt3352" else german_psd(safe, track.spectrum)
+    s = SPECTRA[track.spectrum].psd(safe)
     return np.where(inside, s, 0.0)
 
 

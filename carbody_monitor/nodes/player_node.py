@@ -8,6 +8,7 @@ on the steady clock until each message's due time; the executor thread only serv
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import sys
 import threading
@@ -16,36 +17,28 @@ from typing import Any
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from carbody_monitor.bag.node_params import PlayerParams
+from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.nodes.recorder_node import message_class
-from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node, stamp
+from carbody_monitor.nodes.ros_io import message_class, rclpy_qos, stamp
+from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 
 
 def publisher_qos(bag: Bag, topic: str) -> QoSProfile:
-    """The first offered QoS of the recorded topic (reliable, depth 100 when unknown)."""
+    """The first offered QoS of the recorded topic (reliable, depth 100 when unknown; depth >= 10)."""
     offered = bag.topics[topic].qos
-    q = offered[0] if offered else None
-    return QoSProfile(
-        depth=max(q.depth if q and q.depth > 0 else 100, 10),
-        reliability=ReliabilityPolicy.BEST_EFFORT
-        if q and q.reliability == "best_effort"
-        else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL
-        if q and q.durability == "transient_local"
-        else DurabilityPolicy.VOLATILE,
-    )
+    q = offered[0] if offered else Qos(depth=100)
+    return rclpy_qos(dataclasses.replace(q, depth=max(q.depth if q.depth > 0 else 100, 10)))
 
 
 class PlayerNode(Node):
     def __init__(self) -> None:
         super().__init__("player_node")
-        declare_dataclass(self, PlayerParams, PlayerParams())
-        self.p: PlayerParams = read_dataclass(self, PlayerParams, "player_node parameters")
+        self.p: PlayerParams = ParameterBinding(self, PlayerParams, PlayerParams()).value
         if not self.p.bag:
             raise CarbodyMonitorError("player_node: parameter bag is empty (give -p bag:=PATH)")
         self.bag = open_bag(self.p.bag)

@@ -1,7 +1,10 @@
 """recorder_node: records topics of any type as raw CDR into a rosbag2 v9 MCAP bag.
 
-Types and offered QoS are discovered from the graph; the bag gets ``custom_data`` with the sample
-rate and the vehicle configuration used. SIGINT/SIGTERM close the bag (metadata.yaml written);
+Types and offered QoS are discovered from the graph (a topic whose publishers all offer
+transient-local durability, like ``accel/stream_info``, is subscribed transient-local, so a late
+recorder still gets the latched message). The bag gets ``custom_data`` with the vehicle
+configuration and the sample rate the stream describes on ``accel/stream_info`` (the
+``sample_rate_hz`` parameter only for streams that publish none). SIGINT/SIGTERM close the bag (metadata.yaml written);
 after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
 ``carbody-monitor bag recover``.
 """
@@ -9,7 +12,6 @@ after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
 from __future__ import annotations
 
 import functools
-import importlib
 import sys
 from typing import Any
 
@@ -17,21 +19,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
+from carbody_monitor.bag.messages import decode_diagnostics
 from carbody_monitor.bag.node_params import RecorderParams
 from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
+from carbody_monitor.contract import CustomKey
+from carbody_monitor.diagnostics import parse_stream_info
 from carbody_monitor.model.parameters import load_vehicle_config, vehicle_config_to_yaml
-from carbody_monitor.nodes.ros_params import declare_dataclass, read_dataclass, run_node
-
-
-def message_class(msgtype: str) -> Any:
-    """The Python class of ``pkg/msg/Type``, or None when that package is not installed."""
-    pkg, _, name = msgtype.partition("/msg/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.msg"), name)
-    except (ImportError, AttributeError):
-        return None
+from carbody_monitor.nodes.ros_io import message_class
+from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 
 
 def to_bag_qos(q: Any) -> Qos:
@@ -53,15 +51,15 @@ def to_bag_qos(q: Any) -> Qos:
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
-        declare_dataclass(self, RecorderParams, RecorderParams())
-        p: RecorderParams = read_dataclass(self, RecorderParams, "recorder_node parameters")
+        p: RecorderParams = ParameterBinding(self, RecorderParams, RecorderParams()).value
         self.p = p
         out = p.output or f"rec_{self.get_clock().now().nanoseconds // 1_000_000_000}"
         vehicle = load_vehicle_config(p.vehicle_config or None)
         custom = {
-            "carbody_monitor.sample_rate_hz": f"{p.sample_rate_hz:g}",
-            "carbody_monitor.vehicle_config": vehicle_config_to_yaml(vehicle),
-            "carbody_monitor.recorded_by": "recorder_node",
+            CustomKey.SAMPLE_RATE_HZ: f"{p.sample_rate_hz:g}",
+            CustomKey.RATE_SOURCE: "parameter",
+            CustomKey.VEHICLE_CONFIG: vehicle_config_to_yaml(vehicle),
+            CustomKey.RECORDED_BY: "recorder_node",
         }
         self.writer = BagWriter(
             out,
@@ -72,6 +70,7 @@ class RecorderNode(Node):
             custom_data=custom,
         )
         self.wanted = {self.resolve_topic_name(t) for t in p.topics}
+        self.info_topic = self.resolve_topic_name(contract.STREAM_INFO_TOPIC)
         self.subs: dict[str, Any] = {}
         self.skipped: set[str] = set()
         self.count = 0
@@ -96,11 +95,12 @@ class RecorderNode(Node):
             infos = self.get_publishers_info_by_topic(topic)
             offered = [to_bag_qos(i.qos_profile) for i in infos]
             reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
             qos = QoSProfile(
                 history=HistoryPolicy.KEEP_LAST,
                 depth=1000,
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.VOLATILE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
             try:
                 self.writer.add_topic(topic, msgtype, offered)
@@ -112,8 +112,24 @@ class RecorderNode(Node):
             )
             self.get_logger().info(f"recording {topic} [{msgtype}]")
 
+    def _label_rate(self, data: bytes) -> None:
+        """Label the bag with the sample rate the stream describes."""
+        try:
+            info = parse_stream_info(decode_diagnostics(data)[1])
+        except Exception as exc:  # a malformed description is logged; the bag keeps the parameter's label
+            self.get_logger().warning(f"{self.info_topic}: unreadable stream description ({exc})")
+            return
+        if info:
+            s = next(iter(info.values()))
+            self.writer.set_custom_data(CustomKey.SAMPLE_RATE_HZ, f"{s.sample_rate_hz:g}")
+            self.writer.set_custom_data(CustomKey.BLOCK_SIZE, str(s.block_size))
+            self.writer.set_custom_data(CustomKey.FORMAT, s.format)
+            self.writer.set_custom_data(CustomKey.RATE_SOURCE, "stream_info")
+
     def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
+        if topic == self.info_topic:
+            self._label_rate(data)
         now = self.get_clock().now().nanoseconds
         if now == 0:  # use_sim_time and no /clock yet: hold the message until time starts
             self.held.append((topic, data, int(seq)))

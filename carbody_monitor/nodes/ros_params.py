@@ -9,14 +9,12 @@ loader refuses, with the same one-line reason.
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import typing
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -90,58 +88,78 @@ def _value(node: Node, name: str) -> Any:
         return None
 
 
-def declare_dataclass(node: Node, cls: type, defaults: Any, live: Iterable[str] = (), skip: Iterable[str] = ()) -> None:
-    """Declare one ROS parameter per field of ``cls``, default from ``defaults``; read-only unless ``live``."""
-    hints = typing.get_type_hints(cls)
-    live_set, skip_set = set(live), set(skip)
-    for f in dataclasses.fields(cls):
-        if f.name in skip_set:
-            continue
-        value = _to_ros(getattr(defaults, f.name))
-        d = descriptor(f, hints[f.name], read_only=f.name not in live_set)
-        if value == []:  # an empty list has no element type: declare the type itself
-            value = Parameter.Type(d.type)
-        node.declare_parameter(f.name, value, d)
+class ParameterBinding:
+    """A node's ROS parameters bound to a parameter dataclass (``rclpy`` convention of ros2/demos).
 
+    Every field is declared with its descriptor (read-only unless the field is declared ``live``);
+    a set request is *validated* in an on-set callback, which rebuilds the dataclass and refuses
+    bad values with the loader's one-line reason, and *applied* in a post-set callback, once the
+    parameters are committed — so a request another on-set callback refuses changes nothing.
 
-def read_dataclass(
-    node: Node, cls: type, source: str, skip: Iterable[str] = (), extra: dict[str, Any] | None = None
-) -> Any:
-    """Build ``cls`` from the node's current parameters (raises ConfigError with a one-line reason)."""
-    hints = typing.get_type_hints(cls)
-    skip_set = set(skip)
-    data = {
-        f.name: _from_ros(_value(node, f.name), hints[f.name])
-        for f in dataclasses.fields(cls)
-        if f.name not in skip_set
-    }
-    data.update(extra or {})
-    return build(cls, data, source=source)
+    Parameters
+    ----------
+    node : Node
+    cls : type
+        Parameter dataclass (fields declared with :func:`carbody_monitor.schema.param`).
+    defaults : object
+        An instance of ``cls`` whose values are the declared defaults (e.g. from the shipped file).
+    skip : iterable of str
+        Fields not declared as ROS parameters.
+    """
 
+    def __init__(self, node: Node, cls: type, defaults: Any, skip: Iterable[str] = ()) -> None:
+        self.node = node
+        self.cls = cls
+        self.source = f"{node.get_name()} parameters"
+        self.hints = typing.get_type_hints(cls)
+        self.skip = set(skip)
+        self.defaults = defaults
+        self._listeners: list[Callable[[Any], None]] = []
+        for f in dataclasses.fields(cls):
+            if f.name in self.skip:
+                continue
+            value = _to_ros(getattr(defaults, f.name))
+            d = descriptor(f, self.hints[f.name], read_only=not f.metadata.get("live"))
+            if value == []:  # an empty list has no element type: declare the type itself
+                value = Parameter.Type(d.type)
+            node.declare_parameter(f.name, value, d)
+        self.value: Any = self._build({})
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._apply)
 
-def validating_callback(
-    node: Node, cls: type, source: str, apply: Callable[[Any], None], skip: Sequence[str] = ()
-) -> Callable[[list[Parameter]], SetParametersResult]:
-    """An on-set-parameters callback that rebuilds ``cls`` with the new values and refuses bad ones."""
-    hints = typing.get_type_hints(cls)
+    def on_change(self, listener: Callable[[Any], None]) -> None:
+        """Call ``listener(new_value)`` after every committed change."""
+        self._listeners.append(listener)
 
-    def callback(params: list[Parameter]) -> SetParametersResult:
-        current = {
-            f.name: _from_ros(_value(node, f.name), hints[f.name])
-            for f in dataclasses.fields(cls)
-            if f.name not in skip and node.has_parameter(f.name)
+    def _current(self) -> dict[str, Any]:
+        return {
+            f.name: _from_ros(_value(self.node, f.name), self.hints[f.name])
+            for f in dataclasses.fields(self.cls)
+            if f.name not in self.skip and self.node.has_parameter(f.name)
         }
-        for p in params:
-            if p.name in current:
-                current[p.name] = _from_ros(p.value, hints[p.name])
+
+    def _build(self, changes: dict[str, Any]) -> Any:
+        data = {f.name: getattr(self.defaults, f.name) for f in dataclasses.fields(self.cls) if f.name in self.skip}
+        data.update(self._current())
+        data.update(changes)
+        return build(self.cls, data, source=self.source)
+
+    def _changes(self, params: list[Parameter]) -> dict[str, Any]:
+        return {p.name: _from_ros(p.value, self.hints[p.name]) for p in params if p.name in self.hints}
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
         try:
-            obj: Any = build(cls, current, source=source)
+            self._build(self._changes(params))
         except CarbodyMonitorError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        apply(obj)
         return SetParametersResult(successful=True)
 
-    return callback
+    def _apply(self, params: list[Parameter]) -> None:
+        if not any(p.name in self.hints for p in params):
+            return
+        self.value = self._build({})
+        for listener in self._listeners:
+            listener(self.value)
 
 
 def help_requested(prog: str, description: str, argv: Sequence[str] | None = None) -> bool:
@@ -195,9 +213,3 @@ def run_node(
             closer(node)
         rclpy.try_shutdown()
     return code
-
-
-def stamp(t_s: float) -> Time:
-    """builtin_interfaces/Time of a time in seconds (nanoseconds rounded, never 1e9)."""
-    sec = math.floor(t_s)
-    return Time(sec=int(sec), nanosec=round((t_s - sec) * 1e9) % 1_000_000_000)

@@ -1,0 +1,169 @@
+"""Detectors: each judges one item from its observations and returns a :class:`Verdict`.
+
+A detector is one class with ``name``, ``update(obs) -> Verdict`` and ``retune(params)``; adding
+one is that class plus one entry in :data:`DETECTORS`. The item's state is the worst verdict
+(:class:`ItemJudge`), so detectors stay independent of each other.
+
+Today's two rules:
+
+- :class:`GrowthDetector` — WARN when the CUSUM of ln(A/A_baseline) on the item's sensor has
+  stayed above ``cusum_h`` for ``min_duration_s``; back to OK when it stayed below ``cusum_h/2``
+  as long (the baseline and CUSUM are in :mod:`carbody_monitor.analysis.trend`).
+- :class:`LimitDetector` — ERROR when the estimated unbalance has stayed above
+  ``limit_gm·(1 + error_margin)`` for ``min_duration_s``; back to OK below ``limit_gm`` (hysteresis).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import ClassVar, Protocol
+
+from carbody_monitor.analysis.params import AnalysisParams
+from carbody_monitor.analysis.report import Verdict
+from carbody_monitor.analysis.trend import Baseline, SensorTrend
+from carbody_monitor.analysis.unbalance import UnbalanceEstimate
+from carbody_monitor.contract import ERROR, FLOOR, OK, WARN, worst
+
+
+@dataclasses.dataclass(frozen=True)
+class Observation:
+    """What the monitor knows of one item after an analysis."""
+
+    t: float  # data time, s
+    sensor: str  # the sensor the item is judged on
+    amplitude: dict[str, float]  # sensor → latest 1× amplitude (m/s² 0-pk) on full PSDs
+    speed_kmh: float | None
+    estimate: UnbalanceEstimate | None
+
+
+class Hold:
+    """True once a condition has held for ``duration`` seconds of data time."""
+
+    def __init__(self, duration: float) -> None:
+        self.duration = duration
+        self.since: float | None = None
+
+    def __call__(self, cond: bool, t: float) -> bool:
+        if not cond:
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = t
+        return t - self.since >= self.duration
+
+
+class Detector(Protocol):
+    name: ClassVar[str]
+
+    def update(self, obs: Observation) -> Verdict: ...
+
+    def retune(self, p: AnalysisParams) -> None: ...
+
+
+class GrowthDetector:
+    """1× amplitude growth against a learned baseline (CUSUM), on every sensor that sees the item."""
+
+    name: ClassVar[str] = "growth"
+
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
+        self.trends = {s: SensorTrend(p, binned=(s == FLOOR)) for s in sensors}
+        self.level = OK
+        self.retune(p)
+
+    def retune(self, p: AnalysisParams) -> None:
+        self.p = p
+        self._on, self._off = Hold(p.min_duration_s), Hold(p.min_duration_s)
+        for tr in self.trends.values():
+            tr.retune(p)
+
+    def update(self, obs: Observation) -> Verdict:
+        for s, amp in obs.amplitude.items():
+            if s in self.trends:
+                self.trends[s].update(obs.t, amp, obs.speed_kmh)
+        tr = self.trends.get(obs.sensor)
+        cusum = tr.cusum.s if tr else 0.0
+        growing = self._on(cusum > self.p.cusum_h, obs.t)
+        calm = self._off(cusum < self.p.cusum_h / 2, obs.t)
+        if self.level == WARN and calm:
+            self.level = OK
+        elif self.level == OK and growing:
+            self.level = WARN
+        values = {"cusum": cusum, "learning_baseline": tr.learning if tr else True}
+        values.update({f"ratio_{s}": t.ratio for s, t in self.trends.items() if math.isfinite(t.ratio)})
+        return Verdict(self.level, "growth detected" if self.level == WARN else "", values)
+
+    def ratios(self) -> dict[str, float]:
+        return {s: t.ratio for s, t in self.trends.items() if math.isfinite(t.ratio)}
+
+    def learning(self, sensor: str) -> bool:
+        return self.trends[sensor].learning
+
+    def baselines(self) -> dict[str, Baseline]:
+        return {s: t.baseline for s, t in self.trends.items() if t.baseline.frozen}
+
+    def load_baselines(self, by_sensor: dict[str, Baseline]) -> None:
+        for s, b in by_sensor.items():
+            if s in self.trends:
+                self.trends[s].load_baseline(b)
+
+
+class LimitDetector:
+    """Estimated unbalance above the ERROR level (limit × (1 + margin)), with hysteresis down to the limit."""
+
+    name: ClassVar[str] = "limit"
+
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
+        self.level = OK
+        self.retune(p)
+
+    def retune(self, p: AnalysisParams) -> None:
+        self.p = p
+        self._on, self._off = Hold(p.min_duration_s), Hold(p.min_duration_s)
+
+    def update(self, obs: Observation) -> Verdict:
+        est = obs.estimate.unbalance_gm if obs.estimate is not None else None
+        est = est if est is not None and math.isfinite(est) else None
+        error_level = self.p.limit_gm * (1 + self.p.error_margin)
+        high = self._on(est is not None and est > error_level, obs.t)
+        low = self._off(est is None or est < self.p.limit_gm, obs.t)
+        if self.level == ERROR and low:
+            self.level = OK
+        elif self.level == OK and high:
+            self.level = ERROR
+        reason = f"unbalance above {error_level:g} g*m" if self.level == ERROR else ""
+        return Verdict(self.level, reason, {"error_level_gm": error_level})
+
+
+#: The registered detectors, run in this order for every item.
+DETECTORS: tuple[type[GrowthDetector] | type[LimitDetector], ...] = (GrowthDetector, LimitDetector)
+
+
+class ItemJudge:
+    """The detectors of one item and the state they give together (the worst verdict)."""
+
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
+        self.detectors = {cls.name: cls(p, sensors) for cls in DETECTORS}
+        self.verdicts: dict[str, Verdict] = {n: Verdict(OK) for n in self.detectors}
+        self.status = OK
+        self.first_warn_s: float | None = None
+        self.first_error_s: float | None = None
+
+    @property
+    def growth(self) -> GrowthDetector:
+        d = self.detectors[GrowthDetector.name]
+        assert isinstance(d, GrowthDetector)
+        return d
+
+    def retune(self, p: AnalysisParams) -> None:
+        for d in self.detectors.values():
+            d.retune(p)
+
+    def update(self, obs: Observation) -> str:
+        self.verdicts = {n: d.update(obs) for n, d in self.detectors.items()}
+        self.status = worst(*(v.level for v in self.verdicts.values()))
+        if self.status in (WARN, ERROR) and self.first_warn_s is None:
+            self.first_warn_s = obs.t
+        if self.status == ERROR and self.first_error_s is None:
+            self.first_error_s = obs.t
+        return self.status

@@ -1,0 +1,68 @@
+"""Spectra and lines: peaks of an averaged PSD, their attribution to the watched items, comfort values.
+
+Also the one rule of which sensors see an item (:func:`item_sensors`): the equipment
+accelerometer sits on the monitored item and sees only that one; the floor sensor above it sees
+every item; the first sensor of the list is the one the item is judged on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from carbody_monitor.analysis.catalogue import Attributed, Watched, attribute
+from carbody_monitor.analysis.comfort import band_weights, velocity_gain2, wk_weighting
+from carbody_monitor.analysis.params import AnalysisParams
+from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
+from carbody_monitor.contract import EQUIPMENT, ITEM_SENSORS
+
+Array = NDArray[np.float64]
+
+
+def item_sensors(item: str, monitored: str, channels: Iterable[str]) -> tuple[str, ...]:
+    """Sensors that see ``item``, best evidence first (the equipment sensor only for the monitored item)."""
+    have = set(channels)
+    return tuple(s for s in ITEM_SENSORS if s in have and (s != EQUIPMENT or item == monitored))
+
+
+@dataclasses.dataclass(frozen=True)
+class Spectrum:
+    """What one averaged PSD shows."""
+
+    peaks: list[Attributed]
+    weighted_rms: float  # ISO 2631-1 Wk over 0.4–100 Hz, m/s²
+    velocity_rms_mm_s: float  # RMS velocity over 10–1000 Hz, mm/s
+
+
+class LineAnalysis:
+    """Peaks, attribution and comfort values of PSDs on one fixed frequency grid ``f`` (Hz)."""
+
+    def __init__(self, f: Array, p: AnalysisParams, watched: Sequence[Watched], order_tolerance_hz: float) -> None:
+        self.f = f
+        self.watched = tuple(watched)
+        self.order_tolerance_hz = order_tolerance_hz
+        # ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz, as dot-product weights
+        self._w_comfort = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0))
+        self._w_velocity = band_weights(f, velocity_gain2(f), (10.0, 1000.0))
+        self.retune(p)
+
+    def retune(self, p: AnalysisParams) -> None:
+        self.peak_params = PeakParams(p.f_min_hz, p.f_max_hz, p.prominence_db, p.wlen_hz, 2, p.max_peaks)
+        self._tones = ToneFinder(self.f, self.peak_params)
+
+    def analyse(self, psd: Array, n_averages: int) -> Spectrum:
+        tones = self._tones.find(psd, n_averages)
+        return Spectrum(
+            attribute(tones, self.watched, self.order_tolerance_hz),
+            math.sqrt(max(float(self._w_comfort @ psd), 0.0)),
+            math.sqrt(max(float(self._w_velocity @ psd), 0.0)) * 1e3,
+        )
+
+
+def one_x(peaks: Sequence[Attributed], item: str) -> Attributed | None:
+    """The 1× peak attributed to ``item``, if any."""
+    return next((a for a in peaks if a.source == item and a.harmonic == 1), None)

@@ -1,0 +1,167 @@
+"""A monitor :class:`Report` as ``/diagnostics`` statuses, and those statuses read back.
+
+Encoder and decoder sit together so that the keys cannot drift: the node publishes
+:func:`report_statuses`; the demo, the tests and any tool reading ``/diagnostics`` (or a bag of it)
+use :func:`read_item` and :func:`read_channel`.
+
+Names follow diagnostic_updater's ``"<node>: <task>"`` form with the namespace of the car:
+``car05/analysis_node: equipment/ventilator_980``; ``hardware_id`` names car and sensor or item
+(``car05/accel/floor``), so that a diagnostic_aggregator sees which car a status belongs to.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from carbody_monitor import contract
+from carbody_monitor.analysis.report import Report
+from carbody_monitor.diagnostics import Status, fmt
+
+
+def status_prefix(namespace: str, node: str = "analysis_node") -> str:
+    """``car05/analysis_node: `` for namespace ``/car05`` (``analysis_node: `` in the root namespace)."""
+    ns = namespace.strip("/")
+    return f"{ns}/{node}: " if ns else f"{node}: "
+
+
+def _hw(namespace: str, what: str) -> str:
+    ns = namespace.strip("/")
+    return f"{ns}/{what}" if ns else what
+
+
+def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node") -> list[Status]:
+    """Diagnostic statuses of a monitor report: one per channel, one per item, one for the speed."""
+    prefix = status_prefix(namespace, node)
+    out = []
+    for name, ch in rep.channels.items():
+        vals = {
+            "segments": fmt(ch.segments),
+            "weighted_rms_ms2": fmt(ch.weighted_rms),
+            "velocity_rms_mm_s": fmt(ch.velocity_rms_mm_s),
+            "iso10816_zone": ch.zone,
+            "sample_rate_hz": fmt(rep.sample_rate_hz),
+        }
+        vals.update({f"count_{k}": fmt(v) for k, v in ch.counts.items()})
+        for i, a in enumerate(ch.peaks):
+            vals.update(
+                {
+                    f"peak{i}_hz": fmt(a.peak.frequency_hz),
+                    f"peak{i}_amplitude_ms2": fmt(a.peak.amplitude),
+                    f"peak{i}_source": a.source,
+                    f"peak{i}_harmonic": fmt(a.harmonic),
+                }
+            )
+        topic = contract.accel_topic(name)
+        out.append(Status(prefix + contract.CHANNEL_STATUS + name, ch.status, ch.message, _hw(namespace, topic), vals))
+    for name, it in rep.items.items():
+        vals = {
+            "frequency_hz": fmt(it.frequency_hz),
+            "state": it.status,
+            "sensor": it.sensor,
+            "first_warn_s": fmt(it.first_warn_s),
+            "first_error_s": fmt(it.first_error_s),
+        }
+        for det, v in it.verdicts.items():
+            vals[f"{det}_level"] = v.level
+            vals.update({k: fmt(x) for k, x in v.values.items()})
+        vals.update({f"amplitude_{s}_ms2": fmt(a) for s, a in it.amplitude.items()})
+        if it.estimate is not None:
+            vals.update(
+                {
+                    "unbalance_gm": fmt(it.estimate.unbalance_gm),
+                    "unbalance_std_gm": fmt(it.estimate.std_gm),
+                    "estimate_sensor": it.estimate.sensor,
+                }
+            )
+        status_name = prefix + contract.ITEM_STATUS + name
+        out.append(Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals))
+    msg = "ok" if rep.speed_status == contract.OK else "no vehicle/speed (floor baseline not judged)"
+    out.append(
+        Status(
+            prefix + contract.SPEED_STATUS,
+            rep.speed_status,
+            msg,
+            _hw(namespace, contract.SPEED_TOPIC),
+            {"speed_mps": fmt(rep.speed_mps)},
+        )
+    )
+    return out
+
+
+def stream_problem_status(namespace: str, problem: str, node: str = "analysis_node") -> Status:
+    """WARN status of an ``accel/stream_info`` that could not be used."""
+    topic = contract.STREAM_INFO_TOPIC
+    return Status(status_prefix(namespace, node) + topic, contract.WARN, problem, _hw(namespace, topic), {})
+
+
+def task_of(status_name: str) -> str:
+    """The task part of a status name: ``equipment/fan`` of ``car05/analysis_node: equipment/fan``."""
+    return status_name.rsplit(": ", 1)[-1]
+
+
+@dataclasses.dataclass(frozen=True)
+class ItemStatus:
+    """An ``equipment/<item>`` status read back."""
+
+    item: str
+    level: str
+    message: str
+    state: str
+    frequency_hz: float
+    unbalance_gm: float
+    unbalance_std_gm: float
+    amplitude: dict[str, float]
+    first_warn_s: float
+    first_error_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelStatus:
+    """An ``accel/<channel>`` status read back."""
+
+    channel: str
+    level: str
+    message: str
+    peaks: list[tuple[float, str]]  # (Hz, label)
+    weighted_rms_ms2: float
+    counts: dict[str, int]
+
+
+def read_item(s: Status) -> ItemStatus | None:
+    """The item status ``s`` holds, None when it is not an item status."""
+    task = task_of(s.name)
+    if not task.startswith(contract.ITEM_STATUS):
+        return None
+    amps = {k[len("amplitude_") : -len("_ms2")]: s.number(k) for k in s.values if k.startswith("amplitude_")}
+    return ItemStatus(
+        task[len(contract.ITEM_STATUS) :],
+        s.level,
+        s.message,
+        s.values.get("state", s.level),
+        s.number("frequency_hz"),
+        s.number("unbalance_gm"),
+        s.number("unbalance_std_gm"),
+        amps,
+        s.number("first_warn_s"),
+        s.number("first_error_s"),
+    )
+
+
+def read_channel(s: Status) -> ChannelStatus | None:
+    """The channel status ``s`` holds, None when it is not a channel status."""
+    task = task_of(s.name)
+    if not task.startswith(contract.CHANNEL_STATUS):
+        return None
+    peaks = []
+    i = 0
+    while f"peak{i}_hz" in s.values:
+        src = s.values.get(f"peak{i}_source", "unknown")
+        h = s.number(f"peak{i}_harmonic")
+        label = src if not math.isfinite(h) or h == 0 else f"{src} {int(h)}x"
+        peaks.append((s.number(f"peak{i}_hz"), label))
+        i += 1
+    counts = {k[len("count_") :]: int(s.number(k)) for k in s.values if k.startswith("count_")}
+    return ChannelStatus(
+        task[len(contract.CHANNEL_STATUS) :], s.level, s.message, peaks, s.number("weighted_rms_ms2"), counts
+    )

@@ -1,0 +1,155 @@
+"""The wire contract: topic names, channel roles, message types, keys, status levels and defaults.
+
+Every node, the bag layer, the CLI and the tests take these names from here; nothing else spells
+a topic or a key. Topic names are relative (a car is a namespace, ``-r __ns:=/car05``) except
+``/diagnostics`` and ``/clock``, which ROS fixes globally. Units are SI on the wire (REP 103); a
+key carries its unit where it is not SI (``unbalance_gm``, ``speed_kmh``).
+
+This module imports nothing but the standard library, so that the numerical core, the bag layer
+and the ROS layer can all depend on it.
+"""
+
+from __future__ import annotations
+
+import math
+
+# ---------------------------------------------------------------- channels (sensor roles)
+FLOOR = "floor"  #: car-body floor above the monitored item (x = x_e)
+CENTER = "center"  #: car-body floor at the centre (x = 0)
+EQUIPMENT = "equipment"  #: on the monitored rotating item
+CHANNELS = (FLOOR, CENTER, EQUIPMENT)
+#: Sensors an item's 1x line is read on, best evidence first (the equipment sensor sees its own item only).
+ITEM_SENSORS = (EQUIPMENT, FLOOR)
+
+# ---------------------------------------------------------------- topics
+ACCEL_NS = "accel"
+SPEED_TOPIC = "vehicle/speed"
+TRUTH_TOPIC = "sim/truth"
+STREAM_INFO_TOPIC = "accel/stream_info"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+CLOCK_TOPIC = "/clock"
+
+
+def accel_topic(channel: str) -> str:
+    """``accel/<channel>``: the accelerometer topic of a channel (relative)."""
+    return f"{ACCEL_NS}/{channel}"
+
+
+def psd_topic(channel: str) -> str:
+    """``psd/<channel>``: the averaged PSD the analysis node publishes (relative)."""
+    return f"psd/{channel}"
+
+
+def channel_of(topic: str) -> str | None:
+    """The channel of a ``[/ns]/accel/<channel>`` topic, None for any other topic."""
+    parts = topic.strip("/").split("/")
+    if len(parts) >= 2 and parts[-2] == ACCEL_NS and parts[-1] != STREAM_INFO_TOPIC.rsplit("/", 1)[1]:
+        return parts[-1]
+    return None
+
+
+def frame_id(channel: str, prefix: str = "") -> str:
+    """Sensor frame of a channel, e.g. ``car05/floor_accel``."""
+    return f"{prefix}{channel}_accel"
+
+
+#: Topics the recorder records by default.
+RECORDED_TOPICS = (
+    *(accel_topic(c) for c in CHANNELS),
+    STREAM_INFO_TOPIC,
+    SPEED_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    TRUTH_TOPIC,
+)
+
+# ---------------------------------------------------------------- message types
+BLOCK = "std_msgs/msg/Float32MultiArray"
+IMU = "sensor_msgs/msg/Imu"
+FLOAT64 = "std_msgs/msg/Float64"
+DIAG = "diagnostic_msgs/msg/DiagnosticArray"
+CLOCK = "rosgraph_msgs/msg/Clock"
+SAMPLES_LABEL = "samples"  #: the one dimension of a block
+FREQUENCY_LABEL = "frequency"  #: the one dimension of a PSD message
+
+FORMATS = ("block", "imu")
+
+# ---------------------------------------------------------------- status levels (diagnostic_msgs)
+OK, WARN, ERROR, STALE = "OK", "WARN", "ERROR", "STALE"
+LEVEL_BYTES = {OK: 0, WARN: 1, ERROR: 2, STALE: 3}
+LEVEL_NAMES = {v: k for k, v in LEVEL_BYTES.items()}
+SEVERITY = {OK: 0, WARN: 1, ERROR: 2, STALE: 3}
+
+
+def worst(*levels: str) -> str:
+    """The most severe of some status levels (STALE above ERROR, as diagnostic_aggregator ranks it)."""
+    return max(levels, key=lambda s: SEVERITY[s], default=OK)
+
+
+# ---------------------------------------------------------------- diagnostic status names
+CHANNEL_STATUS = "accel/"  #: + channel
+ITEM_STATUS = "equipment/"  #: + item
+SPEED_STATUS = "vehicle/speed"
+TRUTH_STATUS = "sim/truth/"  #: + item
+
+
+# ---------------------------------------------------------------- keys
+class TruthKey:
+    """Keys of a ``sim/truth`` status (one per item)."""
+
+    UNBALANCE_GM = "unbalance_gm"
+    ROTOR_HZ = "rotor_hz"
+    SPEED_KMH = "speed_kmh"
+    SIM_TIME_S = "sim_time_s"
+    MONITORED = "monitored"
+
+
+class StreamKey:
+    """Keys of an ``accel/stream_info`` status (one per channel; the status name is ``accel/<channel>``)."""
+
+    SAMPLE_RATE_HZ = "sample_rate_hz"
+    BLOCK_SIZE = "block_size"
+    FORMAT = "format"
+    START_TIME_NS = "start_time_ns"  #: time of the first sample of the block with publication sequence 1
+    FIRST_SEQUENCE = "first_sequence"  #: publication sequence number of the first block (1 for DDS)
+    FRAME_ID = "frame_id"
+    GRAVITY_MS2 = "gravity_ms2"  #: added to imu z, m/s²
+
+
+class CustomKey:
+    """Keys of a bag's ``custom_data`` (metadata.yaml and the MCAP metadata record)."""
+
+    SAMPLE_RATE_HZ = "carbody_monitor.sample_rate_hz"
+    FORMAT = "carbody_monitor.format"
+    BLOCK_SIZE = "carbody_monitor.block_size"
+    SCENARIO = "carbody_monitor.scenario"
+    SEED = "carbody_monitor.seed"
+    MONITORED = "carbody_monitor.monitored"
+    VEHICLE_CONFIG = "carbody_monitor.vehicle_config"
+    RECORDED_BY = "carbody_monitor.recorded_by"
+    RATE_SOURCE = "carbody_monitor.sample_rate_source"  #: "stream_info" or "parameter"
+    CHUNK_COMPRESSION = "carbody_monitor.chunk_compression"
+
+
+# ---------------------------------------------------------------- defaults and constants
+SAMPLE_RATE_HZ = 2048.0  #: accelerometer sample rate, Hz
+BLOCK_SIZE = 256  #: samples per block message
+SPEED_RATE_HZ = 10.0  #: vehicle/speed rate, Hz
+TRUTH_RATE_HZ = 1.0  #: sim/truth rate, Hz
+STREAM_INFO_PERIOD_S = 1.0  #: stream_info is republished this often (and latched)
+GRAVITY_MS2 = 9.80665  #: standard gravity (ISO 80000-3), what an accelerometer's z reads at rest
+KMH = 1 / 3.6  #: 1 km/h in m/s
+GM_TO_KGM = 1e-3  #: 1 g·m in kg·m
+
+
+def kmh(speed_mps: float) -> float:
+    """m/s → km/h."""
+    return speed_mps / KMH
+
+
+def split_time(t_s: float) -> tuple[int, int]:
+    """(sec, nanosec) of a time in seconds, nanoseconds rounded and never 1e9 (builtin_interfaces/Time)."""
+    sec = math.floor(t_s)
+    ns = round((t_s - sec) * 1e9)
+    if ns >= 1_000_000_000:
+        sec, ns = sec + 1, ns - 1_000_000_000
+    return int(sec), int(ns)
