@@ -41,23 +41,19 @@ def print_json(doc: Any) -> None:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from carbody_monitor.figures import study_figure
+    from carbody_monitor.figures import study_figures
     from carbody_monitor.model.parameters import load_vehicle_config
-    from carbody_monitor.model.studies import STUDIES, run_study, validation_time_history
+    from carbody_monitor.model.studies import STUDIES, run_study
 
     cfg = load_vehicle_config(args.config)
     names = list(STUDIES) if args.name == "all" else [args.name]
     results = [run_study(n, cfg) for n in names]  # validates the name before any output
-    out = Path(args.out)
+    figures = study_figures(cfg, results, Path(args.out))
     docs = []
-    for r in results:
-        history = validation_time_history(cfg) if r.study == "validation" else None
-        fig = study_figure(r, out / f"study_{r.study}.png", history)
+    for r, fig in zip(results, figures, strict=True):
         print(f"figure: {fig}", file=sys.stderr)
         if args.json:
-            doc = r.to_json()
-            doc["figure"] = str(fig)
-            docs.append(doc)
+            docs.append({**r.to_json(), "figure": str(fig)})
         else:
             print(r.table())
             print()
@@ -75,7 +71,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     base = load_vehicle_config(args.config) if args.config else None
     settings = {"seed": args.seed, "sample_rate_hz": args.sample_rate, "block_size": args.block_size}
     params = build(SimParams, {**settings, "format": args.format}, source="carbody-monitor dataset")
-    path = write_dataset(args.scenario, args.out, args.duration, params, base, args.compression)
+    path = write_dataset(args.scenario, args.out, args.duration, params, base=base, compression=args.compression)
     print(f"wrote {path}", file=sys.stderr)
     return 0
 
@@ -83,7 +79,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from carbody_monitor.analysis.monitor import peak_label
+    from carbody_monitor.analysis.report import peak_label
     from carbody_monitor.analysis.trend import save_baselines
     from carbody_monitor.bag.analyze import analyze_safe, write_figures
 
@@ -241,7 +237,7 @@ def _cmd_advise(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from carbody_monitor.nodes.demo import format_report, run_demo
+    from carbody_monitor.demo.run import format_report, run_demo
 
     report = run_demo(args.duration, args.out, args.time_scale, studies=not args.no_studies)
     print(format_report(report))

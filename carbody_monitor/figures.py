@@ -141,3 +141,13 @@ def advice_map(
     ax.set_title(title)
     ax.legend(fontsize=8, loc="upper right")
     return _save(fig, path)
+
+
+def study_figures(cfg: Any, results: list[StudyResult], out: Path) -> list[Path]:
+    """One figure per study result (the validation study with its time history), in ``out``."""
+    from carbody_monitor.model.studies import validation_time_history
+
+    return [
+        study_figure(r, out / f"study_{r.study}.png", validation_time_history(cfg) if r.study == "validation" else None)
+        for r in results
+    ]

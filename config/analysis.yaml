@@ -1,8 +1,10 @@
 # Parameters of the analysis node (also read by `carbody-monitor analyze`).
-# A ROS 2 parameter file: `--ros-args --params-file config/analysis.yaml`.
-analysis_node:
+# A ROS 2 parameter file: `--ros-args --params-file config/analysis.yaml`; "/**/analysis_node" matches
+# the node in any namespace (a car is a namespace: -r __ns:=/car05).
+/**/analysis_node:
   ros__parameters:
-    sample_rate_hz: 2048.0      # Hz, accelerometer sample rate
+    sample_rate_hz: 2048.0      # Hz, used only for streams that publish no accel/stream_info
+    stream_info_timeout_s: 2.0  # s, data waits this long for accel/stream_info
     format: block               # block | imu
     channels: [floor, center, equipment]   # subscribes accel/<channel>
     expected_block_size: 0      # samples per block message, 0 = any

@@ -1,7 +1,7 @@
 # Parameters of the simulator node: `ros2 run carbody_monitor sim_node --ros-args --params-file config/sim.yaml`.
 # scenario: "" (manual: speed_kmh and unbalance_gm), parked, constant-300, speed-run, unbalance-growth,
 #           parked-before-cleaning, parked-after-cleaning, validation-initial, validation-final
-sim_node:
+/**/sim_node:
   ros__parameters:
     vehicle_config: ""          # "" = packaged config/vehicle.yaml
     scenario: ""

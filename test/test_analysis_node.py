@@ -10,6 +10,7 @@ from rosutil import Probe, start, stop
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
+from carbody_monitor.analysis.report_status import task_of
 from carbody_monitor.sim.car import CarSimulation
 
 SMALL = (
@@ -30,7 +31,7 @@ class Diag:
 
     def _cb(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
-            self.last[s.name] = (
+            self.last[task_of(s.name)] = (
                 s.level[0] if isinstance(s.level, bytes) else s.level,
                 s.message,
                 {kv.key: kv.value for kv in s.values},
@@ -158,4 +159,41 @@ def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
             assert proc.poll() is None
     finally:
         code, _, err = stop(proc)
+    assert code == 0, err
+
+
+def test_a_4096_hz_simulator_is_analysed_at_its_rate_from_the_first_psd():
+    """The node's sample_rate_hz says 2048 Hz; the stream says 4096 Hz: the first PSD is on the 4096 Hz grid."""
+    node = start("analysis_node", *SMALL, "sample_rate_hz:=2048.0")
+    sim = None
+    try:
+        with Probe() as probe:
+            diag = Diag(probe)
+            psds: list[int] = []
+            probe.node.create_subscription(Float32MultiArray, "psd/floor", lambda m: psds.append(len(m.data)), 10)
+            assert probe.spin_until(lambda: "accel/floor" in diag.last, 20.0)
+            sim = start("sim_node", "track_points:=262144", "sample_rate_hz:=4096.0", "block_size:=512")
+
+            def analysed(segments: int) -> bool:
+                v = diag.last.get("accel/equipment", (0, "", {}))[2]
+                return int(v.get("segments", "0") or 0) >= segments
+
+            assert probe.spin_until(lambda: analysed(1), 30.0)
+            assert float(diag.last["accel/equipment"][2]["sample_rate_hz"]) == 4096.0  # the first analysis
+            assert probe.spin_until(lambda: analysed(4), 30.0)  # the first full average
+            assert psds and psds[0] == 2048 // 2 + 1
+            v = diag.last["accel/equipment"][2]
+            peaks = {
+                (v[f"peak{i}_source"], v[f"peak{i}_harmonic"]): float(v[f"peak{i}_hz"])
+                for i in range(12)
+                if f"peak{i}_hz" in v
+            }
+            # nperseg 2048 at 4096 Hz: 2 Hz bins; on a wrong 2048 Hz grid the 37.5 Hz line would read 18.75 Hz
+            assert abs(peaks["ventilator_980", "1"] - 37.5) <= 2.0, peaks
+            assert abs(peaks["ventilator_980", "2"] - 75.0) <= 2.0, peaks
+            assert v["count_rate_mismatch"] == "0"
+    finally:
+        if sim is not None:
+            stop(sim)
+        code, _, err = stop(node)
     assert code == 0, err

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from carbody_monitor.errors import ModelError
-from carbody_monitor.model.assembly import assemble, carbody, natural_frequencies, uncoupled_frequencies
+from carbody_monitor.model.assembly import assemble, carbody, uncoupled_frequencies
 from carbody_monitor.model.parameters import Equipment, VehicleParams
+from carbody_monitor.model.statespace import natural_frequencies
 
 
 def test_uncoupled_frequencies_match_source_table():

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "rosbag2-test-bags"
+ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
 
 
 def cli(*args):
@@ -52,11 +52,11 @@ def test_several_bags_in_parallel(growth_bag, tmp_path):
 
 
 def test_bag_info_on_rosbag2_bags():
-    res = cli("bag", "info", str(SHARED / "wbag"), "--json")
+    res = cli("bag", "info", str(ROSBAG2_BAGS / "wbag"), "--json")
     assert res.returncode == 0
     info = json.loads(res.stdout)
     assert info["message_count"] == 6074 and len(info["files"]) == 5
-    res = cli("bag", "info", str(SHARED / "talker"))
+    res = cli("bag", "info", str(ROSBAG2_BAGS / "talker"))
     assert "/topic" in res.stdout and "std_msgs/msg/String" in res.stdout
 
 
@@ -75,7 +75,7 @@ def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
     ("args", "fragment"),
     [
         (["analyze", "/no/such/bag"], "/no/such/bag: no such file"),
-        (["analyze", str(SHARED / "talker")], "no accelerometer topics"),
+        (["analyze", str(ROSBAG2_BAGS / "talker")], "no accelerometer topics"),
         (["bag", "info", "/etc/hostname"], "not a bag"),
         (["dataset", "nope", "--out", "/tmp/x"], "invalid choice"),
         (["dataset", "parked", "--out", "/tmp/x", "--duration", "-3"], "allowed: > 0"),
@@ -101,4 +101,4 @@ def test_saved_baseline_is_loaded_by_the_monitor(growth_bag, tmp_path, cfg):
     mean, std = base["ventilator_980"]["equipment"].get(0)
     assert 0.2 < math.exp(mean) < 0.3 and std < 0.05  # the 4 g*m 1x line, ~0.25 m/s^2 0-pk
     mon = Monitor(load_analysis_params(), cfg.with_car("validation", "ventilator_980"), load_catalogue(), base)
-    assert not mon.trends["ventilator_980"]["equipment"].state.learning
+    assert not mon.items["ventilator_980"].judge.growth.learning("equipment")

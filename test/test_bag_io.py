@@ -18,7 +18,7 @@ from carbody_monitor.bag.qos import Qos, dump_profiles, parse_profiles
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.writer import BagWriter
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "rosbag2-test-bags"
+ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +66,7 @@ def test_qos_round_trip_and_numeric_form():
     [("talker", 20, 4), ("wbag", 6074, 4), ("multiple_files", 3177, None), ("cdr_test", 7, 7)],
 )
 def test_reads_rosbag2_written_bags(name, count, version):
-    bag = open_bag(SHARED / name)
+    bag = open_bag(ROSBAG2_BAGS / name)
     assert sum(1 for _ in bag.messages()) == count
     assert bag.version == version
     if name == "multiple_files":

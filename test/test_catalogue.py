@@ -54,7 +54,7 @@ def test_bad_catalogue_is_refused(tmp_path):
     with pytest.raises(ConfigError, match=r"items\[0\].tolerance_hz = -1 Hz is out of range"):
         load_catalogue(bad)
     bad.write_text("items:\n  - {name: a, nominal_hz: 10}\n")
-    with pytest.raises(ConfigError, match="unknown key items\\[0\\].nominal_hz"):
+    with pytest.raises(ConfigError, match=r"unknown key items\[0\]\.nominal_hz"):
         load_catalogue(bad)
     with pytest.raises(ValueError, match="unique"):
         Catalogue(items=(CatalogueItem(name="a"), CatalogueItem(name="a")))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from carbody_monitor.bag.reader import open_bag
-from carbody_monitor.nodes.demo import format_report, run_demo
+from carbody_monitor.demo.run import format_report, run_demo
 
 
 def test_short_demo_alarms_after_the_growth(tmp_path):

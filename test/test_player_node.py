@@ -11,8 +11,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile
 from rosutil import Probe, start, stop
 from std_msgs.msg import Float32MultiArray, Float64, String
-from test_bag_io import SHARED
+from test_bag_io import ROSBAG2_BAGS
 
+from carbody_monitor.analysis.report_status import task_of
 from carbody_monitor.bag.analyze import analyze_bag
 from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.reader import open_bag
@@ -54,13 +55,13 @@ def test_rosbag2_split_bag_replays_and_unknown_types_are_skipped():
     with Probe() as probe:
         got: list[str] = []
         probe.node.create_subscription(String, "/chatter", lambda m: got.append(m.data), QoSProfile(depth=5000))
-        proc = start("player_node", f"bag:={SHARED / 'multiple_files'}", "rate:=5.0")
+        proc = start("player_node", f"bag:={ROSBAG2_BAGS / 'multiple_files'}", "rate:=5.0")
         try:
             probe.spin_until(lambda: len(got) >= 3177, 60.0)
         finally:
             stop(proc)
     assert len(got) == 3177
-    proc = start("player_node", f"bag:={SHARED / 'cdr_test'}")
+    proc = start("player_node", f"bag:={ROSBAG2_BAGS / 'cdr_test'}")
     proc.wait(timeout=30)  # nothing it can play: it ends by itself
     code, _, err = stop(proc)
     assert code == 0
@@ -74,7 +75,7 @@ def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
 
         def on(msg):
             for s in msg.status:
-                last[s.name] = {kv.key: kv.value for kv in s.values} | {"_message": s.message}
+                last[task_of(s.name)] = {kv.key: kv.value for kv in s.values} | {"_message": s.message}
 
         probe.node.create_subscription(DiagnosticArray, "/diagnostics", on, 10)
         node = start("analysis_node", "use_sim_time:=true")

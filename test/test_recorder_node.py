@@ -11,6 +11,7 @@ from rosutil import start, stop
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.recover import recover
+from carbody_monitor.contract import CustomKey, channel_of
 
 FAST_SIM = ("track_points:=262144",)
 
@@ -28,7 +29,7 @@ def wait_for_messages(path: Path, timeout: float = 30.0) -> None:
 def block_sequences(bag_path: Path) -> dict[str, list[int]]:
     seqs: dict[str, list[int]] = {}
     for m in open_bag(bag_path).messages():
-        if "/accel/" in m.topic:
+        if channel_of(m.topic) is not None:
             seqs.setdefault(m.topic, []).append(m.sequence)
     return seqs
 
@@ -80,3 +81,20 @@ def test_kill_9_then_recover_keeps_all_but_the_last_second(tmp_path):
     assert t_kill - last_ns * 1e-9 < 2.0
     for s in seqs.values():
         assert s == list(range(s[0], s[0] + len(s)))
+
+
+def test_a_bag_recorded_from_a_1024_hz_simulator_is_labelled_1024_hz(tmp_path):
+    out = tmp_path / "rec1024"
+    # the recorder's own parameter says 2048 Hz: the label must come from the stream
+    rec = start("recorder_node", f"output:={out}", "sample_rate_hz:=2048.0")
+    time.sleep(1.0)
+    sim = start("sim_node", *FAST_SIM, "time_scale:=20.0", "sample_rate_hz:=1024.0", "block_size:=128")
+    try:
+        wait_for_messages(out)
+    finally:
+        stop(rec)
+        stop(sim)
+    bag = open_bag(out)
+    assert float(bag.custom_data[CustomKey.SAMPLE_RATE_HZ]) == 1024.0
+    assert bag.custom_data[CustomKey.RATE_SOURCE] == "stream_info"
+    assert bag.scan()["/accel/stream_info"].count >= 1

@@ -35,6 +35,8 @@ def write_dataset(
     out: str | Path,
     duration_s: float | None = None,
     params: SimParams | None = None,
+    *,
+    seed: int | None = None,
     base: VehicleConfig | None = None,
     compression: str = "zstd",
     start_ns: int = START_NS,
@@ -42,9 +44,12 @@ def write_dataset(
     """Write the scenario ``name`` as a bag folder ``out``; returns its path.
 
     ``params`` are the simulator's settings (sample rate, block size, format, seed, noise, rates);
-    its ``scenario`` and ``scenario_duration_s`` are set from ``name`` and ``duration_s``.
+    its ``scenario`` and ``scenario_duration_s`` are set from ``name`` and ``duration_s``, its
+    ``seed`` from ``seed`` when given.
     """
     p = dataclasses.replace(params or SimParams(), scenario=name, scenario_duration_s=duration_s or 0.0)
+    if seed is not None:
+        p = dataclasses.replace(p, seed=seed)
     eng = SimEngine(p, base)
     assert eng.scenario is not None
     cfg = eng.vehicle

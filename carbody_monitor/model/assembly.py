@@ -275,15 +275,3 @@ def uncoupled_frequencies(model: StructuralModel) -> UncoupledFrequencies:
         bogie_bounce=f(K[nb, nb], M[nb, nb]),
         bogie_pitch=f(K[nb + 1, nb + 1], M[nb + 1, nb + 1]),
     )
-
-
-def natural_frequencies(model: StructuralModel) -> tuple[Array, Array]:
-    """Damped natural frequencies (Hz) and damping ratios of the coupled model, ascending."""
-    from carbody_monitor.model.statespace import state_space
-
-    ss = state_space(model, ())
-    lam = np.linalg.eigvals(ss.A)
-    lam = lam[lam.imag > 0]
-    wn = np.abs(lam)
-    order = np.argsort(wn)
-    return wn[order] / (2 * math.pi), -lam.real[order] / wn[order]

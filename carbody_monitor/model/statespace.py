@@ -11,6 +11,7 @@ The accelerations have a direct feed-through ``D`` from the damper velocities an
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -53,3 +54,13 @@ def state_space(model: StructuralModel, outputs: Sequence[Output]) -> StateSpace
     C = np.hstack([-rows @ minv_k, -rows @ minv_c])
     D = rows @ minv_in
     return StateSpace(A=A, B=B, C=C, D=D, outputs=tuple(outputs), n_items=model.Bu.shape[1])
+
+
+def natural_frequencies(model: StructuralModel) -> tuple[Array, Array]:
+    """Damped natural frequencies (Hz) and damping ratios of the coupled model, ascending."""
+    ss = state_space(model, ())
+    lam = np.linalg.eigvals(ss.A)
+    lam = lam[lam.imag > 0]
+    wn = np.abs(lam)
+    order = np.argsort(wn)
+    return wn[order] / (2 * math.pi), -lam.real[order] / wn[order]

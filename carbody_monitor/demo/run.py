@@ -1,0 +1,208 @@
+"""The main job: a train runs, an underframe fan's unbalance grows, the monitor notices, the evidence is recorded.
+
+``carbody-monitor demo`` starts ``sim_node``, ``analysis_node`` and ``recorder_node`` as separate
+processes (the nodes of ``launch/demo.launch.py``) in an isolated DDS domain, at an accelerated
+time scale with ``/clock``, watches ``/diagnostics`` and ``sim/truth`` while it runs, then stops
+every process (also on Ctrl-C) and reports: the peaks found and attributed, when WARN and ERROR
+fired against when the true unbalance crossed the thresholds, the estimate against the truth, the
+floor's weighted RMS, and where the bag and the figures are. The monitored item, the speed and
+the alarm levels come from the scenario and the analysis configuration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
+from carbody_monitor.demo.launcher import Proc
+from carbody_monitor.demo.watcher import Watcher
+from carbody_monitor.model.scenarios import Scenario, scenario
+
+
+def _first(series: list[dict[str, Any]], states: tuple[str, ...]) -> float | None:
+    return next((r["t"] for r in series if r["status"] in states), None)
+
+
+def _crossing(truth: list[tuple[float, float]], level: float) -> float | None:
+    return next((t for t, u in truth if u > level), None)
+
+
+def run_demo(
+    duration_s: float = 900.0,
+    out: str | Path = "out",
+    time_scale: float = 20.0,
+    studies: bool = True,
+    scenario_name: str = "demo-growth",
+) -> dict[str, Any]:
+    """Run the pipeline for ``duration_s`` simulated seconds; returns the report (also out/demo_report.json)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    logs = out / "logs"
+    logs.mkdir(exist_ok=True)
+    bag = out / "demo_bag"
+    if bag.exists():
+        shutil.rmtree(bag)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(30 + os.getpid() % 60))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    sc = scenario(scenario_name).scaled(duration_s)
+    ap = load_analysis_params()
+    baseline_s = min(ap.baseline_s, 0.6 * sc.unbalance_points[1][0]) if sc.unbalance_points else ap.baseline_s
+    watcher = Watcher(sc.monitored)
+    procs: list[Proc] = []
+    report: dict[str, Any] = {}
+    try:
+        procs.append(
+            Proc(
+                "analysis_node",
+                {"use_sim_time": "true", "car": sc.car, "monitored": sc.monitored, "baseline_s": baseline_s},
+                logs,
+            )
+        )
+        procs.append(Proc("recorder_node", {"use_sim_time": "true", "output": str(bag), "compression": "zstd"}, logs))
+        time.sleep(2.0)  # let the monitor and the recorder subscribe before data flows
+        procs.append(
+            Proc(
+                "sim_node",
+                {
+                    "scenario": scenario_name,
+                    "scenario_duration_s": duration_s,
+                    "time_scale": time_scale,
+                    "block_size": 1024,
+                    "track_points": 1 << 20,
+                },
+                logs,
+            )
+        )
+        (logs / "pids.txt").write_text("".join(f"{p.name} {p.p.pid}\n" for p in procs))
+        last_print = 0.0
+        wall_limit = time.monotonic() + duration_s / time_scale * 3 + 60
+        while watcher.t < duration_s and time.monotonic() < wall_limit:
+            watcher.spin(0.5)
+            for p in procs:
+                if p.p.poll() is not None:
+                    raise RuntimeError(f"{p.name} exited early (code {p.p.returncode}); see {logs / (p.name + '.log')}")
+            if time.monotonic() - last_print >= 3.0 and watcher.t0 is not None:
+                last_print = time.monotonic()
+                print(_progress_line(watcher), file=sys.stderr, flush=True)
+        report = _report(watcher, sc, baseline_s, ap, out, bag)
+    finally:
+        for p in reversed(procs):  # the simulator first, then the monitor and the recorder
+            p.stop()
+        watcher.close()
+    if studies:
+        from carbody_monitor.figures import study_figures
+        from carbody_monitor.model.parameters import load_vehicle_config
+        from carbody_monitor.model.studies import STUDIES, run_study
+
+        cfg = load_vehicle_config()
+        report["figures"] += [str(f) for f in study_figures(cfg, [run_study(n, cfg) for n in STUDIES], out)]
+    (out / "demo_report.json").write_text(json.dumps(report, indent=2, default=str))
+    return report
+
+
+def _progress_line(w: Watcher) -> str:
+    item = w.items.get(w.monitored)
+    est = item.unbalance_gm if item else math.nan
+    truth = w.truth[-1][1] if w.truth else math.nan
+    peaks = ", ".join(f"{f:.1f} Hz {s}" for f, s in w.peaks("floor", 4))
+    states = " ".join(f"{n}={i.state}" for n, i in sorted(w.items.items()) if math.isfinite(i.frequency_hz))
+    return (
+        f"t={w.t:6.0f} s  v={w.speed:5.0f} km/h  {w.monitored}: est {est:5.2f} g*m "
+        f"(true {truth:5.2f})  [{states}]  floor: {peaks}"
+    )
+
+
+def levels(sc: Scenario, ap: AnalysisParams) -> tuple[float, float]:
+    """(WARN, ERROR) levels of the true unbalance (g·m): growth by ``growth_ratio`` from the scenario's
+    starting unbalance, and the limit with its margin."""
+    start = sc.unbalance_points[0][1] if sc.unbalance_points else ap.limit_gm
+    return start * ap.growth_ratio, ap.limit_gm * (1 + ap.error_margin)
+
+
+def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out: Path, bag: Path) -> dict[str, Any]:
+    from carbody_monitor.figures import psd_figure, trend_figure
+
+    mon = sc.monitored
+    warn_level, error_level = levels(sc, ap)
+    first_warn = _first(w.series, ("WARN", "ERROR"))
+    first_error = _first(w.series, ("ERROR",))
+    growth_start = sc.unbalance_points[1][0] if len(sc.unbalance_points) > 1 else None
+    item = w.items.get(mon)
+    truth_end = w.truth[-1][1] if w.truth else math.nan
+    floor = w.channels.get("floor")
+    figures = []
+    if w.psd_last is not None:
+        n = w.psd_last.size
+        f = np.arange(n) * (ap.sample_rate_hz / (2 * (n - 1)))
+        sel = f <= 120
+        psd = {"floor, early": w.psd_first[sel]} if w.psd_first is not None else {}
+        psd["floor, late"] = w.psd_last[sel]
+        peaks = {"floor, early": w.peaks_first, "floor, late": w.peaks("floor")}
+        figures.append(str(psd_figure(f[sel], psd, peaks, out / "demo_floor_psd.png", "floor PSD early and late")))
+    if w.series:
+        trends = {
+            mon: {
+                "t": [r["t"] for r in w.series],
+                "amplitude": [r["amplitude"] for r in w.series],
+                "status": [r["status"] for r in w.series],
+                "estimate": [r["estimate"] for r in w.series],
+            }
+        }
+        figures.append(str(trend_figure(trends, out / "demo_trend.png", f"{mon}: 1x trend and alarm states")))
+    attributed = {ch: w.peaks(ch) for ch in w.channels}
+    speeds = sorted({v for _, v in sc.speed_points})
+    return {
+        "scenario": sc.name,
+        "monitored": mon,
+        "speed_kmh": speeds,
+        "simulated_s": w.t,
+        "baseline_s": baseline_s,
+        "growth_starts_s": growth_start,
+        "true_crosses_warn_level_s": _crossing(w.truth, warn_level),
+        "true_crosses_error_level_s": _crossing(w.truth, error_level),
+        "warn_level_gm": warn_level,
+        "error_level_gm": error_level,
+        "first_warn_s": first_warn,
+        "first_error_s": first_error,
+        "alarm_before_growth": first_warn is not None and growth_start is not None and first_warn < growth_start,
+        "estimate_gm": item.unbalance_gm if item else math.nan,
+        "true_gm": truth_end,
+        "floor_weighted_rms_ms2": floor.weighted_rms_ms2 if floor else math.nan,
+        "peaks": attributed,
+        "bag": str(bag),
+        "figures": figures,
+    }
+
+
+def format_report(r: dict[str, Any]) -> str:
+    def s(v: Any) -> str:
+        return "never" if v is None else f"{v:.0f} s"
+
+    speed = "/".join(f"{v:g}" for v in r["speed_kmh"])
+    lines = [
+        f"demo {r['scenario']}: {r['simulated_s']:.0f} s simulated at {speed} km/h",
+        "peaks found and attributed:",
+    ]
+    for ch, peaks in r["peaks"].items():
+        lines.append(f"  {ch:<9} " + ", ".join(f"{f:.2f} Hz {src}" for f, src in peaks))
+    lines += [
+        f"unbalance of {r['monitored']}: grows from {s(r['growth_starts_s'])}; true value crosses "
+        f"{r['warn_level_gm']:.1f} g*m at {s(r['true_crosses_warn_level_s'])} and "
+        f"{r['error_level_gm']:.1f} g*m at {s(r['true_crosses_error_level_s'])}",
+        f"monitor: first WARN at {s(r['first_warn_s'])}, first ERROR at {s(r['first_error_s'])}"
+        + ("  (ALARM BEFORE THE GROWTH)" if r["alarm_before_growth"] else ""),
+        f"estimate at the end: {r['estimate_gm']:.2f} g*m, truth {r['true_gm']:.2f} g*m",
+        f"floor ISO 2631-1 Wk-weighted RMS: {r['floor_weighted_rms_ms2']:.4f} m/s2",
+        f"bag: {r['bag']}",
+        "figures: " + ", ".join(r["figures"]),
+    ]
+    return "\n".join(lines)

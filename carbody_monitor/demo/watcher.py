@@ -1,0 +1,101 @@
+"""A probe node collecting the diagnostics, the truth, the clock and the floor PSD while the demo runs."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from carbody_monitor import contract
+from carbody_monitor.analysis.report_status import ChannelStatus, ItemStatus, read_channel, read_item
+from carbody_monitor.diagnostics import parse_truth
+from carbody_monitor.nodes.ros_io import statuses_from_msg
+
+
+class Watcher:
+    """Subscribes /clock, /diagnostics, sim/truth, vehicle/speed and psd/floor; spun by the demo loop."""
+
+    def __init__(self, monitored: str) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float32MultiArray, Float64
+
+        self.monitored = monitored
+        self.context = Context()
+        # keep Python's own SIGINT handling: Ctrl-C must reach run_demo's clean-up as KeyboardInterrupt
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("demo_watcher", context=self.context)
+        self.exec = SingleThreadedExecutor(context=self.context)
+        self.exec.add_node(self.node)
+        self.t0: float | None = None
+        self.t = 0.0
+        self.speed = math.nan
+        self.items: dict[str, ItemStatus] = {}
+        self.channels: dict[str, ChannelStatus] = {}
+        self.series: list[dict[str, Any]] = []
+        self.truth: list[tuple[float, float]] = []
+        self.psd_first: np.ndarray | None = None
+        self.psd_last: np.ndarray | None = None
+        self.peaks_first: list[tuple[float, str]] = []
+        n = self.node
+        n.create_subscription(Clock, contract.CLOCK_TOPIC, self._on_clock, 10)
+        n.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, self._on_diag, 10)
+        n.create_subscription(DiagnosticArray, contract.TRUTH_TOPIC, self._on_truth, 10)
+        n.create_subscription(Float64, contract.SPEED_TOPIC, self._on_speed, 10)
+        n.create_subscription(Float32MultiArray, contract.psd_topic(contract.FLOOR), self._on_psd, 10)
+
+    def _on_speed(self, m: Any) -> None:
+        self.speed = contract.kmh(m.data)
+
+    def _on_clock(self, m: Any) -> None:
+        t = m.clock.sec + m.clock.nanosec * 1e-9
+        if self.t0 is None:
+            self.t0 = t
+        self.t = t - self.t0
+
+    def _on_diag(self, msg: Any) -> None:
+        for s in statuses_from_msg(msg):
+            item, chan = read_item(s), read_channel(s)
+            if item is not None:
+                self.items[item.item] = item
+            if chan is not None:
+                self.channels[chan.channel] = chan
+        it = self.items.get(self.monitored)
+        if it is not None:
+            amp = it.amplitude.get(contract.EQUIPMENT, math.nan)
+            self.series.append({"t": self.t, "status": it.state, "amplitude": amp, "estimate": it.unbalance_gm})
+
+    def _on_truth(self, msg: Any) -> None:
+        truth = parse_truth(statuses_from_msg(msg)).get(self.monitored)
+        if truth is not None:
+            self.truth.append((self.t, float(truth.get(contract.TruthKey.UNBALANCE_GM, "nan"))))
+
+    def _on_psd(self, msg: Any) -> None:
+        arr = np.asarray(msg.data, dtype=float)
+        if self.psd_first is None and self.t > 30:
+            self.psd_first = arr
+            self.peaks_first = self.peaks(contract.FLOOR)
+        self.psd_last = arr
+
+    def peaks(self, channel: str, n: int = 6) -> list[tuple[float, str]]:
+        c = self.channels.get(channel)
+        return c.peaks[:n] if c is not None else []
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.exec.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.exec.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)

@@ -1,0 +1,89 @@
+"""The launch files name only executables, files and parameters that exist (launch itself is not installable here).
+
+Each launch file is parsed (not run): every ``Node(...)`` must name an executable of setup.py's
+console scripts, every parameter key must be a parameter the node declares, every
+``PathJoinSubstitution([..., "config", NAME])`` a shipped file, and every ``LaunchConfiguration``
+a declared argument.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import re
+from pathlib import Path
+
+import pytest
+
+from carbody_monitor.analysis.params import AnalysisParams
+from carbody_monitor.bag.node_params import PlayerParams, RecorderParams
+from carbody_monitor.sim.params import SimParams
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = sorted((ROOT / "launch").glob("*.launch.py"))
+PARAMS = {
+    "sim_node": SimParams,
+    "analysis_node": AnalysisParams,
+    "recorder_node": RecorderParams,
+    "player_node": PlayerParams,
+}
+ROS_PARAMS = {"use_sim_time"}  # declared by rclpy for every node
+
+
+def console_scripts() -> set[str]:
+    text = (ROOT / "setup.py").read_text()
+    return set(re.findall(r'"(\w+) = [\w.]+:main"', text)) | set(re.findall(r'"([\w-]+) = [\w.]+:main"', text))
+
+
+def calls(tree: ast.AST, name: str) -> list[ast.Call]:
+    return [
+        n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == name
+    ]
+
+
+def kw(call: ast.Call, key: str) -> ast.expr | None:
+    return next((k.value for k in call.keywords if k.arg == key), None)
+
+
+def test_there_are_launch_files_and_setup_installs_them():
+    names = {p.name for p in LAUNCH}
+    assert {"monitor.launch.py", "demo.launch.py"} <= names
+    assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()
+
+
+@pytest.mark.parametrize("path", LAUNCH, ids=lambda p: p.name)
+def test_every_node_executable_file_and_parameter_exists(path):
+    tree = ast.parse(path.read_text(), str(path))
+    funcs = [n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)]
+    assert "generate_launch_description" in funcs
+    nodes = calls(tree, "Node")
+    assert nodes, f"{path.name} starts no node"
+    scripts = console_scripts()
+    for node in nodes:
+        exe = ast.literal_eval(kw(node, "executable"))
+        assert kw(node, "package") is not None
+        assert exe in scripts, f"{path.name}: executable {exe} is not a console script"
+        fields = {f.name for f in dataclasses.fields(PARAMS[exe])} | ROS_PARAMS
+        params = kw(node, "parameters")
+        assert isinstance(params, ast.List)
+        for entry in params.elts:
+            if isinstance(entry, ast.Dict):
+                for key in entry.keys:
+                    name = ast.literal_eval(key)
+                    assert name in fields, f"{path.name}: {exe} has no parameter {name}"
+    for join in calls(tree, "PathJoinSubstitution"):
+        parts = [e.value for e in join.args[0].elts if isinstance(e, ast.Constant)]  # type: ignore[attr-defined]
+        if parts and parts[-1].endswith(".yaml"):
+            assert (ROOT / "config" / parts[-1]).is_file(), f"{path.name}: config/{parts[-1]} does not exist"
+    assert "PACKAGE = \"carbody_monitor\"" in path.read_text()
+    declared = {ast.literal_eval(c.args[0]) for c in calls(tree, "DeclareLaunchArgument")}
+    used = {ast.literal_eval(c.args[0]) for c in calls(tree, "LaunchConfiguration")}
+    assert used <= declared, f"{path.name}: undeclared launch arguments {used - declared}"
+
+
+def test_the_demo_launch_file_starts_what_the_demo_starts():
+    from carbody_monitor.demo.launcher import NODES
+
+    tree = ast.parse((ROOT / "launch" / "demo.launch.py").read_text())
+    exes = {ast.literal_eval(kw(n, "executable")) for n in calls(tree, "Node")}
+    assert exes == set(NODES)

@@ -1,0 +1,22 @@
+"""The suite reads nothing outside the repository: no test names a path above the project root."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_no_test_reads_the_shared_folder_or_a_parent_of_the_repository():
+    offenders = []
+    for p in sorted((ROOT / "test").glob("*.py")):
+        text = p.read_text()
+        if p.name == Path(__file__).name:
+            continue
+        if "../shared" in text or '"shared"' in text or "parents[2]" in text:
+            offenders.append(p.name)
+    assert offenders == []
+
+
+def test_the_vendored_rosbag2_bags_carry_their_licence():
+    d = ROOT / "test" / "data" / "rosbag2-test-bags"
+    assert (d / "LICENSE.rosbag2").is_file() and (d / "README.md").is_file()
+    assert len(list(d.rglob("*.mcap"))) >= 10
