@@ -23,10 +23,11 @@ from mcap.writer import CompressionType, Writer
 
 from carbody_monitor.bag.analyze import analyze_bag
 from carbody_monitor.bag.dataset import write_dataset
-from carbody_monitor.bag.messages import BLOCK, FLOAT64, block_cdr, float64_cdr
+from carbody_monitor.bag.messages import block_cdr, float64_cdr
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.types import msgdef
 from carbody_monitor.bag.writer import BagWriter
+from carbody_monitor.contract import BLOCK, FLOAT64
 
 
 def messages(seconds: float) -> list[tuple[str, int, bytes]]:

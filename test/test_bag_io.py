@@ -13,10 +13,11 @@ import yaml
 
 from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import BLOCK, FLOAT64, block_cdr, decode_block, float64_cdr
+from carbody_monitor.bag.messages import block_cdr, decode_block, float64_cdr
 from carbody_monitor.bag.qos import Qos, dump_profiles, parse_profiles
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.writer import BagWriter
+from carbody_monitor.contract import BLOCK, FLOAT64
 
 ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
 
@@ -174,3 +175,14 @@ def test_scan_from_summaries_matches_a_full_read_and_keeps_custom_data(dataset):
         t: (m.msgtype, m.count) for t, m in full.topics.items()
     }
     assert fast.sample_rate_hz() == 2048.0 and "carbody_monitor.vehicle_config" in fast.custom_data
+
+
+def test_bags_of_the_previous_format_still_read_and_analyse():
+    """bags/ was written before accel/stream_info existed (rate in custom_data, items embedded in full)."""
+    from carbody_monitor.bag.analyze import analyze_bag
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "validation-initial"
+    r = analyze_bag(str(bag))
+    assert r["sample_rate_source"] == "custom_data" and r["sample_rate_hz"] == 2048.0
+    eq = r["equipment"]["ventilator_980"]
+    assert abs(eq["frequency_hz"] - 37.5) < 0.25 and eq["unbalance_gm"] is not None
