@@ -28,10 +28,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray
 
+from carbody_monitor.contract import CHANNELS
+
 os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 BIN = Path(sys.executable).parent
-CHANNELS = ("floor", "center", "equipment")
 
 
 def cpu_seconds(pid: int) -> float:

@@ -1,0 +1,51 @@
+"""ParameterBinding: declared with descriptors, validated on-set, applied post-set only when committed."""
+
+from __future__ import annotations
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from carbody_monitor.analysis.params import LIVE, AnalysisParams, load_analysis_params
+from carbody_monitor.nodes.ros_params import ParameterBinding
+
+
+def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node("binding_probe", context=ctx)
+        binding = ParameterBinding(node, AnalysisParams, load_analysis_params())
+        applied: list[float] = []
+        binding.on_change(lambda p: applied.append(p.limit_gm))
+        assert set(LIVE) == {
+            "prominence_db",
+            "limit_gm",
+            "error_margin",
+            "cusum_h",
+            "min_duration_s",
+            "growth_ratio",
+            "publish_psd",
+        }
+        desc = node.describe_parameter("limit_gm")
+        assert "g*m" in desc.description and not desc.read_only
+        assert node.describe_parameter("nperseg").read_only
+
+        bad = node.set_parameters([Parameter("limit_gm", value=-1.0)])[0]
+        assert not bad.successful and "limit_gm" in bad.reason and applied == []
+
+        def veto(params: list[Parameter]) -> SetParametersResult:
+            return SetParametersResult(successful=False, reason="vetoed by another callback")
+
+        node.add_on_set_parameters_callback(veto)
+        res = node.set_parameters([Parameter("limit_gm", value=9.0)])[0]
+        assert not res.successful and applied == [] and binding.value.limit_gm == 4.0
+
+        node.remove_on_set_parameters_callback(veto)
+        assert node.set_parameters([Parameter("limit_gm", value=9.0)])[0].successful
+        assert applied == [9.0] and binding.value.limit_gm == 9.0
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
