@@ -211,5 +211,9 @@ def run_node(
     finally:
         if node is not None and closer is not None:
             closer(node)
+        if node is not None:
+            # destroy publishers, timers and subscriptions while the context still exists, as
+            # ros2/examples do, rather than leave them to the garbage collector at interpreter exit
+            node.destroy_node()
         rclpy.try_shutdown()
     return code
