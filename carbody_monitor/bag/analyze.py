@@ -24,10 +24,16 @@ from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report import Report, peak_label
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import decode_block, decode_diagnostics, decode_float64, decode_imu
+from carbody_monitor.bag.messages import (
+    decode_block,
+    decode_diagnostics,
+    decode_float64,
+    decode_imu,
+    decode_stream_info,
+)
 from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
-from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_stream_info, parse_truth
+from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_truth
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config, vehicle_config_from_yaml
 
@@ -63,8 +69,8 @@ def stream_info(bag: Bag, warnings: list[str]) -> dict[str, StreamInfo]:
         return {}
     for m in bag.messages([topic]):
         try:
-            return parse_stream_info(decode_diagnostics(m.data)[1])
-        except (StreamInfoError, ValueError, KeyError, TypeError) as exc:
+            return decode_stream_info(m.data)
+        except StreamInfoError as exc:
             warnings.append(f"{topic}: unreadable stream description ({exc}); using custom_data")
         break
     return {}

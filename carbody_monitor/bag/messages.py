@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.bag.types import deserialize, serialize, typestore
 from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, LEVEL_BYTES, LEVEL_NAMES, SAMPLES_LABEL, split_time
-from carbody_monitor.diagnostics import Status
+from carbody_monitor.diagnostics import Status, StreamInfo, StreamInfoError, parse_stream_info
 
 
 def _t(name: str) -> Any:
@@ -88,6 +88,15 @@ def decode_diagnostics(data: bytes | memoryview) -> tuple[float, list[Status]]:
         )
         for s in msg.status
     ]
+
+
+def decode_stream_info(data: bytes | memoryview) -> dict[str, StreamInfo]:
+    """channel → :class:`StreamInfo` of an ``accel/stream_info`` message; any defect is a StreamInfoError."""
+    try:
+        statuses = decode_diagnostics(data)[1]
+    except Exception as exc:  # rosbags raises several kinds for a CDR it cannot read
+        raise StreamInfoError(f"stream_info: not a readable DiagnosticArray ({type(exc).__name__})") from None
+    return parse_stream_info(statuses)
 
 
 def decode_block(data: bytes) -> tuple[NDArray[np.float64], int | None]:

@@ -33,11 +33,11 @@ from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report_status import report_statuses, stream_problem_status
 from carbody_monitor.analysis.trend import load_baselines
-from carbody_monitor.bag.messages import diagnostics_cdr
+from carbody_monitor.bag.messages import decode_stream_info, diagnostics_cdr
 from carbody_monitor.bag.qos import STREAM_INFO_QOS
-from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_stream_info
+from carbody_monitor.diagnostics import StreamInfo, StreamInfoError
 from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config
-from carbody_monitor.nodes.ros_io import rclpy_qos, statuses_from_msg
+from carbody_monitor.nodes.ros_io import rclpy_qos
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 
 #: A block's stream time may differ from its arrival by this much plus two blocks before it is not trusted (s).
@@ -81,8 +81,8 @@ class AnalysisNode(Node):
                 self.create_subscription(Float32MultiArray, topic, cb, sensor_qos)
             else:
                 self.create_subscription(Imu, topic, functools.partial(self._on_imu, ch), sensor_qos)
-        self.create_subscription(
-            DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS)
+        self.create_subscription(  # raw CDR: decoded by the bag layer's one stream_info decoder
+            DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS), raw=True
         )
         self.create_subscription(
             Float64,
@@ -110,9 +110,9 @@ class AnalysisNode(Node):
         p = self.binding.value
         return not self.stream and self._now() - self.start_time < p.stream_info_timeout_s
 
-    def _on_stream_info(self, msg: DiagnosticArray) -> None:
+    def _on_stream_info(self, data: bytes) -> None:
         try:
-            info = parse_stream_info(statuses_from_msg(msg))
+            info = decode_stream_info(data)
         except StreamInfoError as exc:
             self.stream_problem = str(exc)
             self.get_logger().warning(self.stream_problem)

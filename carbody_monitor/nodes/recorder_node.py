@@ -21,12 +21,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import decode_diagnostics
+from carbody_monitor.bag.messages import decode_stream_info
 from carbody_monitor.bag.node_params import RecorderParams
 from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
-from carbody_monitor.diagnostics import parse_stream_info
+from carbody_monitor.diagnostics import StreamInfoError
 from carbody_monitor.model.parameters import load_vehicle_config, vehicle_config_to_yaml
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
@@ -115,8 +115,8 @@ class RecorderNode(Node):
     def _label_rate(self, data: bytes) -> None:
         """Label the bag with the sample rate the stream describes."""
         try:
-            info = parse_stream_info(decode_diagnostics(data)[1])
-        except Exception as exc:  # a malformed description is logged; the bag keeps the parameter's label
+            info = decode_stream_info(data)
+        except StreamInfoError as exc:  # a malformed description is logged; the bag keeps the parameter's label
             self.get_logger().warning(f"{self.info_topic}: unreadable stream description ({exc})")
             return
         if info:
