@@ -67,7 +67,7 @@ class AnalysisNode(Node):
         self.stream: dict[str, StreamInfo] = {}
         self.stream_problem = ""
         self.held: list[tuple[str, Any, float, int | None, int | None]] = []
-        self.start_time = self._now()
+        self.hold_since: float | None = None  # arrival of the first block held for the stream description
         # best effort subscriptions match both best-effort (sensor drivers) and reliable publishers;
         # the queues are deep enough for a second of IMU samples while a PSD analysis runs
         depth = max(100, int(p.sample_rate_hz)) if p.format == "imu" else 100
@@ -105,10 +105,13 @@ class AnalysisNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     # ------------------------------------------------------------------ stream description
-    def _waiting(self) -> bool:
-        """True while data must wait for the stream description."""
-        p = self.binding.value
-        return not self.stream and self._now() - self.start_time < p.stream_info_timeout_s
+    def _waiting(self, now: float) -> bool:
+        """True while data must wait for the stream description (at most stream_info_timeout_s from the first)."""
+        if self.stream:
+            return False
+        if self.hold_since is None:
+            self.hold_since = now
+        return now - self.hold_since < self.binding.value.stream_info_timeout_s
 
     def _on_stream_info(self, data: bytes) -> None:
         try:
@@ -152,7 +155,7 @@ class AnalysisNode(Node):
         declared = msg.layout.dim[0].size if msg.layout.dim else None
         seq = info.get("publication_sequence_number") if isinstance(info, dict) else None
         now = self._now()
-        if self._waiting():
+        if self._waiting(now):
             self.held.append((channel, np.asarray(msg.data, dtype=np.float32), now, seq, declared))
             return
         if self.held:
@@ -170,7 +173,7 @@ class AnalysisNode(Node):
         self.monitor.set_speed(msg.data, self._now())
 
     def _on_timer(self) -> None:
-        if self.held and not self._waiting():
+        if self.held and not self._waiting(self._now()):
             self._release()
         for ch, stamps, z in self.batcher.drain():
             self.monitor.feed_imu(ch, stamps, z, self._now())
