@@ -90,7 +90,7 @@ class GrowthDetector:
         elif self.level == OK and growing:
             self.level = WARN
         values = {"cusum": cusum, "learning_baseline": tr.learning if tr else True}
-        values.update({f"ratio_{s}": t.ratio for s, t in self.trends.items() if math.isfinite(t.ratio)})
+        values.update({f"ratio_{s}": r for s, r in self.ratios().items()})
         return Verdict(self.level, "growth detected" if self.level == WARN else "", values)
 
     def ratios(self) -> dict[str, float]:
