@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 import typing
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
@@ -103,21 +103,15 @@ class ParameterBinding:
         Parameter dataclass (fields declared with :func:`carbody_monitor.schema.param`).
     defaults : object
         An instance of ``cls`` whose values are the declared defaults (e.g. from the shipped file).
-    skip : iterable of str
-        Fields not declared as ROS parameters.
     """
 
-    def __init__(self, node: Node, cls: type, defaults: Any, skip: Iterable[str] = ()) -> None:
+    def __init__(self, node: Node, cls: type, defaults: Any) -> None:
         self.node = node
         self.cls = cls
         self.source = f"{node.get_name()} parameters"
         self.hints = typing.get_type_hints(cls)
-        self.skip = set(skip)
-        self.defaults = defaults
         self._listeners: list[Callable[[Any], None]] = []
         for f in dataclasses.fields(cls):
-            if f.name in self.skip:
-                continue
             value = _to_ros(getattr(defaults, f.name))
             d = descriptor(f, self.hints[f.name], read_only=not f.metadata.get("live"))
             if value == []:  # an empty list has no element type: declare the type itself
@@ -135,14 +129,11 @@ class ParameterBinding:
         return {
             f.name: _from_ros(_value(self.node, f.name), self.hints[f.name])
             for f in dataclasses.fields(self.cls)
-            if f.name not in self.skip and self.node.has_parameter(f.name)
+            if self.node.has_parameter(f.name)
         }
 
     def _build(self, changes: dict[str, Any]) -> Any:
-        data = {f.name: getattr(self.defaults, f.name) for f in dataclasses.fields(self.cls) if f.name in self.skip}
-        data.update(self._current())
-        data.update(changes)
-        return build(self.cls, data, source=self.source)
+        return build(self.cls, {**self._current(), **changes}, source=self.source)
 
     def _changes(self, params: list[Parameter]) -> dict[str, Any]:
         return {p.name: _from_ros(p.value, self.hints[p.name]) for p in params if p.name in self.hints}
