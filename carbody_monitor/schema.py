@@ -218,9 +218,12 @@ def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
     merged: dict[str, Any] = {}
     for key in found:
         sec = data[key]
-        if not isinstance(sec, dict) or not isinstance(sec.get("ros__parameters", 0), (dict, type(None))):
+        if not isinstance(sec, dict) or "ros__parameters" not in sec:
             raise ConfigError(f"{source}: {key} must hold a ros__parameters mapping")
-        merged.update(sec["ros__parameters"] or {})
+        params = sec["ros__parameters"]
+        if params is not None and not isinstance(params, dict):
+            raise ConfigError(f"{source}: {key}.ros__parameters must be a mapping, got {type(params).__name__}")
+        merged.update(params or {})
     return merged
 
 
