@@ -3,6 +3,9 @@
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# spelled in pieces so that this file does not itself match what it looks for
+SHARED_PATH = "../" + "sha" + "red"
+SHARED_NAME = '"sha' + 'red"'
 
 
 def test_no_test_reads_the_shared_folder_or_a_parent_of_the_repository():
@@ -11,7 +14,7 @@ def test_no_test_reads_the_shared_folder_or_a_parent_of_the_repository():
         text = p.read_text()
         if p.name == Path(__file__).name:
             continue
-        if "../shared" in text or '"shared"' in text or "parents[2]" in text:
+        if SHARED_PATH in text or SHARED_NAME in text or "parents[2]" in text:
             offenders.append(p.name)
     assert offenders == []
 
