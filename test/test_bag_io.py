@@ -42,7 +42,7 @@ def test_round_trip_split_and_metadata(tmp_path):
     assert meta["custom_data"]["k"] == "v"
     topic = next(t for t in meta["topics_with_message_count"] if t["topic_metadata"]["name"] == "/accel/floor")
     assert topic["message_count"] == 300
-    assert isinstance(topic["topic_metadata"]["offered_qos_profiles"], str)  # rosbag2 reads a YAML string
+    assert isinstance(topic["topic_metadata"]["offered_qos_profiles"], list)  # v9: a YAML sequence of QoS maps
     assert parse_profiles(topic["topic_metadata"]["offered_qos_profiles"])[0].reliability == "best_effort"
     assert topic["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
     bag = open_bag(tmp_path / "b")
@@ -178,10 +178,11 @@ def test_scan_from_summaries_matches_a_full_read_and_keeps_custom_data(dataset):
 
 
 def test_bags_of_the_previous_format_still_read_and_analyse():
-    """bags/ was written before accel/stream_info existed (rate in custom_data, items embedded in full)."""
+    """A bag of version 0.1 before accel/stream_info (rate in custom_data, items embedded in full; QoS as a string,
+    the MCAP rosbag2 record wrapped): test/data/previous-format/validation-initial, the old bags/ copy."""
     from carbody_monitor.bag.analyze import analyze_bag
 
-    bag = Path(__file__).resolve().parents[1] / "bags" / "validation-initial"
+    bag = Path(__file__).resolve().parent / "data" / "previous-format" / "validation-initial"
     r = analyze_bag(str(bag))
     assert r["sample_rate_source"] == "custom_data" and r["sample_rate_hz"] == 2048.0
     eq = r["equipment"]["ventilator_980"]

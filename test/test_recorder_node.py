@@ -11,6 +11,7 @@ from rosutil import start, stop
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.recover import recover
+from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.contract import CustomKey, channel_of
 
 FAST_SIM = ("track_points:=262144",)
@@ -57,6 +58,7 @@ def test_signal_leaves_a_closed_bag_and_nothing_lost_at_50x(tmp_path, sig):
     info = open_bag(out)
     assert float(info.custom_data["carbody_monitor.sample_rate_hz"]) == 2048.0
     assert "carbody_monitor.vehicle_config" in info.custom_data
+    assert check_bag(out) == []  # what ros2 bag info / play decode (rosbag2 jazzy rules)
 
 
 def test_kill_9_then_recover_keeps_all_but_the_last_second(tmp_path):
@@ -81,6 +83,7 @@ def test_kill_9_then_recover_keeps_all_but_the_last_second(tmp_path):
     assert t_kill - last_ns * 1e-9 < 2.0
     for s in seqs.values():
         assert s == list(range(s[0], s[0] + len(s)))
+    assert check_bag(fixed) == []
 
 
 def test_a_bag_recorded_from_a_1024_hz_simulator_is_labelled_1024_hz(tmp_path):

@@ -5,58 +5,140 @@ rosbag2_bagfile_information:
     nanoseconds: 20000000000
   starting_time:
     nanoseconds_since_epoch: 1700000000000000000
-  message_count: 700
+  message_count: 703
   topics_with_message_count:
   - topic_metadata:
       name: /accel/floor
       type: std_msgs/msg/Float32MultiArray
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n\
-        \    sec: 0\n    nsec: 0\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 100
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_0599f6f85b4bfca379873a0b4375a0aca022156bd2d7021275d116ed1fa8bfe0
     message_count: 160
   - topic_metadata:
       name: /accel/center
       type: std_msgs/msg/Float32MultiArray
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n\
-        \    sec: 0\n    nsec: 0\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 100
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_0599f6f85b4bfca379873a0b4375a0aca022156bd2d7021275d116ed1fa8bfe0
     message_count: 160
   - topic_metadata:
       name: /accel/equipment
       type: std_msgs/msg/Float32MultiArray
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n\
-        \    sec: 0\n    nsec: 0\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 100
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_0599f6f85b4bfca379873a0b4375a0aca022156bd2d7021275d116ed1fa8bfe0
     message_count: 160
+  - topic_metadata:
+      name: /accel/stream_info
+      type: diagnostic_msgs/msg/DiagnosticArray
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
+    message_count: 1
   - topic_metadata:
       name: /vehicle/speed
       type: std_msgs/msg/Float64
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n\
-        \    sec: 0\n    nsec: 0\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 200
+    message_count: 201
   - topic_metadata:
       name: /sim/truth
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n\
-        \    sec: 0\n    nsec: 0\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 20
+    message_count: 21
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -67,7 +149,7 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 1700000000000000000
     duration:
       nanoseconds: 20000000000
-    message_count: 700
+    message_count: 703
   custom_data:
     carbody_monitor.sample_rate_hz: '2048'
     carbody_monitor.format: block
@@ -88,29 +170,48 @@ rosbag2_bagfile_information:
       \    f_mount_hz: 8.0\n    k_mount_n_per_m: null\n    xi_mount: 0.1\n    rotor_hz:\
       \ 52.4\n    rotor_rpm: null\n    unbalance_gm: 12.0\n    phase_deg: 0.0\n  \
       \  harmonic2_ratio: 0.1\n    harmonic2_phase_deg: 0.0\n    note: cooling fan\
-      \ of the traction transformer, the monitored unbalanced rotor\n  - name: motor_fan\n\
+      \ of the traction transformer\n  - name: motor_fan\n    mass_kg: 120.0\n   \
+      \ x_m: 6.5\n    mount: elastic\n    f_mount_hz: 12.0\n    k_mount_n_per_m: null\n\
+      \    xi_mount: 0.1\n    rotor_hz: null\n    rotor_rpm: 2910.0\n    unbalance_gm:\
+      \ 4.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.0\n    harmonic2_phase_deg:\
+      \ 0.0\n    note: cooling fan of the traction motor\n  - name: air_conditioner\n\
+      \    mass_kg: 600.0\n    x_m: -7.5\n    mount: elastic\n    f_mount_hz: 10.0\n\
+      \    k_mount_n_per_m: null\n    xi_mount: 0.08\n    rotor_hz: null\n    rotor_rpm:\
+      \ 6000.0\n    unbalance_gm: 2.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.0\n\
+      \    harmonic2_phase_deg: 0.0\n    note: air conditioner compressor/fan\n  -\
+      \ name: unidentified\n    mass_kg: 200.0\n    x_m: 3.0\n    mount: elastic\n\
+      \    f_mount_hz: 10.0\n    k_mount_n_per_m: null\n    xi_mount: 0.1\n    rotor_hz:\
+      \ 28.71\n    rotor_rpm: null\n    unbalance_gm: 2.0\n    phase_deg: 0.0\n  \
+      \  harmonic2_ratio: 0.0\n    harmonic2_phase_deg: 0.0\n    note: the unattributed\
+      \ 28.71 Hz floor peak of field test 1; not in the analysis\n      catalogue\n\
+      \  validation:\n  - name: ventilator_980\n    mass_kg: 980.0\n    x_m: 1.0\n\
+      \    mount: elastic\n    f_mount_hz: null\n    k_mount_n_per_m: 1951000.0\n\
+      \    xi_mount: 0.1\n    rotor_hz: 37.5\n    rotor_rpm: null\n    unbalance_gm:\
+      \ 10.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.2\n    harmonic2_phase_deg:\
+      \ 0.0\n    note: ventilating device of 980 kg, the validation case\n  in_service:\n\
+      \  - name: ventilator_980\n    mass_kg: 980.0\n    x_m: 1.0\n    mount: elastic\n\
+      \    f_mount_hz: null\n    k_mount_n_per_m: 5853000.0\n    xi_mount: 0.1\n \
+      \   rotor_hz: 37.5\n    rotor_rpm: null\n    unbalance_gm: 4.0\n    phase_deg:\
+      \ 0.0\n    harmonic2_ratio: 0.2\n    harmonic2_phase_deg: 0.0\n    note: ventilating\
+      \ device of 980 kg, the validation case\n  - name: transformer_fan\n    mass_kg:\
+      \ 450.0\n    x_m: -5.0\n    mount: elastic\n    f_mount_hz: 8.0\n    k_mount_n_per_m:\
+      \ null\n    xi_mount: 0.1\n    rotor_hz: 52.4\n    rotor_rpm: null\n    unbalance_gm:\
+      \ 3.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.0\n    harmonic2_phase_deg:\
+      \ 0.0\n    note: cooling fan of the traction transformer\n  - name: motor_fan\n\
       \    mass_kg: 120.0\n    x_m: 6.5\n    mount: elastic\n    f_mount_hz: 12.0\n\
       \    k_mount_n_per_m: null\n    xi_mount: 0.1\n    rotor_hz: null\n    rotor_rpm:\
-      \ 2910.0\n    unbalance_gm: 4.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.0\n\
+      \ 2910.0\n    unbalance_gm: 3.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.0\n\
       \    harmonic2_phase_deg: 0.0\n    note: cooling fan of the traction motor\n\
       \  - name: air_conditioner\n    mass_kg: 600.0\n    x_m: -7.5\n    mount: elastic\n\
       \    f_mount_hz: 10.0\n    k_mount_n_per_m: null\n    xi_mount: 0.08\n    rotor_hz:\
       \ null\n    rotor_rpm: 6000.0\n    unbalance_gm: 2.0\n    phase_deg: 0.0\n \
       \   harmonic2_ratio: 0.0\n    harmonic2_phase_deg: 0.0\n    note: air conditioner\
-      \ compressor/fan\n  - name: unidentified\n    mass_kg: 200.0\n    x_m: 3.0\n\
-      \    mount: elastic\n    f_mount_hz: 10.0\n    k_mount_n_per_m: null\n    xi_mount:\
-      \ 0.1\n    rotor_hz: 28.71\n    rotor_rpm: null\n    unbalance_gm: 2.0\n   \
-      \ phase_deg: 0.0\n    harmonic2_ratio: 0.0\n    harmonic2_phase_deg: 0.0\n \
-      \   note: the unattributed 28.71 Hz floor peak of field test 1; not in the analysis\n\
-      \      catalogue\n  validation:\n  - name: ventilator_980\n    mass_kg: 980.0\n\
-      \    x_m: 1.0\n    mount: elastic\n    f_mount_hz: null\n    k_mount_n_per_m:\
-      \ 1951000.0\n    xi_mount: 0.1\n    rotor_hz: 37.5\n    rotor_rpm: null\n  \
-      \  unbalance_gm: 10.0\n    phase_deg: 0.0\n    harmonic2_ratio: 0.2\n    harmonic2_phase_deg:\
-      \ 0.0\n    note: ventilating device of 980 kg, the validation case\ncar: validation\n\
-      monitored: ventilator_980\nstudies:\n  item: ventilator_980\n  speeds_kmh:\n\
-      \  - 200.0\n  - 250.0\n  - 300.0\n  - 350.0\n  - 400.0\n  unbalance_gm: 10.0\n\
-      \  f_mount_hz: 6.0\n  xi_mount: 0.1\n  x_m: 1.0\n  validation_k_initial_n_per_m:\
-      \ 5853000.0\n  validation_k_final_n_per_m: 1951000.0\n  validation_speed_kmh:\
-      \ 300.0\n  validation_bands_hz:\n  - - 35.0\n    - 40.0\n  - - 70.0\n    - 80.0\n"
+      \ compressor/fan\ncar: validation\nmonitored: ventilator_980\nstudies:\n  item:\
+      \ ventilator_980\n  speeds_kmh:\n  - 200.0\n  - 250.0\n  - 300.0\n  - 350.0\n\
+      \  - 400.0\n  unbalance_gm: 10.0\n  f_mount_hz: 6.0\n  xi_mount: 0.1\n  x_m:\
+      \ 1.0\n  validation_k_initial_n_per_m: 5853000.0\n  validation_k_final_n_per_m:\
+      \ 1951000.0\n  validation_speed_kmh: 300.0\n  validation_bands_hz:\n  - - 35.0\n\
+      \    - 40.0\n  - - 70.0\n    - 80.0\n"
+    carbody_monitor.sample_rate_source: stream_info
     carbody_monitor.chunk_compression: zstd
   ros_distro: jazzy

@@ -99,6 +99,7 @@ class BagWriter:
         self._writer: Writer | None = None
         self._stream: Any = None
         self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
         self._last_flush_ns: int | None = None
         self.closed = False
         self._open_file()
@@ -111,6 +112,7 @@ class BagWriter:
         self._writer.start(profile="ros2", library="carbody_monitor")
         self.files.append(FileInfo(name))
         self._channels = {}
+        self._schemas = {}
         self._unflushed = 0  # bytes of messages in the open (not yet written) chunk
         self._writer.add_metadata(META_RECORD, self._meta_record())
         for t in self.topics.values():
@@ -122,10 +124,12 @@ class BagWriter:
 
     def _register(self, t: TopicInfo) -> None:
         assert self._writer is not None
-        sid = self._writer.register_schema(name=t.msgtype, encoding="ros2msg", data=t.definition.encode())
-        meta = {"offered_qos_profiles": dump_profiles(t.qos)}
-        if t.type_hash:
-            meta["topic_type_hash"] = t.type_hash
+        sid = self._schemas.get(t.msgtype)
+        if sid is None:  # one schema per message type, as rosbag2's create_topic
+            sid = self._writer.register_schema(name=t.msgtype, encoding="ros2msg", data=t.definition.encode())
+            self._schemas[t.msgtype] = sid
+        # as rosbag2_storage_mcap MCAPStorage::create_topic: the QoS as a YAML *string*, and the type hash
+        meta = {"offered_qos_profiles": dump_profiles(t.qos), "topic_type_hash": t.type_hash}
         self._channels[t.name] = self._writer.register_channel(
             topic=t.name, message_encoding="cdr", schema_id=sid, metadata=meta
         )
@@ -133,7 +137,9 @@ class BagWriter:
     def _close_file(self) -> None:
         if self._writer is None:
             return
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": self._metadata_yaml()})
+        # rosbag2_storage_mcap (jazzy) mcap_storage.cpp, MCAPStorage::update_metadata: the record holds the YAML of
+        # the BagMetadata map itself (read back by read_metadata through convert<BagMetadata>::decode).
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump(self._metadata())})
         self._writer.finish()
         self._stream.flush()
         os.fsync(self._stream.fileno())
@@ -211,45 +217,42 @@ class BagWriter:
         end = max(ends) if ends else 0
         comp = "zstd" if self.compression == CompressionType.ZSTD else ""
         return {
-            "rosbag2_bagfile_information": {
-                "version": 9,
-                "storage_identifier": "mcap",
-                "duration": {"nanoseconds": end - start},
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "message_count": self.message_count,
-                "topics_with_message_count": [
-                    {
-                        "topic_metadata": {
-                            "name": t.name,
-                            "type": t.msgtype,
-                            "serialization_format": "cdr",
-                            "offered_qos_profiles": dump_profiles(t.qos),
-                            "type_description_hash": t.type_hash,
-                        },
-                        "message_count": t.count,
-                    }
-                    for t in self.topics.values()
-                ],
-                # MCAP chunk compression is storage-internal: rosbag2 records no bag-level compression
-                "compression_format": "",
-                "compression_mode": "",
-                "relative_file_paths": [f.path for f in self.files],
-                "files": [
-                    {
-                        "path": f.path,
-                        "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
-                        "duration": {"nanoseconds": (f.end_ns or 0) - (f.start_ns or 0)},
-                        "message_count": f.count,
-                    }
-                    for f in self.files
-                ],
-                "custom_data": dict(self.custom_data, **({CustomKey.CHUNK_COMPRESSION: comp} if comp else {})),
-                "ros_distro": ROS_DISTRO,
-            }
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.msgtype,
+                        "serialization_format": "cdr",
+                        # version >= 9: a YAML sequence of QoS maps (rosbag2_storage yaml.hpp,
+                        # convert<TopicMetadata>::decode -> convert<std::vector<rclcpp::QoS>>::decode)
+                        "offered_qos_profiles": [q.to_dict() for q in t.qos],
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.count,
+                }
+                for t in self.topics.values()
+            ],
+            # MCAP chunk compression is storage-internal: rosbag2 records no bag-level compression
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [f.path for f in self.files],
+            "files": [
+                {
+                    "path": f.path,
+                    "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
+                    "duration": {"nanoseconds": (f.end_ns or 0) - (f.start_ns or 0)},
+                    "message_count": f.count,
+                }
+                for f in self.files
+            ],
+            "custom_data": dict(self.custom_data, **({CustomKey.CHUNK_COMPRESSION: comp} if comp else {})),
+            "ros_distro": ROS_DISTRO,
         }
-
-    def _metadata_yaml(self) -> str:
-        return yaml.safe_dump(self._metadata(), default_flow_style=False, sort_keys=False)
 
     def close(self) -> None:
         """Finish the current file and write ``metadata.yaml``."""
@@ -257,7 +260,8 @@ class BagWriter:
             return
         self._close_file()
         tmp = self.path / "metadata.yaml.tmp"
-        tmp.write_text(self._metadata_yaml())
+        # rosbag2_storage metadata_io.cpp, MetadataIo::read_metadata: the file wraps the map in this key
+        tmp.write_text(_dump({"rosbag2_bagfile_information": self._metadata()}))
         tmp.replace(self.path / "metadata.yaml")
         self.closed = True
 
@@ -268,3 +272,7 @@ class BagWriter:
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
         self.close()
+
+
+def _dump(data: dict[str, Any]) -> str:
+    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
