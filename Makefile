@@ -6,12 +6,21 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test bench lint venv clean
+.PHONY: demo test test-noble bench lint venv clean
+
+# The Ubuntu 24.04 (Noble) platform of ROS 2 Jazzy: its numpy and scipy, with the Jazzy rclpy wheels.
+NOBLE := .venv-noble
+NOBLE_STAMP := $(NOBLE)/.installed-stamp
 
 $(STAMP): setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[ros,plot,test]'
 	touch $(STAMP)
+
+$(NOBLE_STAMP): setup.py setup.cfg package.xml .ci/noble-constraints.txt
+	test -x $(NOBLE)/bin/python || $(PYTHON) -m venv $(NOBLE)
+	$(NOBLE)/bin/python -m pip install --quiet --disable-pip-version-check -c .ci/noble-constraints.txt -e '.[ros,plot,test]'
+	touch $(NOBLE_STAMP)
 
 venv: $(STAMP)
 
@@ -23,8 +32,12 @@ test: $(STAMP)
 	$(PY) -m mypy
 	$(PY) -m pytest -q
 
+test-noble: $(NOBLE_STAMP)
+	$(NOBLE)/bin/python -c "import numpy, scipy; print('noble lane: numpy', numpy.__version__, 'scipy', scipy.__version__)"
+	$(NOBLE)/bin/python -m pytest -q -p no:cacheprovider
+
 bench: $(STAMP)
 	$(PY) bench/run_all.py
 
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(NOBLE) $(OUT) build *.egg-info

@@ -19,8 +19,8 @@ setup(
     ],
     python_requires=">=3.11",
     install_requires=[
-        "numpy>=2.4",
-        "scipy>=1.17",
+        "numpy>=1.26",
+        "scipy>=1.11",
         "pyyaml>=6.0",
         "rosbags>=0.11.9",
         "mcap>=1.6",

@@ -1,8 +1,10 @@
-"""The ``carbody-monitor`` command.
+"""carbody-monitor: car-body vibration monitoring of underframe rotating equipment (offline tools).
 
 Exit codes: 0 success, 2 bad usage or bad input (one line on stderr naming the file,
-field, value and allowed range), 1 an unexpected internal error.
-With ``--json`` one JSON document is printed on stdout and nothing else; progress goes to stderr.
+field, value and allowed range), 1 an unexpected internal error (a bug: one line, ``--debug`` for the
+traceback). With ``--json`` one JSON document is printed on stdout and nothing else; progress goes to
+stderr. A closed stdout (``| head``) ends the command quietly with status 141, as SIGPIPE would.
+After colcon the same command is ``ros2 run carbody_monitor carbody-monitor``.
 """
 
 from __future__ import annotations
@@ -10,12 +12,25 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from carbody_monitor import __version__
 from carbody_monitor.errors import CarbodyMonitorError
+
+DESCRIPTION = (
+    "Vibration monitoring of high-speed train car bodies with underframe rotating equipment: "
+    "parameter studies of the vertical model, field-style datasets, offline analysis of rosbag2 bags, "
+    "the suspension advisor and the end-to-end demo."
+)
+EPILOG = (
+    "Exit status: 0 done, 2 bad usage or input (one line naming file, field, value and range), 1 internal "
+    "error. After colcon build: ros2 run carbody_monitor carbody-monitor ..."
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -112,7 +127,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         for r in results
     ]
     if args.json:
-        print_json({"bags": public} if len(public) != 1 else public[0])
+        print_json({"bags": public})  # one root shape whatever the number of bags
     else:
         for r in public:
             if "error" in r:
@@ -245,8 +260,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="carbody-monitor", description=__doc__.splitlines()[0] if __doc__ else None)
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(prog="carbody-monitor", description=DESCRIPTION, epilog=EPILOG)
+    p.add_argument("--version", action="version", version=f"carbody-monitor {__version__}")
+    p.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
     d = sub.add_parser("demo", help="the main job: simulator, monitor and recorder end to end")
     d.add_argument("--duration", type=_positive, default=900.0, help="simulated seconds (default 900)")
@@ -277,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     ds.set_defaults(func=_cmd_dataset)
 
     an = sub.add_parser("analyze", help="analyse bags offline (no ROS needed)")
-    an.add_argument("bags", nargs="+", metavar="BAG")
+    an.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag folder or .mcap file (several allowed)")
     an.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
     an.add_argument("--vehicle", default=None, help="vehicle YAML (default: the one stored in the bag)")
     an.add_argument("--out", default=None, help="folder for PSD and trend figures")
@@ -310,11 +327,11 @@ def build_parser() -> argparse.ArgumentParser:
     bg = sub.add_parser("bag", help="bag tools: info, recover")
     bsub = bg.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
     bi = bsub.add_parser("info", help="topics, types, counts, duration, sample rate")
-    bi.add_argument("bag")
+    bi.add_argument("bag", metavar="BAG", help="rosbag2 bag folder or .mcap file")
     bi.add_argument("--json", action="store_true")
     br = bsub.add_parser("recover", help="rebuild a valid bag from a crashed recording")
-    br.add_argument("src", metavar="IN")
-    br.add_argument("dst", metavar="OUT")
+    br.add_argument("src", metavar="IN", help="crashed bag folder or .mcap file")
+    br.add_argument("dst", metavar="OUT", help="new bag folder to write (must not exist)")
     bg.set_defaults(func=_cmd_bag)
     return p
 
@@ -333,13 +350,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, inside the handlers, not at interpreter exit
+        return code
     except CarbodyMonitorError as exc:
         print(f"carbody-monitor: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("carbody-monitor: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (| head): stop quietly; point stdout at /dev/null so that the
+        # interpreter's final flush does not raise again (Python docs, signal module, "Note on SIGPIPE")
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    except Exception as exc:  # the one place internal errors are turned into a status
+        if args.debug:
+            traceback.print_exc()
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        print(
+            f"carbody-monitor: internal error (a bug, please report it): {type(exc).__name__}: {exc} "
+            f"[{Path(where.filename).name}:{where.lineno}]" + ("" if args.debug else "; --debug shows the traceback"),
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

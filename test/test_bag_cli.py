@@ -28,7 +28,7 @@ def growth_bag(tmp_path_factory):
 def test_analyze_json_contract_and_alarm_after_growth(growth_bag, tmp_path):
     res = cli("analyze", str(growth_bag), "--json", "--out", str(tmp_path))
     assert res.returncode == 0, res.stderr
-    doc = json.loads(res.stdout)
+    (doc,) = json.loads(res.stdout)["bags"]  # the same root for one bag as for several
     eq = doc["equipment"]["ventilator_980"]
     assert set(eq) >= {"status", "unbalance_gm", "first_warn_s", "first_error_s"}
     # the scenario holds 4 g*m for 40 % of the run (120 s here), then ramps to 12 g*m
@@ -68,7 +68,7 @@ def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
     res = cli("analyze", str(cut), "--json")
     assert res.returncode == 0, res.stderr
     assert "truncated or corrupt" in res.stderr and "Traceback" not in res.stderr
-    assert 100 < json.loads(res.stdout)["duration_s"] < 200
+    assert 100 < json.loads(res.stdout)["bags"][0]["duration_s"] < 200
 
 
 @pytest.mark.parametrize(

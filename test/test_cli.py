@@ -3,9 +3,11 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+import carbody_monitor
 from carbody_monitor.cli import main
 
 
@@ -53,3 +55,40 @@ def test_bad_config_value_names_file_key_value_range(tmp_path):
     res = run_cli("study", "mount", "--config", str(bad), "--out", str(tmp_path))
     assert res.returncode == 2
     assert res.stderr.strip() == f"carbody-monitor: error: {bad}: vehicle.k1 = -3 N/m is out of range (allowed: > 0)"
+
+
+def test_version_and_help_say_what_the_command_is():
+    res = run_cli("--version")
+    assert res.returncode == 0 and res.stdout.strip() == f"carbody-monitor {carbody_monitor.__version__}"
+    top = " ".join(run_cli("--help").stdout.split())  # argparse wraps lines
+    assert "Vibration monitoring" in top and "ros2 run carbody_monitor carbody-monitor" in top and "``" not in top
+    assert "rosbag2 bag folder or .mcap file" in run_cli("analyze", "--help").stdout
+    assert "rosbag2 bag folder or .mcap file" in run_cli("bag", "info", "--help").stdout
+
+
+def test_a_closed_stdout_ends_quietly(tmp_path):
+    bag = Path(__file__).resolve().parents[1] / "bags" / "validation-final"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "carbody_monitor.cli", "analyze", str(bag), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # like `| head` that has already gone when the document is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_an_internal_error_is_one_line_and_debug_shows_the_traceback(monkeypatch, capsys):
+    from carbody_monitor import cli
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(cli, "_cmd_bag", broken)
+    assert cli.main(["bag", "info", "x"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "internal error (a bug" in err[0] and "ZeroDivisionError" in err[0]
+    assert cli.main(["--debug", "bag", "info", "x"]) == 1
+    assert "Traceback (most recent call last)" in capsys.readouterr().err

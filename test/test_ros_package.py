@@ -71,7 +71,10 @@ def test_executable_resolves_and_runs_help(prefix, executable):
         pytest.fail(f"{executable} is not declared in setup.py")
     path = ros2run_resolve(prefix, executable)
     site = next((prefix / "lib").glob("python3*/site-packages"))
-    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site))
+    # the scripts run with the python on PATH (setup.cfg build_scripts): a workspace venv when one is active
+    assert Path(path).read_text().splitlines()[0] == "#!/usr/bin/env python3"
+    bindir = str(Path(sys.executable).parent)
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site), PATH=f"{bindir}:{os.environ['PATH']}")
     res = subprocess.run([path, "--help"], env=env, capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert "usage" in res.stdout.lower()
@@ -86,3 +89,12 @@ def test_executable_resolves_and_runs_help(prefix, executable):
             cwd=prefix,
         ).stdout
     )
+
+
+def test_package_xml_names_the_rosdep_keys_of_every_runtime_dependency():
+    import xml.etree.ElementTree as ET
+
+    deps = {e.text for e in ET.parse(ROOT / "package.xml").getroot().iter("exec_depend")}
+    # rosdistro rosdep/base.yaml and python.yaml keys (python3-rosbags-pip, mcap-ros2-support are pip keys)
+    for key in ("rclpy", "python3-numpy", "python3-scipy", "python3-yaml", "python3-rosbags-pip", "mcap-ros2-support"):
+        assert key in deps, key

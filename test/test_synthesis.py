@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy import signal
+from scipy.integrate import trapezoid
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, track_frf
@@ -57,7 +58,7 @@ def test_psd_of_long_series_equals_frf_squared_times_track_psd(profile):
     for lo, hi in [(1, 4), (4, 8), (8, 12), (12, 20), (20, 30), (30, 40)]:
         sel = (f >= lo) & (f < hi)
         ff = np.linspace(f[sel][0] - df / 2, f[sel][-1] + df / 2, 20001)
-        ref = np.trapezoid(np.abs(track_frf(model, OUTS[:2], ff, v)) ** 2 * temporal_psd(TrackParams(), ff, v), ff)
+        ref = trapezoid(np.abs(track_frf(model, OUTS[:2], ff, v)) ** 2 * temporal_psd(TrackParams(), ff, v), ff)
         ratio = p[:, sel].sum(axis=1) * df / ref
         np.testing.assert_allclose(ratio, 1.0, rtol=0.05, err_msg=f"band {lo}-{hi} Hz")
 

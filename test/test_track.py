@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from carbody_monitor.model.parameters import TrackParams
 from carbody_monitor.model.spectra import tbt3352_psd
@@ -34,7 +35,7 @@ def test_temporal_psd_preserves_variance():
     tr = TrackParams()
     v = 83.3
     f = np.linspace(v / 200, v / 2, 400_001)
-    var_t = np.trapezoid(temporal_psd(tr, f, v), f)
+    var_t = trapezoid(temporal_psd(tr, f, v), f)
     assert np.sqrt(var_t) == pytest.approx(band_rms(tr), rel=1e-3)
     assert np.all(temporal_psd(tr, f, 0.0) == 0)
 

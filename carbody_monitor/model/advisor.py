@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.integrate import trapezoid
 from scipy.optimize import minimize
 
 from carbody_monitor.errors import StudyError
@@ -103,7 +104,7 @@ def stroke_rms(cfg: VehicleConfig, item: Equipment, speed_mps: float) -> float:
     if f.size >= 2:
         h = track_frf(model, outs, f, speed_mps)
         rel = np.abs(h[0] - h[1]) ** 2 / (2 * np.pi * f) ** 4
-        var += float(np.trapezoid(rel * temporal_psd(cfg.track, f, speed_mps), f))
+        var += float(trapezoid(rel * temporal_psd(cfg.track, f, speed_mps), f))
     for ln in unbalance_lines(model):
         if ln.item != item.name:
             continue

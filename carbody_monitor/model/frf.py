@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
 from carbody_monitor.model.assembly import Output, StructuralModel
 from carbody_monitor.model.parameters import TrackParams
@@ -140,7 +141,7 @@ def rms_response(
     if f.size >= 2:
         h = track_frf(model, outputs, f, speed_mps)
         psd = np.abs(h) ** 2 * temporal_psd(track, f, speed_mps)[None, :]
-        tr = np.sqrt(np.trapezoid(psd, f, axis=1))
+        tr = np.sqrt(trapezoid(psd, f, axis=1))
     else:
         tr = np.zeros(len(outputs))
     lines = [ln for ln in unbalance_lines(model) if lo <= ln.f_hz <= hi]

@@ -60,7 +60,9 @@ def natural_frequencies(model: StructuralModel) -> tuple[Array, Array]:
     """Damped natural frequencies (Hz) and damping ratios of the coupled model, ascending."""
     ss = state_space(model, ())
     lam = np.linalg.eigvals(ss.A)
-    lam = lam[lam.imag > 0]
+    # oscillatory modes only: a repeated real (overdamped) eigenvalue may come back from LAPACK as a pair with
+    # an imaginary part at rounding level (seen with numpy 1.26's OpenBLAS), which is not a mode
+    lam = lam[lam.imag > 1e-9 * np.max(np.abs(lam))]
     wn = np.abs(lam)
     order = np.argsort(wn)
     return wn[order] / (2 * math.pi), -lam.real[order] / wn[order]

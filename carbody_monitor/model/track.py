@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
 from carbody_monitor.model.parameters import TrackParams
 from carbody_monitor.model.spectra import SPECTRA
@@ -36,7 +37,7 @@ def temporal_psd(track: TrackParams, f: ArrayLike, speed_mps: float) -> Array:
 def band_rms(track: TrackParams, n: int = 200_000) -> float:
     """RMS (m) of the irregularity over its wavelength band, by integration of the PSD."""
     f = np.geomspace(1 / track.wavelength_max_m, 1 / track.wavelength_min_m, n)
-    return math.sqrt(float(np.trapezoid(spatial_psd(track, f), f)))
+    return math.sqrt(float(trapezoid(spatial_psd(track, f), f)))
 
 
 @dataclasses.dataclass(frozen=True)
