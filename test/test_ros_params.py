@@ -49,3 +49,31 @@ def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing(
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_a_node_in_a_car_namespace_applies_the_shipped_parameter_file(tmp_path):
+    """`-r __ns:=/car05 --params-file config/analysis.yaml`: the file's `/**/analysis_node` key matches."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    from rclpy.parameter_client import AsyncParameterClient
+    from rosutil import BIN, Probe, stop
+
+    shipped = (Path(__file__).resolve().parents[1] / "config" / "analysis.yaml").read_text()
+    assert shipped.count("prominence_db: 10.0") == 1
+    edited = tmp_path / "analysis.yaml"  # the shipped file with one value a default cannot explain
+    edited.write_text(shipped.replace("prominence_db: 10.0", "prominence_db: 13.5"))
+    cmd = [str(BIN / "analysis_node"), "--ros-args", "-r", "__ns:=/car05", "--params-file", str(edited)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        with Probe() as probe:
+            client = AsyncParameterClient(probe.node, "/car05/analysis_node")
+            assert client.wait_for_services(timeout_sec=20.0)
+            future = client.get_parameters(["prominence_db", "nperseg"])
+            assert probe.spin_until(future.done, 10.0)
+            values = [v.double_value if v.type == 3 else v.integer_value for v in future.result().values]
+            assert values == [13.5, 8192]
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err

@@ -33,12 +33,13 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Metadata
 
-# rmw/src/qos_string_conversions.c (the names rmw_qos_*_policy_from_str accepts); any other string becomes
-# *_UNKNOWN, which rosbag2 cannot offer when it plays the bag.
-HISTORY = ("system_default", "keep_last", "keep_all")
-RELIABILITY = ("system_default", "reliable", "best_effort", "best_available")
-DURABILITY = ("system_default", "transient_local", "volatile", "best_available")
-LIVELINESS = ("system_default", "automatic", "manual_by_topic", "best_available")
+# rmw/src/qos_string_conversions.c (the names rmw_qos_*_policy_from_str accepts), plus "unknown", which
+# rosbag2's own encoder writes for *_UNKNOWN (qos.cpp; the history of a discovered publisher is unknown). Any
+# other string silently becomes *_UNKNOWN too, so a typo is a bag rosbag2 cannot replay as recorded.
+HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
+RELIABILITY = ("system_default", "reliable", "best_effort", "best_available", "unknown")
+DURABILITY = ("system_default", "transient_local", "volatile", "best_available", "unknown")
+LIVELINESS = ("system_default", "automatic", "manual_by_topic", "best_available", "unknown")
 
 # yaml-cpp's convert<bool> (node/convert.cpp, IsFlexibleCase on these words)
 _TRUE = {"y", "yes", "true", "on"}

@@ -9,6 +9,7 @@ loader refuses, with the same one-line reason.
 from __future__ import annotations
 
 import dataclasses
+import signal
 import sys
 import typing
 from collections.abc import Callable, Sequence
@@ -185,6 +186,7 @@ def run_node(
     """
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
+    from rclpy.impl.implementation_singleton import rclpy_implementation
 
     if help_requested(name, doc.splitlines()[0] if doc else "", argv):
         return 0
@@ -196,10 +198,18 @@ def run_node(
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy_implementation.RCLError:
+        # SIGTERM shuts the context down from rclpy's signal handler; the executor may then fail to build
+        # its wait set instead of raising ExternalShutdownException. Only that case is a normal stop.
+        if rclpy.ok():
+            raise
     except (CarbodyMonitorError, ParameterException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
+        # a second Ctrl-C or SIGTERM must not interrupt the closing of a bag half-way (kill -9 still can)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None and closer is not None:
             closer(node)
         if node is not None:
