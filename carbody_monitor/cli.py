@@ -159,6 +159,18 @@ def _cmd_bag(args: argparse.Namespace) -> int:
         else:
             print(format_info(info))
         return 0
+    if args.bag_command == "check":
+        from carbody_monitor.bag.rosbag2_rules import check_bag
+
+        problems = check_bag(args.bag)
+        if problems:
+            for line in problems:
+                print(f"carbody-monitor: {line}", file=sys.stderr)
+            summary = f"{len(problems)} finding(s) against rosbag2 jazzy's rules"
+            print(f"carbody-monitor: error: {args.bag}: {summary}", file=sys.stderr)
+            return 2
+        print(f"{args.bag}: rosbag2 jazzy reads it (metadata.yaml and every MCAP file)")
+        return 0
     from carbody_monitor.bag.recover import recover
 
     res = recover(args.src, args.dst)
@@ -324,11 +336,13 @@ def build_parser() -> argparse.ArgumentParser:
     ad.add_argument("--out", default=None, help="folder for the objective map")
     ad.set_defaults(func=_cmd_advise)
 
-    bg = sub.add_parser("bag", help="bag tools: info, recover")
+    bg = sub.add_parser("bag", help="bag tools: info, check, recover")
     bsub = bg.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
     bi = bsub.add_parser("info", help="topics, types, counts, duration, sample rate")
     bi.add_argument("bag", metavar="BAG", help="rosbag2 bag folder or .mcap file")
     bi.add_argument("--json", action="store_true")
+    bc = bsub.add_parser("check", help="would ros2 bag info/play (rosbag2 jazzy) read it? lists every reason not")
+    bc.add_argument("bag", metavar="BAG", help="rosbag2 bag folder")
     br = bsub.add_parser("recover", help="rebuild a valid bag from a crashed recording")
     br.add_argument("src", metavar="IN", help="crashed bag folder or .mcap file")
     br.add_argument("dst", metavar="OUT", help="new bag folder to write (must not exist)")

@@ -102,3 +102,12 @@ def test_saved_baseline_is_loaded_by_the_monitor(growth_bag, tmp_path, cfg):
     assert 0.2 < math.exp(mean) < 0.3 and std < 0.05  # the 4 g*m 1x line, ~0.25 m/s^2 0-pk
     mon = Monitor(load_analysis_params(), cfg.with_car("validation", "ventilator_980"), load_catalogue(), base)
     assert not mon.items["ventilator_980"].judge.growth.learning("equipment")
+
+
+def test_bag_check_passes_our_bags_and_lists_what_rosbag2_would_refuse():
+    root = Path(__file__).resolve().parents[1]
+    ok = cli("bag", "check", str(root / "bags" / "speed-run"))
+    assert ok.returncode == 0 and "rosbag2 jazzy reads it" in ok.stdout
+    old = cli("bag", "check", str(root / "test" / "data" / "previous-format" / "validation-initial"))
+    assert old.returncode == 2 and "Traceback" not in old.stderr
+    assert "offered_qos_profiles" in old.stderr and "rosbag2.serialized_metadata" in old.stderr

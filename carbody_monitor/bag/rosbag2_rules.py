@@ -243,7 +243,11 @@ def _compose(text: str, where: str, problems: list[str]) -> yaml.Node | None:
 def check_metadata_yaml(path: Path) -> tuple[list[str], dict[str, object] | None]:
     """``metadata.yaml`` as ``MetadataIo::read_metadata`` decodes it: (problems, decoded fields)."""
     problems: list[str] = []
-    node = _compose(path.read_text(encoding="utf-8"), str(path), problems)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        return [f"{path}: unreadable ({type(exc).__name__})"], None
+    node = _compose(text, str(path), problems)
     if node is None:
         return problems, None
     dec = _Decoder(str(path))
@@ -270,6 +274,16 @@ def check_mcap(path: Path, as_written: bool = True) -> tuple[list[str], McapFact
     problems: list[str] = []
     style: list[str] = []
     facts = McapFacts()
+    try:
+        return _check_mcap(path, as_written, problems, style, facts)
+    except Exception as exc:  # the mcap library's own errors on a damaged file: that is the finding
+        problems.append(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})")
+        return problems, facts
+
+
+def _check_mcap(
+    path: Path, as_written: bool, problems: list[str], style: list[str], facts: McapFacts
+) -> tuple[list[str], McapFacts]:
     with open(path, "rb") as fh:
         reader = make_reader(fh)
         header = reader.get_header()
@@ -334,7 +348,9 @@ def check_bag(path: str | Path, as_written: bool = True) -> list[str]:
     if not meta.is_file():
         return [f"{meta}: missing (ros2 bag info reads it first)"]
     problems, fields = check_metadata_yaml(meta)
-    if fields is None:
+    if fields is None:  # nothing to cross-check against; the files still get their own checks
+        for f in sorted(folder.glob("*.mcap")):
+            problems += check_mcap(f, as_written)[0]
         return problems
     if fields.get("storage_identifier") != "mcap":
         problems.append(f"{meta}: storage_identifier {fields.get('storage_identifier')!r} (this checker: mcap)")
