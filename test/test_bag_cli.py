@@ -67,7 +67,7 @@ def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
     (cut / "cut_0.mcap").write_bytes(data[: len(data) // 2])
     res = cli("analyze", str(cut), "--json")
     assert res.returncode == 0, res.stderr
-    assert "truncated or corrupt" in res.stderr and "Traceback" not in res.stderr
+    assert "file truncated inside a chunk" in res.stderr and "Traceback" not in res.stderr
     assert 100 < json.loads(res.stdout)["bags"][0]["duration_s"] < 200
 
 

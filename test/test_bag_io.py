@@ -144,8 +144,8 @@ def test_bad_paths_give_one_line_errors_or_warnings(case, tmp_path, dataset):
         return
     if case == "garbage_mcap":
         (p / "x.mcap").write_bytes(b"\x00" * 100)
-        bag = open_bag(p)
-        assert list(bag.messages()) == [] and "truncated or corrupt" in bag.warnings[-1]
+        with pytest.raises(BagError, match="not an MCAP file"):
+            list(open_bag(p).messages())
         return
     shutil.copy(dataset / f"{dataset.name}_0.mcap", p / "x.mcap")
     (p / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")

@@ -1,13 +1,15 @@
 """Reading rosbag2 MCAP bags: ours, rosbag2's own, split bags, folders without metadata.yaml.
 
-The MCAP files are read sequentially with :class:`mcap.stream_reader.StreamReader`, which needs
-no summary section: a truncated file (a recorder killed with ``kill -9``) is read up to its last
-complete record and what was lost is reported in :attr:`Bag.warnings`, never raised.
+The MCAP files are read record by record by :mod:`carbody_monitor.bag.mcap_scan`, which needs no
+summary section, checks every CRC and resynchronises past damage: a truncated file (a recorder
+killed with ``kill -9``), a zeroed or corrupt chunk loses only what it held, and every loss is
+counted per topic in :attr:`Bag.losses` and summarised in :attr:`Bag.warnings`, never raised.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import re
 from collections.abc import Iterable, Iterator
@@ -17,9 +19,9 @@ from typing import Any
 import yaml
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 
 from carbody_monitor.bag.errors import BagError
+from carbody_monitor.bag.mcap_scan import Loss, NotMcapError, scan
 from carbody_monitor.bag.qos import Qos, parse_profiles
 from carbody_monitor.bag.writer import META_RECORD
 from carbody_monitor.contract import CustomKey
@@ -47,6 +49,33 @@ class RawMessage:
     data: bytes
 
 
+@dataclasses.dataclass(frozen=True)
+class FileLoss:
+    """A damaged region of one file of the bag: where, why, and the messages per topic it held."""
+
+    file: str
+    offset: int
+    length: int
+    reason: str
+    topics: dict[str, int]
+    counted: bool  # False: no index says how many messages the region held
+
+    @property
+    def total(self) -> int:
+        return sum(self.topics.values())
+
+    def describe(self) -> str:
+        what = ", ".join(f"{t} {n}" for t, n in sorted(self.topics.items())) if self.topics else "no messages"
+        if not self.counted:
+            held = "lost an unknown number of messages (no index)"
+        else:
+            held = f"lost {self.total} messages ({what})"
+        return f"{self.file}: bytes {self.offset}..{self.offset + self.length}: {self.reason}; {held}"
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self) | {"messages": self.total if self.counted else None}
+
+
 def _natural_key(p: Path) -> list[Any]:
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", p.name)]
 
@@ -63,6 +92,7 @@ class Bag:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.warnings: list[str] = []
+        self._losses: dict[tuple[str, int], FileLoss] = {}
         self.metadata: dict[str, Any] = {}
         if not self.path.exists():
             raise BagError(f"{self.path}: no such file or folder")
@@ -110,34 +140,45 @@ class Bag:
         return int(v) if isinstance(v, int) else None
 
     # ------------------------------------------------------------------ records
-    def _records(self, f: Path) -> Iterator[Any]:
-        try:
-            size = f.stat().st_size
-            with open(f, "rb") as fh:
-                reader = StreamReader(fh, record_size_limit=1 << 31)
-                try:
-                    yield from reader.records
-                except Exception as exc:  # truncated or corrupt tail: keep what was read
-                    lost = size - fh.tell()
-                    self.warnings.append(
-                        f"{f}: truncated or corrupt after byte {fh.tell()} of {size} "
-                        f"({type(exc).__name__}); {max(lost, 0)} bytes not readable"
-                    )
-        except OSError as exc:
-            raise BagError(f"{f}: cannot read ({exc.strerror})") from None
+    @property
+    def losses(self) -> list[FileLoss]:
+        """Every damaged region met so far, in file order."""
+        return list(self._losses.values())
+
+    def lost_by_topic(self) -> dict[str, int]:
+        """Messages lost per topic (counted regions only); see :attr:`losses` for the uncounted ones."""
+        out: dict[str, int] = {}
+        for loss in self._losses.values():
+            for t, n in loss.topics.items():
+                out[t] = out.get(t, 0) + n
+        return out
+
+    def _loss(self, f: Path, loss: Loss) -> None:
+        key = (f.name, loss.offset)
+        if key in self._losses:
+            return
+        fl = FileLoss(f.name, loss.offset, loss.length, loss.reason, dict(loss.topics), loss.counted)
+        self._losses[key] = fl
+        self.warnings.append(fl.describe())
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """Every readable message, file by file, in stored order (optionally only ``topics``)."""
         want = set(topics) if topics is not None else None
         counts: dict[str, int] = {}
+        not_mcap: list[str] = []
         for f in self.files:
             schemas: dict[int, Schema] = {}
             channels: dict[int, Channel] = {}
-            for rec in self._records(f):
+            records = scan(f)
+            try:  # the magic is checked before the first record: a non-MCAP file fails here
+                first = next(records, None)
+            except NotMcapError as exc:
+                not_mcap.append(str(exc))
+                self._loss(f, Loss(0, f.stat().st_size, "not an MCAP file (no MCAP magic)", counted=False))
+                continue
+            for rec in itertools.chain([first] if first is not None else [], records):
                 if isinstance(rec, Message):
-                    ch = channels.get(rec.channel_id)
-                    if ch is None:
-                        continue
+                    ch = channels[rec.channel_id]  # the scanner passes no message without its channel
                     if want is not None and ch.topic not in want:
                         continue
                     sch = schemas.get(ch.schema_id)
@@ -152,6 +193,10 @@ class Bag:
                     self._add_topic(rec, schemas.get(rec.schema_id))
                 elif isinstance(rec, Metadata):
                     self._metadata_record(rec)
+                elif isinstance(rec, Loss):
+                    self._loss(f, rec)
+        if not_mcap and len(not_mcap) == len(self.files):
+            raise BagError(not_mcap[0] if len(not_mcap) == 1 else f"{self.path}: no file is an MCAP file")
         if want is None:
             for name, n in counts.items():
                 self.topics[name].count = n
