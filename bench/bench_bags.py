@@ -3,7 +3,8 @@
 The same serialized messages (three 256-sample accelerometer block topics at 2048 Hz plus the
 speed at 10 Hz) are written by ``BagWriter`` (rosbag2 layout, metadata, timed chunk flushes) and
 by a bare ``mcap.writer.Writer``, and read back by ``Bag.messages()`` and by
-``mcap.reader.make_reader(...).iter_messages()``. Then ``carbody-monitor analyze`` is timed on a
+``mcap.reader.make_reader(...).iter_messages()``; our reading with every CRC checked is timed against
+the same reading with the checks off (target: within 1.3x). Then ``carbody-monitor analyze`` is timed on a
 10-minute dataset and scaled to one hour of data. Target: within 2x of raw mcap.
 """
 
@@ -24,7 +25,7 @@ from mcap.writer import CompressionType, Writer
 from carbody_monitor.bag.analyze import analyze_bag
 from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.messages import block_cdr, float64_cdr
-from carbody_monitor.bag.reader import open_bag
+from carbody_monitor.bag.reader import Bag
 from carbody_monitor.bag.types import msgdef
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import BLOCK, FLOAT64
@@ -79,14 +80,19 @@ def main() -> int:
             raw.finish()
         t_write_raw = time.perf_counter() - t0
 
-        t0 = time.perf_counter()
-        n_ours = sum(1 for _ in open_bag(tmp / "ours").messages())
-        t_read_ours = time.perf_counter() - t0
+        def read(check_crcs: bool) -> tuple[int, float]:
+            t0 = time.perf_counter()
+            n = sum(1 for _ in Bag(tmp / "ours", check_crcs=check_crcs).messages())
+            return n, time.perf_counter() - t0
+
+        runs = [read(check) for _ in range(3) for check in (True, False)]  # alternated, best of three
+        n_ours, t_read_ours = min(runs[0::2], key=lambda r: r[1])
+        n_nocrc, t_read_nocrc = min(runs[1::2], key=lambda r: r[1])
         t0 = time.perf_counter()
         with open(tmp / "raw.mcap", "rb") as f:
             n_raw = sum(1 for _ in make_reader(f).iter_messages(log_time_order=False))
         t_read_raw = time.perf_counter() - t0
-        assert n_ours == n_raw == len(msgs)
+        assert n_ours == n_raw == n_nocrc == len(msgs)
 
         print("writing a 10-min dataset for analyze ...", file=sys.stderr)
         ds = write_dataset("constant-300", tmp / "ds", duration_s=600.0, seed=1)
@@ -107,6 +113,7 @@ def main() -> int:
         "read_raw_mb_s": size_mb / t_read_raw,
         "read_ratio": t_read_ours / t_read_raw,
         "read_ours_msgs_s": n / t_read_ours,
+        "read_crc_ratio": t_read_ours / t_read_nocrc,
         "analyze_s_per_hour": t_analyze * 6,
     }
     if args.json:
@@ -121,6 +128,7 @@ def main() -> int:
         f"{'read (MB/s)':<34} | {res['read_ours_mb_s']:>12.1f} | {res['read_raw_mb_s']:>12.1f} | "
         f"{res['read_ratio']:>6.2f} | <= 2"
     )
+    print(f"{'read with CRCs / without':<34} | {'':>12} | {'':>12} | {res['read_crc_ratio']:>6.2f} | <= 1.3")
     print(f"{'write / read (messages/s)':<34} | {res['write_ours_msgs_s']:>5.0f}/{res['read_ours_msgs_s']:<6.0f} |")
     print(f"{'analyze (s per hour of data)':<34} | {res['analyze_s_per_hour']:>12.1f} |")
     return 0

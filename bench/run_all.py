@@ -85,6 +85,7 @@ def main() -> int:
                 f"{b['read_ratio']:.2f}",
                 "<= 2x",
             ),
+            ("bags: read with CRCs checked", "", "CRCs off", f"{b['read_crc_ratio']:.2f}", "<= 1.3x"),
             ("bags: analyze per hour of data", f"{b['analyze_s_per_hour']:.1f} s", "", "", "(report)"),
         ]
     k = run("soak.py")

@@ -133,6 +133,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             if "error" in r:
                 continue
             print(f"bag {r['bag']}: {r['duration_s']:.1f} s, {r['format']} at {r['sample_rate_hz']:g} Hz")
+            print(f"  {_lost_line(r['lost'])}")
             for topic, c in r["channels"].items():
                 peaks = ", ".join(
                     f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
@@ -176,11 +177,23 @@ def _cmd_bag(args: argparse.Namespace) -> int:
     res = recover(args.src, args.dst)
     for w in res["warnings"]:
         print(f"carbody-monitor: warning: {w}", file=sys.stderr)
+    if args.json:
+        print_json(res)
+        return 0
     print(
         f"recovered {res['messages']} messages into {args.dst}: "
         + ", ".join(f"{t} {n}" for t, n in res["topics"].items())
     )
+    print(_lost_line(res["lost"]))
     return 0
+
+
+def _lost_line(lost: dict[str, Any]) -> str:
+    if not lost["regions"]:
+        return "lost: nothing (every CRC checked)"
+    topics = ", ".join(f"{t} {n}" for t, n in sorted(lost["by_topic"].items()))
+    unknown = f"; {lost['uncounted_regions']} damaged region(s) of unknown content" if lost["uncounted_regions"] else ""
+    return f"lost: {lost['messages']} messages ({topics or 'none counted'}){unknown}"
 
 
 def _floats(text: str) -> tuple[float, ...]:
@@ -346,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     br = bsub.add_parser("recover", help="rebuild a valid bag from a crashed recording")
     br.add_argument("src", metavar="IN", help="crashed bag folder or .mcap file")
     br.add_argument("dst", metavar="OUT", help="new bag folder to write (must not exist)")
+    br.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     bg.set_defaults(func=_cmd_bag)
     return p
 

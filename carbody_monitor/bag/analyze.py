@@ -135,6 +135,7 @@ def analyze_bag(
     n_msgs = 0
     n_total = sum(bag.topics[t].count for t in topics.values())
     decode_errors = 0
+    decode_errors_by_topic: dict[str, int] = {}
     wanted = [*topics.values(), *(t for t in (speed_topic, truth_topic) if t)]
 
     def report(now: float) -> Report:
@@ -178,13 +179,20 @@ def analyze_bag(
                 truth_series.append((now - (t0 or now), parse_truth(decode_diagnostics(m.data)[1])))
         except Exception:  # a message that does not decode is counted, not fatal
             decode_errors += 1
+            decode_errors_by_topic[m.topic] = decode_errors_by_topic.get(m.topic, 0) + 1
     for ch, stamps, zs in batcher.drain():
         monitor.feed_imu(ch, stamps, zs, now)
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = report(now)
+    warnings += [w for w in bag.warnings if w not in warnings]  # losses met while reading
     if decode_errors:
-        warnings.append(f"{decode_errors} messages could not be decoded and were skipped")
+        warnings.append(
+            f"{decode_errors} messages could not be decoded and were skipped: "
+            + ", ".join(f"{t} {n}" for t, n in sorted(decode_errors_by_topic.items()))
+        )
+    lost = bag.loss_report()
+    lost["undecodable"] = dict(decode_errors_by_topic)
     doc = rep.to_json(psd=True, t0=t0)
     return {
         "bag": str(path),
@@ -194,6 +202,7 @@ def analyze_bag(
         "format": params.format,
         "monitored": vehicle.monitored,
         "warnings": warnings,
+        "lost": lost,
         "channels": {topics[c]: r for c, r in doc["channels"].items() if c in topics},
         "equipment": doc["equipment"],
         # learned 1x baselines, item -> sensor -> Baseline (saved with trend.save_baselines)

@@ -30,6 +30,7 @@ def bag_info(path: str | Path) -> dict[str, Any]:
             for t in sorted(bag.topics.values(), key=lambda t: t.name)
         ],
         "custom_data": {k: v for k, v in bag.custom_data.items() if k != "carbody_monitor.vehicle_config"},
+        "lost": bag.loss_report(),
         "warnings": bag.warnings,
     }
 
@@ -49,5 +50,11 @@ def format_info(info: dict[str, Any]) -> str:
         lines.append(f"  {t['name']:<{w}}  {t['type']:<36} {t['count']:>9} msgs  {'/'.join(t['qos']) or '-'}")
     for k, v in info["custom_data"].items():
         lines.append(f"custom_data:  {k} = {v}")
+    lost = info["lost"]
+    if lost["regions"]:
+        unknown = f", and {lost['uncounted_regions']} region(s) of unknown content" if lost["uncounted_regions"] else ""
+        lines.append(f"lost:         {lost['messages']} messages in {len(lost['regions'])} damaged region(s){unknown}")
+    else:
+        lines.append("lost:         nothing (every CRC checked)")
     lines += [f"warning:      {w_}" for w_ in info["warnings"]]
     return "\n".join(lines)

@@ -146,7 +146,7 @@ def read_summary(mm: mmap.mmap) -> Summary | None:
     return Summary(schemas, channels, sorted(chunks, key=lambda c: c.chunk_start_offset), stats, footer.summary_start)
 
 
-def _chunk_records(chunk: Chunk) -> tuple[bytes | None, str]:
+def _chunk_records(chunk: Chunk, check_crc: bool = True) -> tuple[bytes | None, str]:
     """The uncompressed records of a chunk, or None and why not."""
     if chunk.uncompressed_size > MAX_CHUNK_UNCOMPRESSED:
         return None, f"chunk claims {chunk.uncompressed_size} bytes uncompressed"
@@ -167,7 +167,7 @@ def _chunk_records(chunk: Chunk) -> tuple[bytes | None, str]:
         return None, f"chunk does not decompress ({type(exc).__name__})"
     if len(data) != chunk.uncompressed_size:
         return None, f"chunk holds {len(data)} bytes, its header says {chunk.uncompressed_size}"
-    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+    if check_crc and chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
         return None, "chunk CRC mismatch"
     return data, ""
 
@@ -184,7 +184,7 @@ class _ChunkRead:
         return self.chunk is not None and self.data is not None
 
 
-def _parse_chunk(mm: mmap.mmap, pos: int) -> _ChunkRead:
+def _parse_chunk(mm: mmap.mmap, pos: int, check_crc: bool = True) -> _ChunkRead:
     """Decode the chunk record at ``pos``.
 
     A damaged length field (the issue's 2^31-1) does not lose an intact chunk: the length its own content
@@ -215,7 +215,7 @@ def _parse_chunk(mm: mmap.mmap, pos: int) -> _ChunkRead:
                 if 32 + clen + 8 + len(chunk.data) != length:
                     read = _ChunkRead(chunk, None, "chunk record length disagrees with its content", length)
                 else:
-                    data, why = _chunk_records(chunk)
+                    data, why = _chunk_records(chunk, check_crc)
                     read = _ChunkRead(chunk, data, why, length)
         if read.sound:
             return read
@@ -318,8 +318,11 @@ def _indexed_counts(mm: mmap.mmap, ci: ChunkIndex) -> dict[int, int]:
     return counts
 
 
-def scan(path: Path) -> Iterator[Event]:
+def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
     """Every readable record of the MCAP file ``path`` in file order, with a :class:`Loss` for each damage.
+
+    ``check_crcs=False`` exists for the benchmark that prices the checks (``bench/bench_bags.py``); a chunk
+    that is skipped over damage is always CRC-checked before it is believed.
 
     Raises
     ------
@@ -335,7 +338,7 @@ def scan(path: Path) -> Iterator[Event]:
             with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
                 summary = read_summary(mm)
                 names = {c.id: c.topic for c in summary.channels.values()} if summary else {}
-                for ev in _scan(mm, fh.fileno(), summary):
+                for ev in _scan(mm, fh.fileno(), summary, check_crcs):
                     if isinstance(ev, Channel):
                         names[ev.id] = ev.topic
                     elif isinstance(ev, Loss):
@@ -345,13 +348,13 @@ def scan(path: Path) -> Iterator[Event]:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
 
 
-def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None) -> Iterator[Event]:
+def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None, check_crcs: bool = True) -> Iterator[Event]:
     size = len(mm)
     end = summary.start if summary is not None else size
     by_offset = {c.chunk_start_offset: c for c in summary.chunk_indexes} if summary else {}
     known_channels: set[int] = set()
     crc = zlib.crc32(mm[: len(MAGIC)])
-    crc_ok = True  # the data-section CRC is meaningful only if nothing was skipped
+    crc_ok = check_crcs  # the data-section CRC is meaningful only if nothing was skipped
     pos = len(MAGIC)
     while pos < end:
         if end - pos < 9:
@@ -364,7 +367,7 @@ def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None) -> Iterator[Ev
             pos, crc_ok = nxt, False
             continue
         if op == OP_CHUNK:
-            read = _parse_chunk(mm, pos)
+            read = _parse_chunk(mm, pos, check_crcs)
             if read.sound and read.length != length:
                 yield Loss(pos, 0, f"chunk length field says {length}, its content {read.length}: read by content")
             length, data, why = read.length, read.data, read.why
@@ -424,7 +427,8 @@ def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None) -> Iterator[Ev
                 yield _damage(mm, pos, nxt, summary, f"unreadable record 0x{op:02x} ({type(exc).__name__})")
                 pos, crc_ok = nxt, False
                 continue
-        crc = zlib.crc32(mm[pos : pos + 9 + length], crc)
+        if crc_ok:
+            crc = zlib.crc32(mm[pos : pos + 9 + length], crc)
         pos += 9 + length
 
 

@@ -89,8 +89,9 @@ class Bag:
         When the path does not exist or holds no MCAP file.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, check_crcs: bool = True) -> None:
         self.path = Path(path)
+        self.check_crcs = check_crcs
         self.warnings: list[str] = []
         self._losses: dict[tuple[str, int], FileLoss] = {}
         self.metadata: dict[str, Any] = {}
@@ -153,6 +154,21 @@ class Bag:
                 out[t] = out.get(t, 0) + n
         return out
 
+    def loss_report(self) -> dict[str, Any]:
+        """What could not be read, for the JSON of ``info``, ``analyze`` and ``recover``.
+
+        ``messages`` counts the messages known lost (per topic in ``by_topic``); ``uncounted_regions`` the
+        damaged regions whose message count no index gives (a killed writer's open chunk, a damaged file
+        without summary); ``regions`` lists every one with file, byte range and reason.
+        """
+        regions = self.losses
+        return {
+            "messages": sum(r.total for r in regions if r.counted),
+            "by_topic": self.lost_by_topic(),
+            "uncounted_regions": sum(1 for r in regions if not r.counted),
+            "regions": [r.to_json() for r in regions],
+        }
+
     def _loss(self, f: Path, loss: Loss) -> None:
         key = (f.name, loss.offset)
         if key in self._losses:
@@ -169,7 +185,7 @@ class Bag:
         for f in self.files:
             schemas: dict[int, Schema] = {}
             channels: dict[int, Channel] = {}
-            records = scan(f)
+            records = scan(f, self.check_crcs)
             try:  # the magic is checked before the first record: a non-MCAP file fails here
                 first = next(records, None)
             except NotMcapError as exc:

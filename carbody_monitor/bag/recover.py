@@ -28,4 +28,9 @@ def recover(src: str | Path, dst: str | Path, compression: str = "zstd") -> dict
             n += 1
     if n == 0:
         raise BagError(f"{src}: nothing recoverable (no complete message)")
-    return {"messages": n, "topics": {t: i.count for t, i in w.topics.items()}, "warnings": bag.warnings}
+    return {
+        "messages": n,
+        "topics": {t: i.count for t, i in w.topics.items()},
+        "lost": bag.loss_report(),
+        "warnings": bag.warnings,
+    }
