@@ -10,7 +10,6 @@ rejecting unknown keys, wrong types and values out of range with a
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import types
@@ -18,8 +17,7 @@ import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
+from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
 
 T = TypeVar("T")
@@ -37,12 +35,18 @@ def param(
     doc: str = "",
     default_factory: Any = dataclasses.MISSING,
     live: bool = False,
+    min_items: int | None = None,
+    max_items: int | None = None,
 ) -> Any:
     """Declare a dataclass field with its unit, range and description.
 
-    ``live`` marks a setting a running node may change (a ROS parameter that is not read-only).
+    ``live`` marks a setting a running node may change (a ROS parameter that is not read-only);
+    ``min_items``/``max_items`` bound the length of a list field.
     """
-    meta = {"unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "doc": doc, "live": live}
+    meta = {
+        "unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "doc": doc, "live": live,
+        "min_items": min_items, "max_items": max_items,
+    }
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -97,6 +101,9 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: typing.Mapping[s
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise _fail(source, path, value, unit, "must be a list")
+        lo, hi = meta.get("min_items"), meta.get("max_items")
+        if (lo is not None and len(value) < lo) or (hi is not None and len(value) > hi):
+            raise ConfigError(f"{source}: {path} has {len(value)} items (allowed: {lo or 0} to {hi or 'any'})")
         item_tp = args[0]
         return tuple(_convert(item_tp, v, source, f"{path}[{i}]", meta) for i, v in enumerate(value))
     if origin is dict:
@@ -104,13 +111,14 @@ def _convert(tp: Any, value: Any, source: str, path: str, meta: typing.Mapping[s
             raise _fail(source, path, value, unit, "must be a mapping")
         return {str(k): _convert(args[1], v, source, f"{path}.{k}", meta) for k, v in value.items()}
     if tp is float:
-        if isinstance(value, str):
-            # PyYAML (YAML 1.1) reads "2.7e6" (no dot) as a string: accept numeric text.
-            with contextlib.suppress(ValueError):
-                value = float(value)
+        # (yaml_input reads 2.7e6 as a number, as YAML 1.2 does: a quoted '2.7e6' is a string, refused here)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _fail(source, path, value, unit, f"must be a number (allowed: {range_text(meta)})")
-        fval = float(value)
+        try:
+            fval = float(value)
+        except OverflowError:  # an integer beyond any float (10**400)
+            raise _fail(source, path, f"{str(value)[:12]}... ({len(str(value))} digits)", unit,
+                        f"is out of range (allowed: {range_text(meta)})") from None
         if not check_range(fval, meta):
             raise _fail(source, path, fval, unit, f"is out of range (allowed: {range_text(meta)})")
         return fval
@@ -179,21 +187,9 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML file into a mapping, with one-line errors for unreadable or malformed files."""
+    """Read a YAML file into a mapping, with one-line errors (see :mod:`carbody_monitor.yaml_input`)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: file not found") from None
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise ConfigError(f"{p}: malformed YAML{where}: {problem}") from None
+    data = yaml_input.read(p)
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -11,6 +11,9 @@ from typing import Any
 
 import yaml
 
+from carbody_monitor import yaml_input
+from carbody_monitor.errors import ConfigError
+
 HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
 RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"}
 DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"}
@@ -62,18 +65,32 @@ def _enum(value: Any, table: dict[int, str], default: str) -> str:
     return str(value) if value is not None else default
 
 
+def _int(v: Any) -> int:
+    try:
+        return max(0, min(int(v or 0), 2**31 - 1))
+    except (TypeError, ValueError, OverflowError):
+        return 0
+
+
 def _ns(d: Any) -> int:
     if not isinstance(d, dict):
         return 0
-    sec, nsec = int(d.get("sec", 0)), int(d.get("nsec", 0))
+    sec, nsec = _int(d.get("sec", 0)), _int(d.get("nsec", 0))
     if sec >= 2147483647:
         return 0
     return sec * 1_000_000_000 + nsec
 
 
 def parse_profiles(text: Any) -> list[Qos]:
-    """Profiles from an ``offered_qos_profiles`` value (YAML string or list; numbers or names)."""
-    data = yaml.safe_load(text) if isinstance(text, str) else text
+    """Profiles from an ``offered_qos_profiles`` value (YAML string or list; numbers or names).
+
+    A value that is not a list of profiles (a damaged channel record) gives no profiles: the QoS is what a
+    player falls back on, never a reason not to read the messages.
+    """
+    try:
+        data = yaml_input.parse(text, "offered_qos_profiles") if isinstance(text, str) else text
+    except ConfigError:
+        return []
     if not data:
         return []
     out = []
@@ -83,7 +100,7 @@ def parse_profiles(text: Any) -> list[Qos]:
         out.append(
             Qos(
                 history=_enum(p.get("history"), HISTORY, "keep_last"),
-                depth=int(p.get("depth", 0) or 0),
+                depth=_int(p.get("depth", 0)),
                 reliability=_enum(p.get("reliability"), RELIABILITY, "reliable"),
                 durability=_enum(p.get("durability"), DURABILITY, "volatile"),
                 deadline_ns=_ns(p.get("deadline")),

@@ -11,20 +11,22 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
+from carbody_monitor import yaml_input
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.mcap_scan import Loss, NotMcapError, scan
 from carbody_monitor.bag.qos import Qos, parse_profiles
 from carbody_monitor.bag.writer import META_RECORD
 from carbody_monitor.contract import CustomKey
+from carbody_monitor.errors import ConfigError
 
 
 @dataclasses.dataclass
@@ -120,13 +122,25 @@ class Bag:
             self.warnings.append(f"{meta}: missing; reading the .mcap files of the folder")
             return []
         try:
-            data = yaml.safe_load(meta.read_text())
-            info = data["rosbag2_bagfile_information"]
-            files = [self.path / str(f) for f in info.get("relative_file_paths") or []]
-            self.metadata = data
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
-            self.warnings.append(f"{meta}: malformed ({type(exc).__name__}); reading the .mcap files of the folder")
+            data = yaml_input.read(meta)
+        except ConfigError as exc:
+            self.warnings.append(f"{exc}; reading the .mcap files of the folder")
             return []
+        info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+        if not isinstance(info, dict):
+            self.warnings.append(f"{meta}: malformed (no rosbag2_bagfile_information mapping); reading the .mcap files")
+            return []
+        paths = info.get("relative_file_paths")
+        if not isinstance(paths, list) or not all(isinstance(f, str) and f for f in paths):
+            shown = f"{paths!r:.60}"
+            self.warnings.append(f"{meta}: relative_file_paths = {shown} is no list of names; reading the .mcap files")
+            return []
+        files = [self.path / f for f in paths]
+        if any(Path(f).is_absolute() or ".." in Path(f).parts for f in paths):
+            self.warnings.append(f"{meta}: relative_file_paths leave the bag folder; reading the .mcap files")
+            return []
+        info["custom_data"] = self._typed_custom_data(meta, info.get("custom_data"))
+        self.metadata = data
         if info.get("storage_identifier", "mcap") != "mcap":
             raise BagError(f"{self.path}: storage_identifier = {info.get('storage_identifier')!r} (allowed: mcap)")
         missing = [f.name for f in files if not f.is_file()]
@@ -134,6 +148,21 @@ class Bag:
             self.warnings.append(f"{meta}: lists missing files {', '.join(missing)}; reading the .mcap files present")
             return []
         return files
+
+    def _typed_custom_data(self, source: Path | str, value: Any) -> dict[str, str]:
+        """custom_data as rosbag2 stores it, a string-to-string map; what is not is reported, not used."""
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            self.warnings.append(f"{source}: custom_data = {value!r:.40} is not a mapping; ignored")
+            return {}
+        out = {}
+        for k, v in value.items():
+            if isinstance(v, (str, int, float, bool)) and isinstance(k, (str, int, float, bool)):
+                out[str(k)] = str(v)
+            else:
+                self.warnings.append(f"{source}: custom_data.{k} is a {type(v).__name__}, not a string; ignored")
+        return out
 
     @property
     def version(self) -> int | None:
@@ -229,9 +258,11 @@ class Bag:
     def _metadata_record(self, rec: Metadata) -> None:
         if rec.name == META_RECORD and not self._custom_from_yaml:
             try:
-                self.custom_data.update(json.loads(rec.metadata.get("custom_data", "{}")))
+                value = json.loads(rec.metadata.get("custom_data", "{}"))
             except ValueError:
                 self.warnings.append(f"{self.path}: unreadable {META_RECORD} metadata record")
+                return
+            self.custom_data.update(self._typed_custom_data(f"{self.path} ({META_RECORD} record)", value))
 
     def _topics_from_summaries(self) -> bool:
         """Topics and counts from the files' summary sections, without reading the messages.
@@ -271,11 +302,20 @@ class Bag:
         return self.topics
 
     def sample_rate_hz(self) -> float | None:
+        """The rate label of ``custom_data`` (Hz), None when absent; a label that is no rate is reported."""
         v = self.custom_data.get(CustomKey.SAMPLE_RATE_HZ)
-        try:
-            return float(v) if v is not None else None
-        except ValueError:
+        if v is None:
             return None
+        try:
+            fs = float(v)
+        except ValueError:
+            fs = math.nan
+        if not (math.isfinite(fs) and 1.0 <= fs <= 1e6):
+            note = f"custom_data {CustomKey.SAMPLE_RATE_HZ} = {v!r:.30} is not a rate (allowed: 1 to 1e6 Hz); ignored"
+            if note not in self.warnings:
+                self.warnings.append(note)
+            return None
+        return fs
 
 
 def open_bag(path: str | Path) -> Bag:

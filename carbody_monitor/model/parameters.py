@@ -26,21 +26,21 @@ BETA1_L = 4.730040744862704
 class VehicleParams:
     """Car body, bogies and suspensions (per axle for the primary, per bogie for the secondary)."""
 
-    m_c: float = param(44000.0, unit="kg", gt=0, doc="car-body mass")
-    J_c: float = param(2.7e6, unit="kg*m^2", gt=0, doc="car-body pitch inertia")
-    L: float = param(24.275, unit="m", gt=0, doc="car-body length")
+    m_c: float = param(44000.0, unit="kg", gt=0, le=1e6, doc="car-body mass")
+    J_c: float = param(2.7e6, unit="kg*m^2", gt=0, le=1e10, doc="car-body pitch inertia")
+    L: float = param(24.275, unit="m", gt=1, le=100, doc="car-body length")
     f_1: float | None = param(10.0, unit="Hz", gt=0, le=100, doc="first vertical bending frequency")
-    EI: float | None = param(None, unit="N*m^2", gt=0, doc="bending stiffness (instead of f_1)")
+    EI: float | None = param(None, unit="N*m^2", gt=0, le=1e14, doc="bending stiffness (instead of f_1)")
     zeta_bend: float = param(0.02, unit="-", ge=0, lt=1, doc="structural modal damping ratio")
     n_modes: int = param(3, unit="-", ge=0, le=12, doc="number of flexible modes")
-    m_b: float = param(2400.0, unit="kg", gt=0, doc="bogie frame mass")
-    J_b: float = param(2200.0, unit="kg*m^2", gt=0, doc="bogie pitch inertia")
-    k1: float = param(1.4e6, unit="N/m", gt=0, doc="primary stiffness per axle")
-    c1: float = param(8.0e4, unit="N*s/m", ge=0, doc="primary damping per axle")
-    k2: float = param(6.0e5, unit="N/m", gt=0, doc="secondary stiffness per bogie")
-    c2: float = param(8.0e4, unit="N*s/m", ge=0, doc="secondary damping per bogie")
-    l_b: float = param(8.6875, unit="m", gt=0, doc="half bogie-centre distance")
-    l_w: float = param(1.25, unit="m", gt=0, doc="half wheelbase")
+    m_b: float = param(2400.0, unit="kg", gt=0, le=1e5, doc="bogie frame mass")
+    J_b: float = param(2200.0, unit="kg*m^2", gt=0, le=1e7, doc="bogie pitch inertia")
+    k1: float = param(1.4e6, unit="N/m", gt=0, le=1e10, doc="primary stiffness per axle")
+    c1: float = param(8.0e4, unit="N*s/m", ge=0, le=1e8, doc="primary damping per axle")
+    k2: float = param(6.0e5, unit="N/m", gt=0, le=1e10, doc="secondary stiffness per bogie")
+    c2: float = param(8.0e4, unit="N*s/m", ge=0, le=1e8, doc="secondary damping per bogie")
+    l_b: float = param(8.6875, unit="m", gt=0, le=50, doc="half bogie-centre distance")
+    l_w: float = param(1.25, unit="m", gt=0, le=10, doc="half wheelbase")
 
     def __post_init__(self) -> None:
         if (self.f_1 is None) == (self.EI is None):
@@ -70,11 +70,11 @@ class Equipment:
     """One underframe item on an elastic (or rigid) mount, optionally a rotor with unbalance."""
 
     name: str = param(unit="", doc="identifier")
-    mass_kg: float = param(unit="kg", gt=0, doc="equipment mass")
-    x_m: float = param(unit="m", doc="location from the car-body centre, + towards the front")
+    mass_kg: float = param(unit="kg", gt=0, le=1e5, doc="equipment mass")
+    x_m: float = param(unit="m", ge=-50, le=50, doc="location from the car-body centre, + towards the front")
     mount: str = param("elastic", choices=("elastic", "rigid"), doc="mount type")
     f_mount_hz: float | None = param(None, unit="Hz", gt=0, le=1000, doc="mount frequency")
-    k_mount_n_per_m: float | None = param(None, unit="N/m", gt=0, doc="mount stiffness")
+    k_mount_n_per_m: float | None = param(None, unit="N/m", gt=0, le=1e10, doc="mount stiffness")
     xi_mount: float = param(0.1, unit="-", ge=0, lt=1, doc="mount damping ratio")
     rotor_hz: float | None = param(None, unit="Hz", gt=0, le=1000, doc="rotating frequency")
     rotor_rpm: float | None = param(None, unit="r/min", gt=0, le=60000, doc="rotating speed")
@@ -151,8 +151,8 @@ class TrackParams:
     """Vertical track irregularity: spectrum and wavelength band."""
 
     spectrum: str = param("tbt3352", choices=tuple(SPECTRA), doc="irregularity spectrum")
-    wavelength_min_m: float = param(2.0, unit="m", gt=0, doc="shortest wavelength")
-    wavelength_max_m: float = param(200.0, unit="m", gt=0, doc="longest wavelength")
+    wavelength_min_m: float = param(2.0, unit="m", ge=0.01, le=1000, doc="shortest wavelength")
+    wavelength_max_m: float = param(200.0, unit="m", gt=0.01, le=1000, doc="longest wavelength")
 
     def __post_init__(self) -> None:
         if self.wavelength_min_m >= self.wavelength_max_m:
@@ -168,17 +168,19 @@ class StudyParams:
 
     item: str = param("ventilator_980", doc="equipment item the studies vary")
     speeds_kmh: tuple[float, ...] = param(
-        default_factory=lambda: (200.0, 250.0, 300.0, 350.0, 400.0), unit="km/h", gt=0, le=600
+        default_factory=lambda: (200.0, 250.0, 300.0, 350.0, 400.0), unit="km/h", gt=0, le=600,
+        min_items=1, max_items=50,
     )
     unbalance_gm: float = param(10.0, unit="g*m", ge=0, le=1000, doc="held unbalance")
-    f_mount_hz: float = param(6.0, unit="Hz", gt=0, doc="held suspension frequency")
+    f_mount_hz: float = param(6.0, unit="Hz", gt=0, le=1000, doc="held suspension frequency")
     xi_mount: float = param(0.1, unit="-", ge=0, lt=1, doc="held damping ratio")
-    x_m: float = param(1.0, unit="m", doc="held location")
-    validation_k_initial_n_per_m: float = param(5.853e6, unit="N/m", gt=0, doc="initial mount (12.3 Hz)")
-    validation_k_final_n_per_m: float = param(1.951e6, unit="N/m", gt=0, doc="optimised mount (7.1 Hz)")
+    x_m: float = param(1.0, unit="m", ge=-50, le=50, doc="held location")
+    validation_k_initial_n_per_m: float = param(5.853e6, unit="N/m", gt=0, le=1e10, doc="initial mount (12.3 Hz)")
+    validation_k_final_n_per_m: float = param(1.951e6, unit="N/m", gt=0, le=1e10, doc="optimised mount (7.1 Hz)")
     validation_speed_kmh: float = param(300.0, unit="km/h", gt=0, le=600, doc="validation speed")
     validation_bands_hz: tuple[tuple[float, ...], ...] = param(
-        default_factory=lambda: ((35.0, 40.0), (70.0, 80.0)), unit="Hz", ge=0, doc="band-pass bands"
+        default_factory=lambda: ((35.0, 40.0), (70.0, 80.0)), unit="Hz", ge=0, le=1000, doc="band-pass bands",
+        max_items=20,
     )
 
 
@@ -314,7 +316,32 @@ def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
     p = Path(path) if path is not None else config_path("vehicle.yaml")
     data = resolve_cars(dict(load_yaml(p)), str(p))
     data["source"] = str(p)
-    return build(VehicleConfig, data, source=str(p))
+    return check_assembles(build(VehicleConfig, data, source=str(p)))
+
+
+def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
+    """``cfg`` if its model can be assembled and has finite, positive natural frequencies; else one line.
+
+    Each value may lie in its range while the set is still no car (a 1e6 kg body on 1 N/m springs): this is
+    the check of the set, done once at load so that no study or node fails later with a LinAlgError.
+    """
+    import numpy as np
+
+    from carbody_monitor.model.assembly import assemble
+    from carbody_monitor.model.statespace import natural_frequencies
+
+    try:
+        with np.errstate(all="raise"):
+            model = assemble(cfg.vehicle, cfg.equipment)
+            fn, _ = natural_frequencies(model)
+        ok = bool(len(fn)) and bool(np.all(np.isfinite(fn))) and float(fn.min()) > 0.01
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
+        why = f"{type(exc).__name__}: {exc}"
+        raise ConfigError(f"{cfg.source}: the vehicle model cannot be assembled ({why})") from None
+    if not ok:
+        lowest = f"{fn.min():g} Hz" if len(fn) else "none"
+        raise ConfigError(f"{cfg.source}: the vehicle model has no sound natural frequencies (lowest: {lowest})")
+    return cfg
 
 
 def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
@@ -335,14 +362,13 @@ def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
 
 def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
     """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data)."""
-    import yaml
+    from carbody_monitor import yaml_input
 
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{source}: malformed YAML ({type(exc).__name__})") from None
+    if not isinstance(text, str):
+        raise ConfigError(f"{source}: must be YAML text, got {type(text).__name__}")
+    data = yaml_input.parse(text, source)
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: top level must be a mapping")
+        raise ConfigError(f"{source}: top level must be a mapping, got {type(data).__name__}")
     data = resolve_cars(data, source)
     data["source"] = source
-    return build(VehicleConfig, data, source=source)
+    return check_assembles(build(VehicleConfig, data, source=source))

@@ -1,0 +1,103 @@
+"""YAML from users and from bags, read so that no input can crash, hang or mislead the reader.
+
+Every YAML the project reads from outside — configuration files, ``metadata.yaml``, the QoS strings of
+MCAP channels, the vehicle configuration embedded in a bag — goes through :func:`parse`, which
+
+* decodes UTF-8 with a one-line error naming the first bad byte (a Latin-1 or binary file);
+* refuses nesting deeper than :data:`MAX_DEPTH` before building anything (PyYAML's composer recurses, so a
+  5000-deep file would end in RecursionError);
+* refuses documents whose aliases expand to more than :data:`MAX_NODES` nodes (the "billion laughs");
+* reads ``1e3`` as a number as YAML 1.2 does (PyYAML's YAML 1.1 rules read it as a string), so that a
+  quoted ``'1e3'`` can be refused as the string it is.
+
+Errors are :class:`~carbody_monitor.errors.ConfigError` with the source named.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from carbody_monitor.errors import ConfigError
+
+MAX_DEPTH = 64
+MAX_NODES = 200_000
+
+
+class Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 exponent floats (``1e3``, ``-2E-5``)."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9]+(\.[0-9]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
+)
+
+
+def _expanded(node: yaml.Node, memo: dict[int, int], source: str) -> int:
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    n = 1
+    if isinstance(node, yaml.SequenceNode):
+        n += sum(_expanded(v, memo, source) for v in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        n += sum(_expanded(k, memo, source) + _expanded(v, memo, source) for k, v in node.value)
+    if n > MAX_NODES:
+        raise ConfigError(f"{source}: the YAML expands to more than {MAX_NODES} nodes (aliases); refused")
+    memo[key] = n
+    return n
+
+
+def parse(text: str | bytes, source: str) -> Any:
+    """The value of one YAML document, checked as the module says; ``None`` for an empty document."""
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                f"{source}: not UTF-8 text (byte 0x{text[exc.start]:02x} at offset {exc.start}); "
+                "save the file as UTF-8"
+            ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{source}: not a text file (NUL byte at offset {text.index(chr(0))})")
+    depth = 0
+    try:
+        for event in yaml.parse(text, Loader=Loader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    line = event.start_mark.line + 1 if event.start_mark is not None else "?"
+                    raise ConfigError(f"{source}: nesting deeper than {MAX_DEPTH} levels at line {line}; refused")
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+        node = yaml.compose(text, Loader=Loader)
+        if node is None:
+            return None
+        _expanded(node, {}, source)
+        loader = Loader(text)
+        try:
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ConfigError(f"{source}: malformed YAML{where}: {problem}") from None
+
+
+def read(path: str | Path) -> Any:
+    """:func:`parse` of a file, with one-line errors for a missing or unreadable file."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{p}: is a folder, not a YAML file") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
+    return parse(data, str(p))
