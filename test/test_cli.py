@@ -54,7 +54,8 @@ def test_bad_config_value_names_file_key_value_range(tmp_path):
     bad.write_text("vehicle: {k1: -3}\n")
     res = run_cli("study", "mount", "--config", str(bad), "--out", str(tmp_path))
     assert res.returncode == 2
-    assert res.stderr.strip() == f"carbody-monitor: error: {bad}: vehicle.k1 = -3 N/m is out of range (allowed: > 0 and <= 1e+10)"
+    want = f"carbody-monitor: error: {bad}: vehicle.k1 = -3 N/m is out of range (allowed: > 0 and <= 1e+10)"
+    assert res.stderr.strip() == want
 
 
 def test_version_and_help_say_what_the_command_is():
