@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from carbody_monitor import __version__
+from carbody_monitor.cli_args import integer, new_folder, number, output_dir, output_file
 from carbody_monitor.errors import CarbodyMonitorError
 
 DESCRIPTION = (
@@ -31,6 +32,10 @@ EPILOG = (
     "Exit status: 0 done, 2 bad usage or input (one line naming file, field, value and range), 1 internal "
     "error. After colcon build: ros2 run carbody_monitor carbody-monitor ..."
 )
+
+
+DURATION = number(0, 86400, lo_open=True)  # simulated seconds: up to a day
+MAX_JOBS = max(1, min(64, 4 * (os.cpu_count() or 1)))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -201,8 +206,8 @@ def _floats(text: str) -> tuple[float, ...]:
         vals = tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
-    if not vals or any(not (0 < v <= 600) for v in vals):
-        raise argparse.ArgumentTypeError(f"{text!r} (allowed: speeds 0 < v <= 600 km/h)")
+    if not vals or len(vals) > 20 or any(not (0 < v <= 600) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} (allowed: 1 to 20 speeds, 0 < v <= 600 km/h)")
     return vals
 
 
@@ -291,16 +296,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
     d = sub.add_parser("demo", help="the main job: simulator, monitor and recorder end to end")
-    d.add_argument("--duration", type=_positive, default=900.0, help="simulated seconds (default 900)")
-    d.add_argument("--time-scale", type=_positive, default=20.0, help="simulated s per wall s (default 20)")
-    d.add_argument("--out", default="out", help="output folder for the bag, figures and report (default: out)")
+    d.add_argument("--duration", type=DURATION, default=900.0, help="simulated seconds (default 900, at most a day)")
+    d.add_argument("--time-scale", type=number(0, 1000, lo_open=True), default=20.0, help="simulated s per wall s")
+    d.add_argument("--out", type=output_dir, default="out", help="folder for the bag, figures and report (out)")
     d.add_argument("--no-studies", action="store_true", help="skip the study figures")
     d.set_defaults(func=_cmd_demo)
 
     s = sub.add_parser("study", help="run a parameter study of the vertical model")
     s.add_argument("name", help="unbalance, mount, frequency, damping, location, validation or all")
     s.add_argument("--config", default=None, help="vehicle YAML (default: packaged config/vehicle.yaml)")
-    s.add_argument("--out", default="out", help="folder for the PNG figures (default: out)")
+    s.add_argument("--out", type=output_dir, default="out", help="folder for the PNG figures (default: out)")
     s.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     s.set_defaults(func=_cmd_study)
 
@@ -308,11 +313,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     ds = sub.add_parser("dataset", help="write a field-style bag straight from the model")
     ds.add_argument("scenario", choices=sorted(SCENARIOS), metavar="SCENARIO", help=", ".join(sorted(SCENARIOS)))
-    ds.add_argument("--out", required=True, help="bag folder to create")
-    ds.add_argument("--duration", type=_positive, default=None, help="simulated seconds (default: the scenario's)")
-    ds.add_argument("--seed", type=int, default=1)
-    ds.add_argument("--sample-rate", type=_positive, default=2048.0, help="Hz (default 2048)")
-    ds.add_argument("--block-size", type=int, default=256, help="samples per block message (default 256)")
+    ds.add_argument("--out", type=new_folder, required=True, help="bag folder to create")
+    ds.add_argument("--duration", type=DURATION, default=None, help="simulated seconds (default: the scenario's)")
+    ds.add_argument("--seed", type=integer(0, 2**32 - 1), default=1, help="random seed, 0 to 2^32-1 (default 1)")
+    ds.add_argument("--sample-rate", type=number(64, 65536), default=2048.0, help="Hz, 64 to 65536 (default 2048)")
+    ds.add_argument("--block-size", type=integer(1, 65536), default=256, help="samples per block message (256)")
     ds.add_argument("--format", choices=("block", "imu"), default="block")
     ds.add_argument("--compression", choices=("zstd", "none"), default="zstd")
     ds.add_argument("--config", default=None, help="vehicle YAML (default: packaged)")
@@ -322,11 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag folder or .mcap file (several allowed)")
     an.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
     an.add_argument("--vehicle", default=None, help="vehicle YAML (default: the one stored in the bag)")
-    an.add_argument("--out", default=None, help="folder for PSD and trend figures")
+    an.add_argument("--out", type=output_dir, default=None, help="folder for PSD and trend figures")
     an.add_argument("--json", action="store_true", help="print one JSON document on stdout")
-    an.add_argument("--jobs", type=int, default=1, help="worker processes for several bags")
+    an.add_argument("--jobs", type=integer(1, MAX_JOBS), default=1, help=f"worker processes, 1 to {MAX_JOBS}")
     an.add_argument(
         "--save-baseline",
+        type=output_file,
         default=None,
         metavar="FILE",
         help="write the learned 1x baselines (JSON) for analysis_node's baseline_file",
@@ -338,15 +344,15 @@ def build_parser() -> argparse.ArgumentParser:
     ad.add_argument("--config", default=None, help="vehicle YAML (default: packaged)")
     ad.add_argument("--car", default=None, help="car of the vehicle config (default: the config's)")
     ad.add_argument("--speeds", type=_floats, default=(200.0, 300.0, 350.0), help="km/h, e.g. 200,300,350")
-    ad.add_argument("--unbalance-gm", type=float, default=None, help="unbalance to design for (default: the item's)")
+    ad.add_argument("--unbalance-gm", type=number(0, 1000), default=None, help="g*m to design for (the item's)")
     ad.add_argument("--location", action="store_true", help="also search the location x_e")
-    ad.add_argument("--weight-center", type=float, default=1.0, help="objective weight of the centre RMS")
-    ad.add_argument("--weight-floor", type=float, default=1.0, help="objective weight of the floor RMS")
-    ad.add_argument("--max-deflection-mm", type=_positive, default=25.0, help="static deflection limit (mm)")
-    ad.add_argument("--max-stroke-mm", type=_positive, default=5.0, help="RMS mount displacement limit (mm)")
-    ad.add_argument("--margin", type=float, default=0.2, help="relative distance of f_e from 1x and 2x")
+    ad.add_argument("--weight-center", type=number(0, 1000), default=1.0, help="objective weight of the centre RMS")
+    ad.add_argument("--weight-floor", type=number(0, 1000), default=1.0, help="objective weight of the floor RMS")
+    ad.add_argument("--max-deflection-mm", type=number(0, 1000, lo_open=True), default=25.0, help="static limit, mm")
+    ad.add_argument("--max-stroke-mm", type=number(0, 1000, lo_open=True), default=5.0, help="RMS mount stroke, mm")
+    ad.add_argument("--margin", type=number(0, 0.9), default=0.2, help="relative distance of f_e from 1x and 2x")
     ad.add_argument("--json", action="store_true")
-    ad.add_argument("--out", default=None, help="folder for the objective map")
+    ad.add_argument("--out", type=output_dir, default=None, help="folder for the objective map")
     ad.set_defaults(func=_cmd_advise)
 
     bg = sub.add_parser("bag", help="bag tools: info, check, recover")
@@ -358,20 +364,10 @@ def build_parser() -> argparse.ArgumentParser:
     bc.add_argument("bag", metavar="BAG", help="rosbag2 bag folder")
     br = bsub.add_parser("recover", help="rebuild a valid bag from a crashed recording")
     br.add_argument("src", metavar="IN", help="crashed bag folder or .mcap file")
-    br.add_argument("dst", metavar="OUT", help="new bag folder to write (must not exist)")
+    br.add_argument("dst", metavar="OUT", type=new_folder, help="new bag folder to write (must not exist)")
     br.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     bg.set_defaults(func=_cmd_bag)
     return p
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"{text!r} (allowed: > 0)")
-    return v
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -78,7 +78,7 @@ def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
         (["analyze", str(ROSBAG2_BAGS / "talker")], "no accelerometer topics"),
         (["bag", "info", "/etc/hostname"], "not a bag"),
         (["dataset", "nope", "--out", "/tmp/x"], "invalid choice"),
-        (["dataset", "parked", "--out", "/tmp/x", "--duration", "-3"], "allowed: > 0"),
+        (["dataset", "parked", "--out", "/tmp/x", "--duration", "-3"], "allowed: (0, 86400]"),
     ],
 )
 def test_mistakes_exit_2_with_one_line(args, fragment):

@@ -1,0 +1,106 @@
+"""Argument types of the ``carbody-monitor`` command: every number bounded, every output path checked first.
+
+Each factory returns an ``argparse`` type: a bad value is refused while the arguments are parsed, before
+any work, with one line naming the argument, the value and the allowed range (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+
+def number(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False) -> Callable[[str], float]:
+    """A number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``); an integer with ``integer``."""
+    left = "(" if lo_open else "["
+    shown = (f"{int(lo)}", f"{int(hi)}") if integer else (f"{lo:g}", f"{hi:g}")
+    allowed = f"allowed: {'integer ' if integer else ''}{left}{shown[0]}, {shown[1]}]"
+
+    def convert(text: str) -> float:
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            kind = 'an integer' if integer else 'a number'
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind} ({allowed})") from None
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range ({allowed})")
+        return v
+
+    return convert
+
+
+def integer(lo: int, hi: int) -> Callable[[str], int]:
+    """An integer in ``[lo, hi]``."""
+    conv = number(lo, hi, integer=True)
+    return lambda text: int(conv(text))
+
+
+def _writable_parent(p: Path) -> Path:
+    parent = p.parent if str(p.parent) else Path(".")
+    while not parent.exists():  # the nearest existing ancestor decides whether it can be created
+        if parent.parent == parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{p}: cannot be created ({parent} is not a writable folder)")
+    return parent
+
+
+def output_dir(text: str) -> Path:
+    """A folder to write into: an existing writable folder, or one that is created now."""
+    p = Path(text)
+    if p.exists():
+        if not p.is_dir():
+            raise argparse.ArgumentTypeError(f"{p}: exists and is not a folder")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"{p}: folder is not writable")
+        return p
+    _writable_parent(p)
+    try:
+        p.mkdir(parents=True)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"{p}: cannot create the folder ({exc.strerror})") from None
+    return p
+
+
+def new_folder(text: str) -> Path:
+    """A folder that will be created by the command (a bag): must not exist, or be an empty folder."""
+    p = Path(text)
+    if p.exists():
+        if not p.is_dir() or any(p.iterdir()):
+            raise argparse.ArgumentTypeError(f"{p}: already exists (give a new folder)")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"{p}: folder is not writable")
+        return p
+    _writable_parent(p)
+    try:  # the only sure test that it can be created (a writable-looking /proc says yes to access())
+        p.mkdir(parents=True)
+        p.rmdir()
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"{p}: cannot create the folder ({exc.strerror})") from None
+    return p
+
+
+def output_file(text: str) -> Path:
+    """A file to write (replaced if it exists): not a folder, in a writable folder."""
+    p = Path(text)
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{p}: is a folder (give a file name)")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{p}: file is not writable")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{p}: cannot be written ({parent} is not a writable folder)")
+    existed = p.exists()
+    try:  # the sure test: open it as the command will (appending, so that nothing is lost yet)
+        with open(p, "a"):
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"{p}: cannot be written ({exc.strerror})") from None
+    if not existed:
+        p.unlink()
+    return p
