@@ -310,11 +310,20 @@ def _message_indexes(mm: mmap.mmap, pos: int, end: int) -> tuple[dict[int, int],
     return counts, pos
 
 
-def _indexed_counts(mm: mmap.mmap, ci: ChunkIndex) -> dict[int, int]:
+def _indexed_counts(mm: mmap.mmap, ci: ChunkIndex) -> dict[int, int] | None:
+    """Messages per channel of an indexed chunk, from its message-index records; None if they are damaged."""
     counts: dict[int, int] = {}
     for channel, off in ci.message_index_offsets.items():
-        got, _ = _message_indexes(mm, off, len(mm))
-        counts[channel] = got.get(channel, 0)
+        if off + 9 > len(mm) or mm[off] != OP_MESSAGE_INDEX:
+            return None
+        length = _u64(mm, off + 1)
+        try:
+            idx = MessageIndex.read(_stream(mm[off + 9 : off + 9 + length]))
+        except Exception:
+            return None
+        if idx.channel_id != channel:
+            return None
+        counts[channel] = len(idx.records)
     return counts
 
 
@@ -331,6 +340,8 @@ def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
     BagError
         When the file cannot be opened.
     """
+    if not path.is_file():  # a FIFO would block the open, a folder cannot be read
+        raise NotMcapError(f"{path}: not an MCAP file (not a regular file)")
     try:
         with open(path, "rb") as fh:
             if fh.seek(0, 2) < len(MAGIC) or (fh.seek(0) == 0 and fh.read(len(MAGIC)) != MAGIC):
@@ -338,7 +349,7 @@ def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
             with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
                 summary = read_summary(mm)
                 names = {c.id: c.topic for c in summary.channels.values()} if summary else {}
-                for ev in _scan(mm, fh.fileno(), summary, check_crcs):
+                for ev in _settled(_scan(mm, fh.fileno(), summary, check_crcs), summary):
                     if isinstance(ev, Channel):
                         names[ev.id] = ev.topic
                     elif isinstance(ev, Loss):
@@ -346,6 +357,50 @@ def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
                     yield ev
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def _settled(events: Iterator[Event], summary: Summary | None) -> Iterator[Event]:
+    """Settle the regions no index could count against the summary's statistics, when there are some.
+
+    The statistics give each channel's message count; what was neither read nor counted in a region was in
+    the regions that could not be counted. Those are held back to the end of the file and given the
+    deficit (the first of them, when there are several: the total is exact, the split between them is not
+    known). A deficit with no such region gets a region of its own, so no message goes unaccounted.
+    """
+    stats = summary.statistics if summary is not None else None
+    if stats is None:
+        yield from events
+        return
+    read: dict[int, int] = {}
+    counted: dict[int, int] = {}
+    pending: list[Loss] = []
+    for ev in events:
+        if isinstance(ev, Message):
+            read[ev.channel_id] = read.get(ev.channel_id, 0) + 1
+        elif isinstance(ev, Loss):
+            if not ev.counted:
+                pending.append(ev)
+                continue
+            for c, n in ev.messages.items():
+                counted[c] = counted.get(c, 0) + n
+        yield ev
+    deficit = {
+        c: n - read.get(c, 0) - counted.get(c, 0)
+        for c, n in stats.channel_message_counts.items()
+        if n - read.get(c, 0) - counted.get(c, 0) > 0
+    }
+    for i, loss in enumerate(pending):
+        if i == 0:
+            loss.messages, loss.counted = deficit, True
+            if len(pending) > 1:
+                loss.reason += f" (with the next {len(pending) - 1} region(s): counted from the summary statistics)"
+            else:
+                loss.reason += " (counted from the summary statistics)"
+        else:
+            loss.messages, loss.counted = {}, True
+        yield loss
+    if deficit and not pending:
+        yield Loss(summary.start if summary else 0, 0, "the summary counts messages no readable chunk holds", deficit)
 
 
 def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None, check_crcs: bool = True) -> Iterator[Event]:
@@ -379,8 +434,9 @@ def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None, check_crcs: bo
                     why = "file truncated inside a chunk (the open chunk of a killed writer)"
                 elif nxt == end:
                     why += f"; no readable chunk in the {end - pos} bytes to the end"
-                if ci is not None:
-                    loss = Loss(pos, nxt - pos, why, _indexed_counts(mm, ci))
+                counted = _indexed_counts(mm, ci) if ci is not None else None
+                if counted is not None:
+                    loss = Loss(pos, nxt - pos, why, counted)
                 elif trusted:
                     counts, _ = _message_indexes(mm, nxt, end)
                     loss = Loss(pos, nxt - pos, why, counts, counted=bool(counts))
@@ -468,7 +524,10 @@ def _damage(mm: mmap.mmap, pos: int, nxt: int, summary: Summary | None, why: str
         for ci in summary.chunk_indexes:
             start, stop = ci.chunk_start_offset, ci.chunk_start_offset + ci.chunk_length
             if pos <= start < nxt or start <= pos < stop:
-                for k, v in _indexed_counts(mm, ci).items():
+                got = _indexed_counts(mm, ci)
+                if got is None:  # the damage reached the index too: the statistics settle it at the end
+                    return Loss(pos, nxt - pos, why, {}, counted=False)
+                for k, v in got.items():
                     counts[k] = counts.get(k, 0) + v
         return Loss(pos, nxt - pos, why, counts)
     # no summary: what the region held is told by message indexes following its chunks, when they survive

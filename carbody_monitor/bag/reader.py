@@ -241,7 +241,8 @@ class Bag:
                 elif isinstance(rec, Loss):
                     self._loss(f, rec)
         if not_mcap and len(not_mcap) == len(self.files):
-            raise BagError(not_mcap[0] if len(not_mcap) == 1 else f"{self.path}: no file is an MCAP file")
+            why = not_mcap[0]
+            raise BagError(why if len(not_mcap) == 1 else f"{self.path}: no file is an MCAP file ({why})")
         if want is None:
             for name, n in counts.items():
                 self.topics[name].count = n

@@ -328,12 +328,15 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
     import numpy as np
 
     from carbody_monitor.model.assembly import assemble
-    from carbody_monitor.model.statespace import natural_frequencies
+    from carbody_monitor.model.statespace import natural_frequencies, state_space
 
     try:
         with np.errstate(all="raise"):
             model = assemble(cfg.vehicle, cfg.equipment)
+            cond = float(np.linalg.cond(state_space(model, ()).A))
             fn, _ = natural_frequencies(model)
+        if not cond < 1e13:  # a body no spring holds: the static solution does not exist
+            raise np.linalg.LinAlgError(f"the state matrix is singular (condition number {cond:.3g})")
         ok = bool(len(fn)) and bool(np.all(np.isfinite(fn))) and float(fn.min()) > 0.01
     except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
         why = f"{type(exc).__name__}: {exc}"

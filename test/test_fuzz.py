@@ -1,0 +1,280 @@
+"""Seeded fuzzing of the command line: damaged bags, damaged configs, bad arguments.
+
+Every run must end with exit 0 or 2, never a traceback or an internal error, within 10 s; for a damaged
+bag every message is either read or counted as lost (``read + lost == total`` whenever the damage left an
+index that can count it), and only the chunks the damage touched lose anything.
+"""
+
+from __future__ import annotations
+
+import json
+import mmap
+import random
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from carbody_monitor import cli
+from carbody_monitor.bag.dataset import write_dataset
+from carbody_monitor.bag.mcap_scan import read_summary
+
+SEED = 20261214
+PER_RUN_S = 10.0
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    t0 = time.perf_counter()
+    try:
+        code = cli.main(list(argv))
+    except SystemExit as exc:  # argparse usage errors
+        code = int(exc.code or 0)
+    out, err = capsys.readouterr()
+    elapsed = time.perf_counter() - t0
+    assert elapsed < PER_RUN_S, (argv, elapsed)
+    assert code in (0, 2), (argv, code, err)
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """A 6 s bag, uncompressed chunks of ~1.5 s, and the message count of each chunk."""
+    bag = write_dataset("validation-initial", tmp_path_factory.mktemp("fz") / "small", duration_s=6.0, seed=5,
+                        compression="none")
+    f = next(bag.glob("*.mcap"))
+    with open(f, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        summary = read_summary(mm)
+        assert summary is not None and summary.statistics is not None
+        chunks = []
+        for ci in summary.chunk_indexes:
+            n = 0
+            for off in ci.message_index_offsets.values():
+                length = int.from_bytes(mm[off + 1 : off + 9], "little")
+                n += (length - 6) // 16
+            chunks.append((ci.chunk_start_offset, ci.chunk_start_offset + 9 + ci.chunk_length - 9, n))
+        total = summary.statistics.message_count
+    assert sum(c[2] for c in chunks) == total and len(chunks) >= 3
+    return bag, f.name, chunks, total
+
+
+def _mutant(small, tmp_path: Path, name: str) -> Path:
+    bag, _, _, _ = small
+    dst = tmp_path / name
+    shutil.copytree(bag, dst)
+    return dst
+
+
+def _info(capsys, bag: Path) -> dict:
+    code, out, err = run(capsys, "bag", "info", str(bag), "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def _touched(chunks, lo: int, hi: int) -> int:
+    return sum(n for a, b, n in chunks if a < hi and lo < b)
+
+
+def test_byte_flips_and_zeroed_blocks_lose_only_the_chunks_they_touch(small, tmp_path, capsys):
+    bag, fname, chunks, total = small
+    rng = random.Random(SEED)
+    size = (bag / fname).stat().st_size
+    for k in range(40):
+        dst = _mutant(small, tmp_path, f"m{k}")
+        data = bytearray((dst / fname).read_bytes())
+        if k % 2 == 0:
+            lo = rng.randrange(8, size - 200)
+            hi = lo + 1
+            data[lo] ^= 1 << rng.randrange(8)
+        else:
+            lo = rng.randrange(8, size - 200)
+            hi = min(lo + rng.randrange(16, 4096), size - 40)
+            data[lo:hi] = bytes(hi - lo)
+        (dst / fname).write_bytes(bytes(data))
+        info = _info(capsys, dst)
+        lost = info["lost"]
+        if lost["uncounted_regions"] == 0:
+            assert info["message_count"] + lost["messages"] == total, (k, lo, hi, lost)
+        assert lost["messages"] <= _touched(chunks, lo, hi), (k, lo, hi, lost)
+        assert info["message_count"] >= total - _touched(chunks, lo, hi), (k, lo, hi, lost)
+        if info["message_count"] < total:
+            assert lost["regions"], "a loss is never silent"
+        run(capsys, "analyze", str(dst), "--json")
+
+
+def test_truncations_keep_every_complete_chunk(small, tmp_path, capsys):
+    bag, fname, chunks, _ = small
+    rng = random.Random(SEED + 1)
+    size = (bag / fname).stat().st_size
+    for k in range(10):
+        cut = rng.randrange(8, size)
+        dst = _mutant(small, tmp_path, f"t{k}")
+        (dst / "metadata.yaml").unlink()
+        (dst / fname).write_bytes((bag / fname).read_bytes()[:cut])
+        complete = sum(n for a, b, n in chunks if b <= cut)
+        info = _info(capsys, dst)
+        assert info["message_count"] >= complete, (cut, info["message_count"], complete)
+        code, out, err = run(capsys, "bag", "recover", str(dst), str(tmp_path / f"r{k}"), "--json")
+        if code == 0:
+            assert json.loads(out)["messages"] == info["message_count"]
+        else:
+            assert "nothing recoverable" in err
+
+
+def test_huge_length_fields_and_zero_tails(small, tmp_path, capsys):
+    bag, fname, chunks, total = small
+    first = chunks[0][0]
+    dst = _mutant(small, tmp_path, "huge")
+    data = bytearray((dst / fname).read_bytes())
+    data[first + 1 : first + 9] = (2**31 - 1).to_bytes(8, "little")
+    (dst / fname).write_bytes(bytes(data))
+    assert _info(capsys, dst)["message_count"] == total  # the chunk is read by its content
+    dst = _mutant(small, tmp_path, "zeros")
+    (dst / fname).write_bytes((bag / fname).read_bytes()[: chunks[-1][0] + 100] + bytes(1 << 20))
+    info = _info(capsys, dst)
+    assert info["message_count"] == sum(n for a, b, n in chunks[:-1]) and info["lost"]["regions"]
+
+
+def test_special_files_named_mcap(tmp_path, capsys):
+    import os
+
+    d = tmp_path / "b"
+    d.mkdir()
+    os.mkfifo(d / "a.mcap")  # opening a FIFO would wait for a writer forever
+    (d / "b.mcap").mkdir()
+    code, _, err = run(capsys, "bag", "info", str(d))
+    assert code == 2 and "not a regular file" in err
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        (b"hello, this is text\n", "not an MCAP file"),
+        (b"\x89PNG\r\n\x1a\n" + bytes(200), "not an MCAP file"),
+        (bytes(random.Random(SEED).randrange(256) for _ in range(4096)), "not an MCAP file"),
+        (b"", "not an MCAP file"),
+    ],
+)
+def test_files_that_are_not_mcap_are_named_so(tmp_path, capsys, content, fragment):
+    d = tmp_path / "b"
+    d.mkdir()
+    (d / "x.mcap").write_bytes(content)
+    for argv in (("bag", "info", str(d)), ("analyze", str(d))):
+        code, _, err = run(capsys, *argv)
+        assert code == 2 and fragment in err
+
+
+def _set(path: tuple[str, ...], value):
+    """A metadata.yaml mutant that sets one value of the parsed file."""
+
+    def mutate(text: str) -> str:
+        data = yaml.safe_load(text)
+        node = data["rosbag2_bagfile_information"]
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+        return yaml.safe_dump(data, sort_keys=False)
+
+    return mutate
+
+
+METADATA_MUTANTS = {
+    "custom_data_int": _set(("custom_data",), 5),
+    "custom_data_str": _set(("custom_data",), "x"),
+    "rate_list": _set(("custom_data", "carbody_monitor.sample_rate_hz"), [1, 2]),
+    "vehicle_int": _set(("custom_data", "carbody_monitor.vehicle_config"), 7),
+    "vehicle_nested": _set(("custom_data", "carbody_monitor.vehicle_config"), {"vehicle": {"m_c": 1}}),
+    "files_not_list": _set(("relative_file_paths",), 3),
+    "escape": _set(("relative_file_paths",), ["../../etc/passwd"]),
+    "binary": lambda m: bytes(range(256)) * 4,
+    "deep": lambda m: "a: " + "[" * 5000 + "]" * 5000,
+    "laughs": lambda m: "a: &a [x,x,x,x,x,x,x,x,x]\n"
+    + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True)),
+    "flipped": lambda m: m.replace("topics_with_message_count:", "topics_with_message_count: [", 1),
+}
+
+
+SHIPPED = (Path(__file__).resolve().parents[1] / "config" / "vehicle.yaml").read_text()
+
+
+def _line(old: str, new: str) -> bytes:
+    """The shipped vehicle.yaml with one line's value replaced (a real file with one mistake)."""
+    assert old in SHIPPED, old
+    return SHIPPED.replace(old, new, 1).encode("utf-8")
+
+
+CONFIG_MUTANTS = {
+    "latin1": (SHIPPED.replace("# kg, car-body mass", "# kg, caf\xe9").encode("latin-1"), "not UTF-8"),
+    "binary": (bytes(range(256)), "not"),
+    "deep": (("vehicle: " + "[" * 3000 + "]" * 3000).encode(), "nesting deeper"),
+    "overflow": (_line("m_c: 44000.0", "m_c: 1" + "0" * 400), "out of range"),
+    "huge_mass": (_line("m_c: 44000.0", "m_c: 1e308"), "out of range"),
+    "quoted_number": (_line("m_c: 44000.0", "m_c: '1e3'"), "must be a number"),
+    "long_car": (_line("L: 24.275", "L: 1e12"), "out of range"),
+    "nan": (_line("k1: 1.4e6", "k1: .nan"), "out of range"),
+    "no_speeds": (_line("speeds_kmh: [200.0, 250.0, 300.0, 350.0, 400.0]", "speeds_kmh: []"), "allowed: 1 to 50"),
+    "many_speeds": (
+        _line("speeds_kmh: [200.0, 250.0, 300.0, 350.0, 400.0]", "speeds_kmh: [" + ", ".join(["300"] * 100000) + "]"),
+        "allowed: 1 to 50",
+    ),
+    "soft_car": (_line("k2: 6.0e5", "k2: 1e-300"), "cannot be assembled|no sound natural"),
+    "not_mapping": (b"- 1\n- 2\n", "must be a mapping"),
+    "unknown_key": (_line("m_c: 44000.0", "mass: 3"), "unknown key"),
+    "billion_laughs": (
+        (SHIPPED + "x0: &x0 [a, a, a, a, a, a, a, a, a, a]\n"
+         + "".join(f"x{i + 1}: &x{i + 1} [{', '.join(['*x' + str(i)] * 10)}]\n" for i in range(8))).encode(),
+        "expands to more than",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CONFIG_MUTANTS))
+def test_config_mutants_give_one_line(tmp_path, capsys, name):
+    import re
+
+    content, fragment = CONFIG_MUTANTS[name]
+    cfg = tmp_path / "vehicle.yaml"
+    cfg.write_bytes(content)
+    code, _, err = run(capsys, "dataset", "parked", "--duration", "0.5", "--config", str(cfg), "--out",
+                       str(tmp_path / "ds"))
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and str(cfg) in lines[0], err
+    assert re.search(fragment, lines[0]), lines[0]
+
+
+ARGUMENTS = [
+    ("dataset", "parked", "--out", "{tmp}/a", "--sample-rate", "1e9"),
+    ("dataset", "parked", "--out", "{tmp}/a", "--seed", "-1"),
+    ("dataset", "parked", "--out", "{tmp}/a", "--duration", "inf"),
+    ("dataset", "parked", "--out", "{tmp}/a", "--block-size", "0"),
+    ("analyze", "{bag}", "--jobs", "100000"),
+    ("analyze", "{bag}", "--jobs", "0"),
+    ("analyze", "{bag}", "--jobs", "-1"),
+    ("analyze", "{bag}", "--out", "{bag}/metadata.yaml"),
+    ("analyze", "{bag}", "--out", "/proc/carbody/x"),
+    ("analyze", "{bag}", "--save-baseline", "{tmp}"),
+    ("analyze", "/no/such/bag"),
+    ("study", "nope", "--out", "{tmp}/s"),
+    ("study", "mount", "--out", "/proc/carbody/x"),
+    ("demo", "--out", "{bag}/metadata.yaml"),
+    ("demo", "--duration", "-5"),
+    ("advise", "ventilator_980", "--unbalance-gm", "-5"),
+    ("advise", "ventilator_980", "--speeds", "0,900"),
+    ("advise", "nope"),
+    ("bag", "recover", "{bag}", "/proc/carbody/x"),
+    ("bag", "recover", "{bag}", "{bag}"),
+    ("bag", "info"),
+    ("bag", "frobnicate"),
+    ("--jobs",),
+]
+
+
+@pytest.mark.parametrize("argv", ARGUMENTS)
+def test_bad_arguments_exit_2_with_one_line(small, tmp_path, capsys, argv):
+    bag = small[0]
+    args = [a.format(tmp=tmp_path, bag=bag) for a in argv]
+    code, _, err = run(capsys, *args)
+    assert code == 2
+    assert len([ln for ln in err.strip().splitlines() if not ln.startswith("usage:")]) == 1, err
