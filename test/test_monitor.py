@@ -157,6 +157,21 @@ def test_imu_rate_mismatch_out_of_order_and_gap(params, cfg, data):
     assert rep.channels["equipment"].status == "WARN"
 
 
+def test_a_stamp_jump_is_one_time_jump_not_billions_of_missing_samples(params, cfg, data):
+    mon = make(params, cfg, channels=("equipment",))
+    z = data[0]["equipment"] + 9.81
+    t = np.arange(z.size) / FS
+    mon.feed_imu("equipment", t[:1000], z[:1000], 1.0)
+    mon.feed_imu("equipment", t[1000:] + 2.0**31, z[1000:], 1.5)  # the driver's clock jumps by 68 years
+    ch = mon.update(1.5).channels["equipment"]
+    assert ch.counts["time_jump"] == 1 and ch.counts["gap"] == 0
+    assert "time_jump (1)" in ch.message and ch.status == "WARN"
+    mon = make(params, cfg, channels=("floor",))
+    mon.feed_block("floor", data[0]["floor"], 1.0, seq=5)
+    mon.feed_block("floor", data[1]["floor"], 2.0, seq=5 + 10**9)  # a publisher restarted its counter
+    assert mon.update(2.0).channels["floor"].counts["time_jump"] == 1
+
+
 def test_block_rate_mismatch_is_detected(params, cfg, data):
     mon = make(params, cfg)
     # 2048-sample blocks arriving every 0.9 s: samples come 11 % faster than 2048 Hz

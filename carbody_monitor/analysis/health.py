@@ -22,12 +22,17 @@ PROBLEMS = {
     "nonfinite": ERROR,  # NaN/inf samples: the block is dropped
     "malformed": WARN,  # layout size not the data length, empty block: dropped
     "size_mismatch": WARN,  # block size other than the expected one: used
-    "gap": WARN,  # missing sequence numbers or samples: the PSD restarts
+    "gap": WARN,  # missing sequence numbers or samples (counted): the PSD restarts
+    "time_jump": WARN,  # stamps or sequence numbers jumping beyond MAX_GAP_S (counted as events): restarts
     "out_of_order": WARN,  # stamp or sequence number going back: dropped
     "rate_mismatch": WARN,  # samples arrive faster/slower than the sample rate
     "clipped": WARN,  # samples stuck at the extreme value (saturated sensor)
     "flat": ERROR,  # no variation: a dead sensor
 }
+
+
+#: A hole longer than this (s) is no lost data but a clock or publisher reset: one time_jump, not a gap count.
+MAX_GAP_S = 60.0
 
 
 @dataclasses.dataclass

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.health import ChannelHealth, is_clipped, is_flat
+from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams
 
@@ -109,9 +109,13 @@ class ChannelInput:
                 h.report("out_of_order", now)
                 return
             if seq != self.last_seq + 1:
-                h.report("gap", now, seq - self.last_seq - 1)
+                missing = seq - self.last_seq - 1
+                if missing * x.size > MAX_GAP_S * self.fs:  # a publisher restart, not lost data
+                    h.report("time_jump", now)
+                else:
+                    h.report("gap", now, missing)
                 self._restart()
-                self.samples += (seq - self.last_seq - 1) * x.size
+                self.samples += missing * x.size
         if seq is not None:
             self.last_seq = seq
         if self.t0 is None:
@@ -140,7 +144,12 @@ class ChannelInput:
         steps = np.diff(np.concatenate([[prev], t])) if prev is not None else np.diff(t)
         if steps.size:
             if np.any(steps > 1.5 * dt):
-                h.report("gap", now, int(np.sum(np.round(steps[steps > 1.5 * dt] / dt) - 1)))
+                holes = steps[steps > 1.5 * dt]
+                jumps = holes > MAX_GAP_S  # a clock jump: one event each, not billions of "missing" samples
+                if np.any(jumps):
+                    h.report("time_jump", now, int(np.count_nonzero(jumps)))
+                if np.any(~jumps):
+                    h.report("gap", now, int(np.sum(np.round(holes[~jumps] / dt) - 1)))
                 self._restart()
             regular = steps[steps <= 1.5 * dt]
             if regular.size >= 4 and abs(float(np.median(regular)) / dt - 1) > 0.01:
