@@ -1,13 +1,18 @@
-"""recorder_node over real rclpy: closed bags on SIGINT/SIGTERM, recovery after kill -9, no loss at 50x."""
+"""recorder_node over real rclpy: closed bags on SIGINT/SIGTERM, recovery after kill -9, no loss at 50x,
+a full disk and a vanished folder stop it cleanly with an ERROR on /diagnostics."""
 
 from __future__ import annotations
 
+import random
+import shutil
 import signal
+import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from rosutil import start, stop
+from diagnostic_msgs.msg import DiagnosticArray
+from rosutil import BIN, Probe, start, stop
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.recover import recover
@@ -101,3 +106,103 @@ def test_a_bag_recorded_from_a_1024_hz_simulator_is_labelled_1024_hz(tmp_path):
     assert float(bag.custom_data[CustomKey.SAMPLE_RATE_HZ]) == 1024.0
     assert bag.custom_data[CustomKey.RATE_SOURCE] == "stream_info"
     assert bag.scan()["/accel/stream_info"].count >= 1
+
+
+def _start_limited(*params: str, file_size_limit: int) -> subprocess.Popen[str]:
+    """recorder_node whose files may not grow beyond ``file_size_limit`` bytes: writes then fail as on a
+    full disk (RLIMIT_FSIZE with SIGXFSZ ignored makes write() fail with EFBIG, an OSError like ENOSPC)."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+    cmd = [str(BIN / "recorder_node"), "--ros-args", *[a for p in params for a in ("-p", p)]]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=limit)
+
+
+def _recorder_status(probe: Probe) -> dict[str, tuple[int, str]]:
+    seen: dict[str, tuple[int, str]] = {}
+
+    def cb(msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name.endswith("recorder_node: bag"):
+                seen["bag"] = (s.level[0] if isinstance(s.level, bytes) else s.level, s.message)
+
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics", cb, 10)
+    return seen
+
+
+def test_a_full_disk_stops_the_recording_cleanly_with_an_error_and_a_readable_bag(tmp_path):
+    out = tmp_path / "rec"
+    sim = start("sim_node", *FAST_SIM, "time_scale:=20.0", "block_size:=256")
+    rec = _start_limited(f"output:={out}", "flush_period_s:=0.5", file_size_limit=400_000)
+    try:
+        with Probe() as probe:
+            seen = _recorder_status(probe)
+            assert probe.spin_until(lambda: seen.get("bag", (0, ""))[0] == 2, 60.0), seen
+            assert "recording stopped" in seen["bag"][1] and "bag recover" in seen["bag"][1]
+            probe.spin_for(1.5)
+            assert rec.poll() is None, "the node keeps running after the failure"
+            assert seen["bag"][0] == 2  # and keeps saying so
+    finally:
+        code, _, err = stop(rec)
+        stop(sim)
+    assert code == 0 and "Traceback" not in err, err
+    got = sum(1 for _ in open_bag(out).messages())
+    assert got > 100
+    res = recover(out, tmp_path / "fixed")
+    assert res["messages"] == got and check_bag(tmp_path / "fixed") == []
+
+
+def test_a_vanished_output_folder_is_an_error_not_silent_loss(tmp_path):
+    out = tmp_path / "rec"
+    sim = start("sim_node", *FAST_SIM, "time_scale:=20.0", "block_size:=256")
+    rec = start("recorder_node", f"output:={out}", "flush_period_s:=0.5")
+    try:
+        with Probe() as probe:
+            seen = _recorder_status(probe)
+            assert probe.spin_until(lambda: (out / "rec_0.mcap").is_file() and seen.get("bag", (9,))[0] == 0, 60.0)
+            shutil.rmtree(out)
+            assert probe.spin_until(lambda: seen["bag"][0] == 2, 10.0), seen
+            assert "vanished" in seen["bag"][1]
+            assert rec.poll() is None
+    finally:
+        code, _, err = stop(rec)
+        stop(sim)
+    assert code == 0 and "Traceback" not in err, err
+
+
+def test_kill_9_at_random_moments_loses_at_most_the_last_flush_period(tmp_path):
+    """20 recorders killed at random moments (two at a time, each at its own moment) all recover."""
+    rng = random.Random(913)
+    flush = 0.5
+    sim = start("sim_node", *FAST_SIM, "time_scale:=4.0", "block_size:=256")
+    lags = []
+    try:
+        for rnd in range(10):
+            outs = [tmp_path / f"k{rnd}_{i}" for i in range(2)]
+            recs = [start("recorder_node", f"output:={o}", f"flush_period_s:={flush}") for o in outs]
+            files = [o / f"{o.name}_0.mcap" for o in outs]
+            end = time.monotonic() + 60
+            while time.monotonic() < end and not all(f.is_file() and f.stat().st_size > 40_000 for f in files):
+                time.sleep(0.05)
+            t0 = time.monotonic()
+            delays = [rng.uniform(0.0, 1.5) for _ in recs]
+            killed_at: dict[int, float] = {}
+            for i in sorted(range(len(recs)), key=lambda i: delays[i]):
+                time.sleep(max(0.0, t0 + delays[i] - time.monotonic()))
+                recs[i].kill()
+                killed_at[i] = time.time()
+            for i, (o, rec) in enumerate(zip(outs, recs, strict=True)):
+                rec.communicate()
+                fixed = o.with_name(o.name + "_fixed")
+                res = recover(o, fixed)
+                assert res["messages"] > 0 and check_bag(fixed) == []
+                last = max(m.log_time_ns for m in open_bag(fixed).messages()) * 1e-9
+                lags.append(killed_at[i] - last)
+    finally:
+        stop(sim)
+    # what is lost is the open chunk: at most one flush period, plus scheduling slack on a loaded machine
+    print(f"kill -9 x{len(lags)}: lost at most {max(lags):.2f} s, median {sorted(lags)[len(lags) // 2]:.2f} s")
+    assert len(lags) == 20 and max(lags) < flush + 1.0, sorted(lags)

@@ -14,6 +14,7 @@ every file, so :func:`carbody_monitor.bag.recover.recover` can rebuild a bag fro
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -253,6 +254,19 @@ class BagWriter:
             "custom_data": dict(self.custom_data, **({CustomKey.CHUNK_COMPRESSION: comp} if comp else {})),
             "ros_distro": ROS_DISTRO,
         }
+
+    def abandon(self) -> None:
+        """Stop after a write failed (a full disk, a vanished folder): release the file, write nothing more.
+
+        The chunks flushed before the failure stay readable on disk (``carbody-monitor bag recover`` makes a
+        complete bag of them); finishing the file would need the very writes that just failed.
+        """
+        if self.closed:
+            return
+        self.closed = True
+        self._writer = None
+        with contextlib.suppress(OSError):  # what cannot be written is the open chunk, lost either way
+            self._stream.close()
 
     def close(self) -> None:
         """Finish the current file and write ``metadata.yaml``."""

@@ -7,6 +7,10 @@ configuration and the sample rate the stream describes on ``accel/stream_info`` 
 ``sample_rate_hz`` parameter only for streams that publish none). SIGINT/SIGTERM close the bag (metadata.yaml written);
 after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
 ``carbody-monitor bag recover``.
+
+A failure to write (a full disk, a vanished or unwritable output folder) stops the recording cleanly: the
+chunks already flushed stay readable, later messages are counted as dropped, and ``/diagnostics`` carries
+``<ns>/recorder_node: bag`` at ERROR with the reason until the node is stopped (OK while recording).
 """
 
 from __future__ import annotations
@@ -15,18 +19,19 @@ import functools
 import sys
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import decode_stream_info
+from carbody_monitor.bag.messages import decode_stream_info, diagnostics_cdr
 from carbody_monitor.bag.node_params import RecorderParams
 from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
-from carbody_monitor.diagnostics import StreamInfoError
+from carbody_monitor.diagnostics import Status, StreamInfoError
 from carbody_monitor.model.parameters import load_vehicle_config, vehicle_config_to_yaml
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
@@ -75,9 +80,13 @@ class RecorderNode(Node):
         self.skipped: set[str] = set()
         self.count = 0
         self.held: list[tuple[str, bytes, int]] = []
+        self.failure: str | None = None
+        self.dropped = 0
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p.discovery_period_s, self._discover, clock=self.steady)
-        self.create_timer(p.flush_period_s, self.writer.flush, clock=self.steady)
+        self.create_timer(p.flush_period_s, self._flush, clock=self.steady)
+        self.create_timer(1.0, self._publish_status, clock=self.steady)
         self.get_logger().info(f"recording {', '.join(sorted(self.wanted))} into {out}")
         self._discover()
 
@@ -106,7 +115,9 @@ class RecorderNode(Node):
                 self.writer.add_topic(topic, msgtype, offered)
             except BagError as exc:  # not in the Jazzy type store: record without a definition
                 self.get_logger().warning(f"{topic}: {exc}; recording without a message definition")
-                self.writer.add_topic(topic, msgtype, offered, ("", ""))
+                self._guard(self.writer.add_topic, topic, msgtype, offered, ("", ""))
+            except OSError as exc:
+                self._fail(exc)
             self.subs[topic] = self.create_subscription(
                 cls, topic, functools.partial(self._on_msg, topic), qos, raw=True
             )
@@ -119,32 +130,93 @@ class RecorderNode(Node):
         except StreamInfoError as exc:  # a malformed description is logged; the bag keeps the parameter's label
             self.get_logger().warning(f"{self.info_topic}: unreadable stream description ({exc})")
             return
-        if info:
+        if info and self.failure is None:
             s = next(iter(info.values()))
-            self.writer.set_custom_data(CustomKey.SAMPLE_RATE_HZ, f"{s.sample_rate_hz:g}")
-            self.writer.set_custom_data(CustomKey.BLOCK_SIZE, str(s.block_size))
-            self.writer.set_custom_data(CustomKey.FORMAT, s.format)
-            self.writer.set_custom_data(CustomKey.RATE_SOURCE, "stream_info")
+            self._guard(self.writer.set_custom_data, CustomKey.SAMPLE_RATE_HZ, f"{s.sample_rate_hz:g}")
+            self._guard(self.writer.set_custom_data, CustomKey.BLOCK_SIZE, str(s.block_size))
+            self._guard(self.writer.set_custom_data, CustomKey.FORMAT, s.format)
+            self._guard(self.writer.set_custom_data, CustomKey.RATE_SOURCE, "stream_info")
 
     def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
         if topic == self.info_topic:
             self._label_rate(data)
+        if self.failure is not None:
+            self.dropped += 1
+            return
         now = self.get_clock().now().nanoseconds
         if now == 0:  # use_sim_time and no /clock yet: hold the message until time starts
             self.held.append((topic, data, int(seq)))
             return
         for held in self.held:
-            self.writer.write(held[0], now, held[1], held[2])
+            if not self._guard(self.writer.write, held[0], now, held[1], held[2]):
+                return
             self.count += 1
         self.held.clear()
-        self.writer.write(topic, now, data, int(seq))
-        self.count += 1
+        if self._guard(self.writer.write, topic, now, data, int(seq)):
+            self.count += 1
+
+    # ------------------------------------------------------------------ failures and status
+    def _guard(self, fn: Any, *args: Any) -> bool:
+        """Call a writer method; a failed write stops the recording (True when it worked)."""
+        if self.failure is not None:
+            self.dropped += 1
+            return False
+        try:
+            fn(*args)
+            return True
+        except OSError as exc:
+            self._fail(exc)
+            self.dropped += 1
+            return False
+
+    def _fail(self, exc: OSError | str) -> None:
+        if self.failure is not None:
+            return
+        why = exc if isinstance(exc, str) else f"{exc.strerror or exc} ({type(exc).__name__}, errno {exc.errno})"
+        self.failure = (
+            f"recording stopped: {why}; the {self.count} messages flushed before stay readable "
+            f"(carbody-monitor bag recover {self.writer.path} FIXED)"
+        )
+        self.writer.abandon()
+        self.get_logger().error(self.failure)
+        self._publish_status()
+
+    def _flush(self) -> None:
+        if self.failure is not None:
+            return
+        current = self.writer.path / self.writer.files[-1].path if self.writer.files else self.writer.path
+        if not self.writer.path.is_dir() or not current.is_file():
+            # writes to a deleted folder succeed on Linux (the inode lives on) and are lost: stop instead
+            self._fail(f"the output folder {self.writer.path} vanished")
+            return
+        self._guard(self.writer.flush)
+
+    def _publish_status(self) -> None:
+        level = contract.ERROR if self.failure is not None else contract.OK
+        message = self.failure or f"recording ({self.count} messages)"
+        values = {"path": str(self.writer.path), "messages": str(self.count), "dropped": str(self.dropped)}
+        ns = self.get_namespace().strip("/")
+        status = Status(
+            f"{ns}/recorder_node: bag" if ns else "recorder_node: bag", level, message, f"{ns}/bag" if ns else "bag",
+            values,
+        )
+        try:
+            self.diag_pub.publish(diagnostics_cdr(self.get_clock().now().nanoseconds * 1e-9, [status]))
+        except Exception:  # the context is shutting down (a signal): the status goes to stderr instead
+            print(f"recorder_node: {level}: {message}", file=sys.stderr)
 
     def close(self) -> None:
-        self.writer.close()
+        if self.failure is None:
+            try:
+                self.writer.close()
+            except OSError as exc:
+                self._fail(exc)
         # the ROS context may already be shut down (signal): report on stderr, not rosout
-        print(f"recorder_node: closed {self.writer.path} ({self.count} messages)", file=sys.stderr)
+        if self.failure is None:
+            print(f"recorder_node: closed {self.writer.path} ({self.count} messages)", file=sys.stderr)
+        else:
+            print(f"recorder_node: {self.failure}; {self.dropped} messages dropped", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
