@@ -24,7 +24,7 @@ from scipy.signal import welch
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.model.parameters import load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
 from carbody_monitor.sim.car import CarSimulation
 
 

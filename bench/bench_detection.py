@@ -22,7 +22,8 @@ import numpy as np
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor, Report
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
+from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.model.scenarios import scenario
 from carbody_monitor.sim.car import CarSimulation
 

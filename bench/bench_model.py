@@ -23,7 +23,7 @@ import numpy as np
 from scipy import signal
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
-from carbody_monitor.model.parameters import load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
 from carbody_monitor.model.synthesis import Synthesizer
 from carbody_monitor.model.track import realise
 

@@ -62,7 +62,7 @@ def print_json(doc: Any) -> None:
 
 def _cmd_study(args: argparse.Namespace) -> int:
     from carbody_monitor.figures import study_figures
-    from carbody_monitor.model.parameters import load_vehicle_config
+    from carbody_monitor.model.config import load_vehicle_config
     from carbody_monitor.model.studies import STUDIES, run_study
 
     cfg = load_vehicle_config(args.config)
@@ -84,7 +84,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 def _cmd_dataset(args: argparse.Namespace) -> int:
     from carbody_monitor.bag.dataset import write_dataset
-    from carbody_monitor.model.parameters import load_vehicle_config
+    from carbody_monitor.model.config import load_vehicle_config
     from carbody_monitor.schema import build
     from carbody_monitor.sim.params import SimParams
 
@@ -213,7 +213,7 @@ def _floats(text: str) -> tuple[float, ...]:
 
 def _cmd_advise(args: argparse.Namespace) -> int:
     from carbody_monitor.model.advisor import Advisor, AdvisorSettings
-    from carbody_monitor.model.parameters import load_vehicle_config
+    from carbody_monitor.model.config import load_vehicle_config
 
     cfg = load_vehicle_config(args.config)
     if args.car:

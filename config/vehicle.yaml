@@ -93,6 +93,17 @@ cars:
     - {item: motor_fan, unbalance_gm: 3.0}            # ASSUMPTION
     - air_conditioner
 
+# How well the model knows a real car: standard uncertainties (1 sigma), relative unless a unit is named.
+# The unbalance estimate's uncertainty is propagated from these through the FRF (ASSUMPTION: typical
+# values; replace them with the car's own from commissioning, see `carbody-monitor calibrate`).
+tolerances:
+  equipment_mass_rel: 0.05    # delivered equipment mass
+  mount_stiffness_rel: 0.10   # rubber mount stiffness (specified +-15-20 %, temperature dependent)
+  mount_damping_rel: 0.30     # mount damping ratio
+  position_m: 0.10            # m, location of the item along the car
+  first_bending_rel: 0.05     # first bending frequency of the car body
+  sensor_gain_rel: 0.03       # accelerometer sensitivity
+
 studies:
   item: ventilator_980
   speeds_kmh: [200.0, 250.0, 300.0, 350.0, 400.0]

@@ -15,7 +15,8 @@ os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 
-from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
+from carbody_monitor.model.parameters import VehicleConfig
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,8 @@ import math
 import pytest
 
 from carbody_monitor.errors import ConfigError
-from carbody_monitor.model.parameters import VehicleParams, load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
+from carbody_monitor.model.parameters import VehicleParams
 
 
 def write(tmp_path, text):

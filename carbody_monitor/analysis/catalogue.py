@@ -112,19 +112,27 @@ class Attributed:
     harmonic: int
 
 
-def attribute(peaks: Sequence[Peak], items: Sequence[Watched], order_tolerance_hz: float = 0.5) -> list[Attributed]:
-    """Attribute each peak to an item's harmonic, or to ``unknown``; order of ``peaks`` kept."""
+def attribute(
+    peaks: Sequence[Peak],
+    items: Sequence[Watched],
+    order_tolerance_hz: float = 0.5,
+    reference_hz: dict[str, float] | None = None,
+) -> list[Attributed]:
+    """Attribute each peak to an item's harmonic, or to ``unknown``; order of ``peaks`` kept.
+
+    ``reference_hz`` holds the rotor frequency of items it is known for from better evidence (the item's own
+    sensor, a rotor-speed topic): their 1× is then the peak within ``order_tolerance_hz`` of it, not the
+    strongest bump of the nominal window (which on the floor is often the track response beside it).
+    """
     taken: dict[int, Attributed] = {}
     first: dict[str, float] = {}
+    ref = reference_hz or {}
     # 1×: each item takes the strongest peak within tolerance (the nearest on a tie)
     for item in items:
-        cands = [
-            (i, p)
-            for i, p in enumerate(peaks)
-            if i not in taken and abs(p.frequency_hz - item.f_nominal) <= item.tolerance_hz
-        ]
+        centre, tol = (ref[item.name], order_tolerance_hz) if item.name in ref else (item.f_nominal, item.tolerance_hz)
+        cands = [(i, p) for i, p in enumerate(peaks) if i not in taken and abs(p.frequency_hz - centre) <= tol]
         if cands:
-            i, p = max(cands, key=lambda ip: (ip[1].amplitude, -abs(ip[1].frequency_hz - item.f_nominal)))
+            i, p = max(cands, key=lambda ip: (ip[1].amplitude, -abs(ip[1].frequency_hz - centre)))
             taken[i] = Attributed(p, item.name, 1)
             first[item.name] = p.frequency_hz
     # harmonics: order tracking on the measured 1×, else nominal

@@ -9,8 +9,9 @@ Today's two rules:
 - :class:`GrowthDetector` — WARN when the CUSUM of ln(A/A_baseline) on the item's sensor has
   stayed above ``cusum_h`` for ``min_duration_s``; back to OK when it stayed below ``cusum_h/2``
   as long (the baseline and CUSUM are in :mod:`carbody_monitor.analysis.trend`).
-- :class:`LimitDetector` — ERROR when the estimated unbalance has stayed above
-  ``limit_gm·(1 + error_margin)`` for ``min_duration_s``; back to OK below ``limit_gm`` (hysteresis).
+- :class:`LimitDetector` — ERROR when the estimated unbalance's lower bound (``error_confidence``) has
+  stayed above ``limit_gm·(1 + error_margin)`` for ``min_duration_s``; WARN when only the estimate is;
+  back to OK below ``limit_gm`` (hysteresis).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from typing import ClassVar, Protocol
+
+from scipy.stats import norm
 
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.report import Verdict
@@ -109,7 +112,13 @@ class GrowthDetector:
 
 
 class LimitDetector:
-    """Estimated unbalance above the ERROR level (limit × (1 + margin)), with hysteresis down to the limit."""
+    """The estimated unbalance against the ERROR level ``E = limit × (1 + margin)``, with its uncertainty.
+
+    ERROR when the estimate's lower bound at ``error_confidence`` (one-sided, ``U − z·u``) has stayed above
+    ``E`` for ``min_duration_s``; WARN when the estimate is above ``E`` but its lower bound is not (the
+    tolerances of the model cannot tell): parameter uncertainty alone never makes an ERROR. Back to OK when
+    the estimate has stayed below the limit (hysteresis). No estimate (the line not detectable) is no alarm.
+    """
 
     name: ClassVar[str] = "limit"
 
@@ -119,20 +128,32 @@ class LimitDetector:
 
     def retune(self, p: AnalysisParams) -> None:
         self.p = p
-        self._on, self._off = Hold(p.min_duration_s), Hold(p.min_duration_s)
+        self.z = float(norm.ppf(p.error_confidence))
+        self._sure, self._maybe, self._off = Hold(p.min_duration_s), Hold(p.min_duration_s), Hold(p.min_duration_s)
 
     def update(self, obs: Observation) -> Verdict:
-        est = obs.estimate.unbalance_gm if obs.estimate is not None else None
-        est = est if est is not None and math.isfinite(est) else None
+        e = obs.estimate
+        u = e.unbalance_gm if e is not None and math.isfinite(e.unbalance_gm) else None
+        std = e.std_gm if e is not None and math.isfinite(e.std_gm) else math.inf
         error_level = self.p.limit_gm * (1 + self.p.error_margin)
-        high = self._on(est is not None and est > error_level, obs.t)
-        low = self._off(est is None or est < self.p.limit_gm, obs.t)
-        if self.level == ERROR and low:
-            self.level = OK
-        elif self.level == OK and high:
+        lower = u - self.z * std if u is not None else None
+        sure = self._sure(lower is not None and lower > error_level, obs.t)
+        maybe = self._maybe(u is not None and u > error_level, obs.t)
+        low = self._off(u is None or u < self.p.limit_gm, obs.t)
+        if sure:
             self.level = ERROR
-        reason = f"unbalance above {error_level:g} g*m" if self.level == ERROR else ""
-        return Verdict(self.level, reason, {"error_level_gm": error_level})
+        elif self.level == ERROR and low:
+            self.level = OK
+        elif self.level == OK and maybe:
+            self.level = WARN
+        elif self.level == WARN and (u is None or u <= error_level):
+            self.level = OK
+        reason = ""
+        if self.level != OK and e is not None and u is not None:
+            word = "above" if self.level == ERROR else "possibly above"
+            reason = f"unbalance {e.text()} {word} {error_level:g} g*m"
+        values = {"error_level_gm": error_level, "lower_bound_gm": lower if lower is not None else math.nan}
+        return Verdict(self.level, reason, values)
 
 
 #: The registered detectors, run in this order for every item.

@@ -14,8 +14,9 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.catalogue import Attributed, Watched, attribute
+from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed, Watched, attribute
 from carbody_monitor.analysis.comfort import band_weights, velocity_gain2, wk_weighting
+from carbody_monitor.analysis.modes import Mode, label
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
 from carbody_monitor.contract import EQUIPMENT, ITEM_SENSORS
@@ -41,10 +42,18 @@ class Spectrum:
 class LineAnalysis:
     """Peaks, attribution and comfort values of PSDs on one fixed frequency grid ``f`` (Hz)."""
 
-    def __init__(self, f: Array, p: AnalysisParams, watched: Sequence[Watched], order_tolerance_hz: float) -> None:
+    def __init__(
+        self,
+        f: Array,
+        p: AnalysisParams,
+        watched: Sequence[Watched],
+        order_tolerance_hz: float,
+        modes: Sequence[Mode] = (),
+    ) -> None:
         self.f = f
         self.watched = tuple(watched)
         self.order_tolerance_hz = order_tolerance_hz
+        self.modes = list(modes)
         # ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz, as dot-product weights
         self._w_comfort = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0))
         self._w_velocity = band_weights(f, velocity_gain2(f), (10.0, 1000.0))
@@ -54,13 +63,39 @@ class LineAnalysis:
         self.peak_params = PeakParams(p.f_min_hz, p.f_max_hz, p.prominence_db, p.wlen_hz, 2, p.max_peaks)
         self._tones = ToneFinder(self.f, self.peak_params)
 
-    def analyse(self, psd: Array, n_averages: int) -> Spectrum:
+    def _narrow(self, psd: Array, a: Attributed) -> bool:
+        df = float(self.f[1] - self.f[0])
+        k = min(max(round(a.peak.frequency_hz / df), 0), psd.size - 1)
+        return _edge_share(psd, k, a.peak.noise_floor) <= 0.25
+
+    def analyse(
+        self, psd: Array, n_averages: int, reference_hz: dict[str, float] | None = None, moving: bool = False
+    ) -> Spectrum:
         tones = self._tones.find(psd, n_averages)
+        peaks = attribute(tones, self.watched, self.order_tolerance_hz, reference_hz)
+        # what no rotor explains but a mode of the car does is labelled as that mode when the track can excite
+        # it (the car moving) or the peak is as wide as a resonance; a narrow line at a mode's frequency on a
+        # parked car is a machine no one has catalogued, and stays unknown
+        peaks = [
+            Attributed(a.peak, m.source, 0)
+            if a.source == UNKNOWN
+            and (m := label(a.peak.frequency_hz, self.modes))
+            and (moving or not self._narrow(psd, a))
+            else a
+            for a in peaks
+        ]
         return Spectrum(
-            attribute(tones, self.watched, self.order_tolerance_hz),
+            peaks,
             math.sqrt(max(float(self._w_comfort @ psd), 0.0)),
             math.sqrt(max(float(self._w_velocity @ psd), 0.0)) * 1e3,
         )
+
+
+def _edge_share(psd: Array, k: int, floor: float) -> float:
+    """Excess over ``floor`` two bins from the top, as a share of the top's excess (a Hann line: < 0.05)."""
+    top = float(psd[k]) - floor
+    edge = 0.5 * (float(psd[max(k - 2, 0)]) + float(psd[min(k + 2, psd.size - 1)])) - floor
+    return edge / top if top > 0 else math.inf
 
 
 def one_x(peaks: Sequence[Attributed], item: str) -> Attributed | None:

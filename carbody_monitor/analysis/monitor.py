@@ -23,18 +23,21 @@ from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import Catalogue
 from carbody_monitor.analysis.comfort import iso10816_zone
+from carbody_monitor.analysis.detect import DetectionParams, LineTest, test_line, welch_dof
 from carbody_monitor.analysis.detectors import ItemJudge, Observation
 from carbody_monitor.analysis.ingest import ChannelInput
-from carbody_monitor.analysis.lines import LineAnalysis, Spectrum, item_sensors, one_x
+from carbody_monitor.analysis.lines import LineAnalysis, Spectrum, item_sensors
+from carbody_monitor.analysis.modes import car_modes
 from carbody_monitor.analysis.params import LIVE, AnalysisParams
 from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report, peak_label
 from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.analysis.trend import Baseline
-from carbody_monitor.analysis.unbalance import UnbalanceEstimate, UnbalanceEstimator
-from carbody_monitor.contract import FLOOR, ITEM_SENSORS, OK, STALE, WARN, kmh
+from carbody_monitor.analysis.unbalance import Influence, UnbalanceEstimate, UnbalanceEstimator
+from carbody_monitor.contract import EQUIPMENT, FLOOR, ITEM_SENSORS, OK, STALE, WARN, kmh
 from carbody_monitor.model.parameters import VehicleConfig
 
 Array = NDArray[np.float64]
+MOVING_KMH = 5.0  #: above this speed the track excites the car's modes
 
 
 @dataclasses.dataclass
@@ -45,6 +48,11 @@ class _Item:
     amplitude: dict[str, float] = dataclasses.field(default_factory=dict)
     frequency_hz: float = math.nan
     estimate: UnbalanceEstimate | None = None
+    evidence: str = "nominal"  # where the rotor frequency comes from: equipment, rotor_speed, nominal
+    tests: dict[str, LineTest] = dataclasses.field(default_factory=dict)  # sensor -> the line test
+    bound_gm: float | None = None  # upper bound of the unbalance when no sensor detects the line
+    sensor_used: str = ""  # the sensor the estimate (or the bound) comes from
+    why: str = ""  # which sensor is used and why
 
 
 @dataclasses.dataclass
@@ -67,6 +75,8 @@ class Monitor:
         Which fitted items to watch.
     baselines : dict, optional
         item → sensor → :class:`Baseline` to use instead of learning.
+    calibration : dict, optional
+        (item, sensor) → measured :class:`Influence` used instead of the model's FRF.
     """
 
     def __init__(
@@ -75,6 +85,7 @@ class Monitor:
         vehicle: VehicleConfig,
         catalogue: Catalogue,
         baselines: dict[str, dict[str, Baseline]] | None = None,
+        calibration: dict[tuple[str, str], Influence] | None = None,
     ) -> None:
         self.p = params
         self.vehicle = vehicle
@@ -84,8 +95,11 @@ class Monitor:
             params.sample_rate_hz, params.nperseg, params.noverlap, params.n_averages, params.window
         )
         self.f = self.welch_params.frequencies()  # the fixed PSD grid, Hz
-        self.lines = LineAnalysis(self.f, params, self.watched, catalogue.order_tolerance_hz)
-        self.estimator = UnbalanceEstimator(vehicle)
+        self.modes = car_modes(vehicle, self.welch_params.resolution_hz, params.f_max_hz)
+        self.lines = LineAnalysis(self.f, params, self.watched, catalogue.order_tolerance_hz, self.modes)
+        self.estimator = UnbalanceEstimator(vehicle, calibration)
+        self.dof = welch_dof(params.window, params.nperseg, params.noverlap, params.n_averages)
+        self.rotor: dict[str, tuple[float, float]] = {}  # item -> (rotor frequency Hz, time) from a rotor topic
         self.inputs: dict[str, ChannelInput] = {}
         self.analysed: dict[str, _Analysed] = {}
         for c in params.channels:
@@ -131,6 +145,11 @@ class Monitor:
         """Stamped samples (s, m/s² including gravity) of ``channel``, received at ``now``."""
         self._input(channel).feed_imu(stamps_s, z, now)
 
+    def set_rotor_hz(self, item: str, f_hz: float, now: float) -> None:
+        """Rotor frequency of ``item`` (Hz) from a rotor-speed or once-per-rev topic, received at ``now``."""
+        if item in self.items and math.isfinite(f_hz) and f_hz > 0:
+            self.rotor[item] = (float(f_hz), now)
+
     def set_speed(self, speed_mps: float, now: float) -> None:
         """Vehicle speed (m/s) received at ``now``; non-finite or negative values are ignored."""
         if math.isfinite(speed_mps) and speed_mps >= 0:
@@ -148,40 +167,95 @@ class Monitor:
         """Analyse what is new and report the state at ``now`` (s, caller's clock)."""
         speed_status, speed_kmh = self._speed_kmh(now)
         new_data = False
-        for name, ch in self.inputs.items():
-            snap = ch.take_pending()
+        # the item's own sensor first: the rotor frequencies it measures place the 1x of the other channels
+        for name in sorted(self.inputs, key=lambda c: c != EQUIPMENT):
+            snap = self.inputs[name].take_pending()
             if snap is not None:
                 psd, n_avg, t_end = snap
-                self.analysed[name] = _Analysed(self.lines.analyse(psd, n_avg), psd, n_avg)
+                if name == EQUIPMENT:
+                    self._locate_rotors(psd, n_avg, now)
+                refs = {n: it.frequency_hz for n, it in self.items.items() if it.evidence != "nominal"}
+                moving = speed_kmh is not None and speed_kmh > MOVING_KMH
+                self.analysed[name] = _Analysed(self.lines.analyse(psd, n_avg, refs, moving), psd, n_avg)
                 self.t_data = max(self.t_data, t_end)
                 new_data = True
         if new_data:
-            self._update_items(speed_kmh)
+            self._update_items(speed_kmh, now)
         return self._report(now, speed_status)
 
     def _full(self, sensor: str) -> bool:
         a = self.analysed.get(sensor)
         return a is not None and a.spectrum is not None and a.segments >= self.p.n_averages
 
-    def _update_items(self, speed_kmh: float | None) -> None:
+    def _test(self, psd: Array, n_avg: int, f_center: float, half_window_hz: float) -> LineTest | None:
+        dof = self.dof if n_avg >= self.p.n_averages else welch_dof(
+            self.p.window, self.p.nperseg, self.p.noverlap, max(n_avg, 1)
+        )
+        params = DetectionParams(false_detection=self.p.false_detection)
+        return test_line(self.f, psd, f_center, half_window_hz, dof, self.p.window, self.p.nperseg, params)
+
+    def _drift_window(self, it: _Item) -> float:
+        return max(self.p.drift_fraction * it.f_nominal, 2 * self.welch_params.resolution_hz)
+
+    def _locate_rotors(self, psd: Array, n_avg: int, now: float) -> None:
+        """Each item's rotor frequency from the best evidence: a rotor topic, its own sensor, else nominal."""
+        for it in self.items.values():
+            rot = self.rotor.get(it.name)
+            if rot is not None and now - rot[1] <= self.p.speed_timeout_s:
+                it.frequency_hz, it.evidence = rot[0], "rotor_speed"
+                continue
+            if it.name != self.monitored:
+                it.evidence = "nominal"
+                continue
+            # follow the drift: search around the last located frequency, else around the nominal
+            centre = it.frequency_hz if it.evidence == EQUIPMENT and math.isfinite(it.frequency_hz) else it.f_nominal
+            if abs(centre / it.f_nominal - 1) > 2 * self.p.drift_fraction:
+                centre = it.f_nominal
+            t = self._test(psd, n_avg, centre, self._drift_window(it))
+            if t is not None and t.detected:
+                it.frequency_hz, it.evidence = t.frequency_hz, EQUIPMENT
+            else:
+                it.evidence = "nominal"
+
+    def _update_items(self, speed_kmh: float | None, now: float) -> None:
+        res = self.welch_params.resolution_hz
         for it in self.items.values():
             sensors = item_sensors(it.name, self.monitored, self.inputs)
-            est: UnbalanceEstimate | None = None
-            for k, sensor in enumerate(sensors):
-                spec = self.analysed[sensor].spectrum
-                a = one_x(spec.peaks, it.name) if spec is not None else None
-                if a is None or not self._full(sensor):
+            located = it.evidence != "nominal"
+            centre = it.frequency_hz if located else it.f_nominal
+            half = 1.5 * res if located else self._drift_window(it)
+            it.tests = {}
+            for sensor in sensors:
+                an = self.analysed.get(sensor)
+                if an is None or an.psd is None or not self._full(sensor):
                     continue
-                if not any(s in it.amplitude for s in sensors[:k]):
-                    it.frequency_hz = a.peak.frequency_hz  # from the best sensor that sees it
-                it.amplitude[sensor] = a.peak.amplitude
-                if est is None and self.estimator.knows(it.name):
-                    est = self.estimator.estimate(
-                        it.name, sensor, a.peak.frequency_hz, a.peak.amplitude, a.peak.amplitude_rel_std
-                    )
+                t = self._test(an.psd, an.segments, centre, half)
+                if t is not None:
+                    it.tests[sensor] = t
+            detected = [s for s in sensors if s in it.tests and it.tests[s].detected]
+            it.amplitude = {s: it.tests[s].amplitude for s in detected}
+            if not located and detected:
+                it.frequency_hz = it.tests[detected[0]].frequency_hz
+            est: UnbalanceEstimate | None = None
+            it.bound_gm = None
+            known = self.estimator.knows(it.name)
+            if detected and known:
+                s = detected[0]
+                t = it.tests[s]
+                est = self.estimator.estimate(it.name, s, t.frequency_hz, t.amplitude, t.amplitude_rel_std)
+                it.sensor_used = s
+                it.why = f"{s}: line {t.margin_db:.1f} dB above the detection threshold"
+            elif it.tests and known:
+                bounds = {s: self.estimator.bound(it.name, s, centre, t.upper_bound) for s, t in it.tests.items()}
+                s = min(bounds, key=lambda k: bounds[k])
+                it.bound_gm, it.sensor_used = bounds[s], s
+                missing = "" if EQUIPMENT in it.tests or it.name != self.monitored else " (no equipment sensor)"
+                it.why = f"{s}: not detectable{missing}, unbalance < {it.bound_gm:.1f} g*m"
+            else:
+                it.sensor_used, it.why = (detected[0] if detected else ""), ""
             it.estimate = est
-            amps = {s: it.amplitude[s] for s in sensors if s in it.amplitude and self._full(s)}
-            it.judge.update(Observation(self.t_data, sensors[0] if sensors else FLOOR, amps, speed_kmh, est))
+            judged = detected[0] if detected else (sensors[0] if sensors else FLOOR)
+            it.judge.update(Observation(self.t_data, judged, it.amplitude, speed_kmh, est))
 
     def _report(self, now: float, speed_status: str) -> Report:
         channels = {n: self._channel_report(n, ch, now) for n, ch in self.inputs.items()}
@@ -206,29 +280,43 @@ class Monitor:
 
     def _item_report(self, it: _Item, channels: dict[str, ChannelReport]) -> ItemReport:
         sensors = item_sensors(it.name, self.monitored, self.inputs)
-        sensor = sensors[0] if sensors else FLOOR
+        sensor = it.sensor_used or (sensors[0] if sensors else FLOOR)
         judge = it.judge
         status = judge.status
         if sensor not in channels or channels[sensor].status == STALE:
             status = STALE
         ratio = judge.growth.ratios()
         est = it.estimate
-        if not it.amplitude:
-            msg = f"{it.name}: no 1x peak near {it.f_nominal:.2f} Hz"
+        error_level = self.p.limit_gm * (1 + self.p.error_margin)
+        if not it.tests:
+            msg = f"{it.name}: no analysed spectrum yet near {it.f_nominal:.2f} Hz"
+        elif not it.amplitude:
+            bound = f" (unbalance < {it.bound_gm:.1f} g*m)" if it.bound_gm is not None else ""
+            msg = f"{it.name}: 1x near {it.f_nominal:.2f} Hz not detectable{bound}"
         else:
             a = it.amplitude.get(sensor, next(iter(it.amplitude.values())))
             r = ratio.get(sensor, math.nan)
-            msg = f"{it.name} 1x {it.frequency_hz:.2f} Hz: {a:.3g} m/s2"
+            msg = f"{it.name} 1x {it.frequency_hz:.2f} Hz ({sensor}): {a:.3g} m/s2"
             if math.isfinite(r):
                 msg += f" (x{r:.1f} baseline)"
             elif sensor in judge.growth.trends and judge.growth.learning(sensor):
                 msg += " (learning baseline)"
             if est is not None:
-                rel = ">" if est.unbalance_gm > self.p.limit_gm else "<="
-                msg += f", est. {est.unbalance_gm:.1f} g*m {rel} {self.p.limit_gm:g} g*m"
+                rel = ">" if est.unbalance_gm > error_level else "<="
+                msg += f", est. {est.text()} {rel} {error_level:g} g*m"
         reasons = [v.reason for v in judge.verdicts.values() if v.reason]
-        if status == WARN and reasons:
-            msg += " - " + "; ".join(reasons)
+        if status in (WARN, "ERROR") and reasons:
+            msg += " - " + "; ".join(dict.fromkeys(reasons))
+        detection = {
+            s: {
+                "detected": t.detected,
+                "frequency_hz": t.frequency_hz,
+                "margin_db": t.margin_db,
+                "amplitude": t.amplitude,
+                "upper_bound": t.upper_bound,
+            }
+            for s, t in it.tests.items()
+        }
         return ItemReport(
             it.name,
             status,
@@ -241,6 +329,11 @@ class Monitor:
             judge.first_warn_s,
             judge.first_error_s,
             dict(judge.verdicts),
+            it.evidence,
+            it.bound_gm,
+            it.why,
+            detection,
+            {},
         )
 
     def baselines(self) -> dict[str, dict[str, Baseline]]:

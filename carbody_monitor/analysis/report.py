@@ -59,6 +59,11 @@ class ItemReport:
     first_warn_s: float | None
     first_error_s: float | None
     verdicts: dict[str, Verdict]  # detector name → its verdict
+    evidence: str = "nominal"  # where the rotor frequency came from: equipment, rotor_speed, nominal
+    bound_gm: float | None = None  # the unbalance's upper bound when no sensor detects the line
+    why: str = ""  # which sensor the estimate or bound comes from, and why
+    detection: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # sensor -> line test
+    mount: dict[str, Any] = dataclasses.field(default_factory=dict)  # the mount's identified state
 
     def value(self, key: str, default: Any = None) -> Any:
         """A key–value of any detector's verdict (e.g. ``cusum``)."""
@@ -125,6 +130,12 @@ def channel_json(c: ChannelReport) -> dict[str, Any]:
     }
 
 
+def _uncertainty_json(e: UnbalanceEstimate | None) -> dict[str, Any] | None:
+    if e is None:
+        return None
+    return {"psd_rel": e.rel_std_psd, "model_rel": e.rel_std_model, "calibrated": e.calibrated}
+
+
 def item_json(i: ItemReport, rel: Any = lambda t: t) -> dict[str, Any]:
     return {
         "status": i.status,
@@ -135,6 +146,13 @@ def item_json(i: ItemReport, rel: Any = lambda t: t) -> dict[str, Any]:
         "ratio": i.ratio,
         "unbalance_gm": i.estimate.unbalance_gm if i.estimate else None,
         "unbalance_std_gm": i.estimate.std_gm if i.estimate else None,
+        "unbalance_interval_gm": list(i.estimate.interval()) if i.estimate else None,
+        "uncertainty": _uncertainty_json(i.estimate),
+        "unbalance_bound_gm": i.bound_gm,
+        "frequency_evidence": i.evidence,
+        "why": i.why,
+        "detection": i.detection,
+        "mount": i.mount,
         "first_warn_s": rel(i.first_warn_s),
         "first_error_s": rel(i.first_error_s),
         "detectors": {n: {"level": v.level, "reason": v.reason, **v.values} for n, v in i.verdicts.items()},

@@ -72,8 +72,18 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
                     "unbalance_gm": fmt(it.estimate.unbalance_gm),
                     "unbalance_std_gm": fmt(it.estimate.std_gm),
                     "estimate_sensor": it.estimate.sensor,
+                    "calibrated": str(it.estimate.calibrated).lower(),
                 }
             )
+        if it.bound_gm is not None:
+            vals["unbalance_bound_gm"] = fmt(it.bound_gm)
+        vals["frequency_evidence"] = it.evidence
+        vals["why"] = it.why
+        for s, d in it.detection.items():
+            vals[f"detected_{s}"] = str(d["detected"]).lower()
+            vals[f"margin_{s}_db"] = fmt(d["margin_db"])
+        for k, v in it.mount.items():
+            vals[f"mount_{k}"] = fmt(v) if not isinstance(v, str) else v
         status_name = prefix + contract.ITEM_STATUS + name
         out.append(Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals))
     msg = "ok" if rep.speed_status == contract.OK else "no vehicle/speed (floor baseline not judged)"

@@ -1,8 +1,22 @@
-"""Unbalance estimate from a measured 1× amplitude through the vertical model's FRF.
+"""Unbalance estimate from a measured 1× amplitude through the vertical model's FRF, with its uncertainty.
 
-For an item of unbalance ``U`` (kg·m) turning at ``Ω``, the 1× force is ``U·Ω²`` and the
-acceleration amplitude at a sensor is ``A = |H(Ω)|·U·Ω²``, with ``H`` the FRF from the item's
-force to that sensor's acceleration. Hence ``U = A / (|H(Ω)|·Ω²)``; reported in g·m.
+For an item of unbalance ``U`` (kg·m) turning at ``Ω``, the 1× force is ``U·Ω²`` and the acceleration
+amplitude at a sensor is ``A = |H(Ω)|·U·Ω²``, with ``H`` the FRF from the item's force to that sensor's
+acceleration. Hence ``U = A / (|H(Ω)|·Ω²)``; reported in g·m.
+
+The standard uncertainty combines, in quadrature of relative terms:
+
+* the PSD statistics of the measured amplitude;
+* the car's tolerances (:class:`~carbody_monitor.model.parameters.Tolerances`) propagated through ``|H|``:
+  each uncertain parameter is moved by ±1σ (the item's mass, mount stiffness, mount damping, location;
+  the car's first bending frequency) and the model re-assembled, ``u_i = (ln|H⁺| − ln|H⁻|)/2`` — a
+  first-order propagation evaluated with finite steps, which also captures the asymmetry near a mount or
+  bending resonance better than a derivative (GUM, JCGM 100:2008, 5.1.2 and its note on non-linearity);
+* the sensor's sensitivity tolerance.
+
+A calibration (:mod:`carbody_monitor.analysis.calibration`) replaces ``|H|`` of an item and sensor by the
+influence coefficient measured on the car, with the calibration's own uncertainty: the model's tolerances
+then no longer apply. An identified mount (mount health) replaces the nominal mount and its tolerance.
 """
 
 from __future__ import annotations
@@ -12,56 +26,161 @@ import math
 
 import numpy as np
 
-from carbody_monitor.model.assembly import Output, assemble, carbody, equipment
+from carbody_monitor.model.assembly import Output, StructuralModel, assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.parameters import Equipment, VehicleConfig
 
 
 @dataclasses.dataclass(frozen=True)
 class UnbalanceEstimate:
-    """Unbalance estimate (g·m) with its standard uncertainty from the PSD statistics."""
+    """Unbalance estimate (g·m) with its standard uncertainty and where that comes from."""
 
     unbalance_gm: float
     std_gm: float
     sensor: str  # "equipment" or "floor"
     frequency_hz: float
+    rel_std_psd: float = 0.0  # the measurement's share (relative)
+    rel_std_model: float = 0.0  # the model's (tolerances or calibration, relative)
+    calibrated: bool = False
+
+    def interval(self, k: float = 2.0) -> tuple[float, float]:
+        """``U ± k·u``, lower end at 0."""
+        return max(self.unbalance_gm - k * self.std_gm, 0.0), self.unbalance_gm + k * self.std_gm
+
+    def text(self) -> str:
+        """``5.6 ± 0.7 g*m`` (the standard uncertainty)."""
+        return f"{self.unbalance_gm:.1f} ± {self.std_gm:.1f} g*m"
+
+
+@dataclasses.dataclass(frozen=True)
+class Influence:
+    """A measured influence coefficient of one item on one sensor: acceleration per unit force, (m/s²)/N."""
+
+    gain: float
+    rel_std: float
+    frequency_hz: float  # where it was measured (the FRF is scaled to other speeds by the model's shape)
+
+
+#: The model parameters whose tolerance is propagated, and how each is moved by ``k`` standard deviations.
+def _perturbed(cfg: VehicleConfig, item: str, which: str, k: float, mount: tuple[float, float] | None) -> VehicleConfig:
+    tol = cfg.tolerances
+    e = cfg.item(item)
+    if mount is not None:
+        e = e.with_(k_mount_n_per_m=mount[0])
+    if which == "mass":
+        e = dataclasses.replace(e, mass_kg=e.mass_kg * (1 + k * tol.equipment_mass_rel))
+        if e.k_mount_n_per_m is None and e.f_mount_hz is not None:  # the mount is stiffness, not frequency
+            e = e.with_(k_mount_n_per_m=cfg.item(item).stiffness)
+    elif which == "stiffness" and not e.rigid:
+        e = e.with_(k_mount_n_per_m=e.stiffness * (1 + k * (mount[1] if mount else tol.mount_stiffness_rel)))
+    elif which == "damping" and not e.rigid:
+        e = dataclasses.replace(e, xi_mount=min(max(e.xi_mount * (1 + k * tol.mount_damping_rel), 1e-4), 0.99))
+    elif which == "position":
+        lim = cfg.vehicle.L / 2 - 0.01
+        e = dataclasses.replace(e, x_m=max(-lim, min(lim, e.x_m + k * tol.position_m)))
+    cfg = cfg.replace_item(e)
+    if which == "bending" and cfg.vehicle.f_1 is not None:
+        cfg = dataclasses.replace(
+            cfg, vehicle=dataclasses.replace(cfg.vehicle, f_1=cfg.vehicle.f_1 * (1 + k * tol.first_bending_rel))
+        )
+    return cfg
+
+
+PARAMETERS = ("mass", "stiffness", "damping", "position", "bending")
 
 
 class UnbalanceEstimator:
-    """|H(Ω)| of each fitted item to the equipment sensor (its own) and the floor sensor.
+    """|H(Ω)| of each fitted item to the equipment sensor (its own) and the floor sensor, with uncertainty.
 
     Parameters
     ----------
     vehicle : VehicleConfig
-        The car as fitted; ``monitored`` carries the equipment accelerometer and the floor
-        sensor is above it.
+        The car as configured; ``monitored`` carries the equipment accelerometer and the floor sensor is
+        above it.
+    calibration : dict, optional
+        (item, sensor) → :class:`Influence` measured on the car.
     """
 
-    def __init__(self, vehicle: VehicleConfig) -> None:
+    def __init__(self, vehicle: VehicleConfig, calibration: dict[tuple[str, str], Influence] | None = None) -> None:
         self.vehicle = vehicle
         self.model = assemble(vehicle.vehicle, vehicle.equipment)
         self.x_floor = vehicle.monitored_item.x_m
-        self._cache: dict[tuple[str, str, float], float] = {}
+        self.calibration = dict(calibration or {})
+        self._mounts: dict[str, tuple[float, float]] = {}  # item -> identified (stiffness N/m, rel std)
+        self._models: dict[str, dict[tuple[str, int], StructuralModel]] = {}
+        self._cache: dict[tuple[str, str, float], tuple[float, float]] = {}
 
     def knows(self, item: str) -> bool:
         return any(e.name == item for e in self.vehicle.equipment)
+
+    def item(self, item: str) -> Equipment:
+        return self.vehicle.item(item)
+
+    def use_mount(self, item: str, stiffness_n_per_m: float, rel_std: float) -> None:
+        """Use an identified mount stiffness (and its uncertainty) instead of the configured one."""
+        old = self._mounts.get(item)
+        if old is not None and abs(old[0] / stiffness_n_per_m - 1) < 0.01 and abs(old[1] - rel_std) < 0.01:
+            return
+        self._mounts[item] = (stiffness_n_per_m, rel_std)
+        self._models.pop(item, None)
+        self._cache = {k: v for k, v in self._cache.items() if k[0] != item}
 
     def _output(self, item: str, sensor: str) -> Output:
         if sensor == "equipment":
             return equipment(item)
         return carbody(self.x_floor)
 
-    def gain(self, item: str, sensor: str, f_hz: float) -> float:
-        """|H(f)| from the item's force to the sensor's acceleration, (m/s²)/N."""
-        key = (item, sensor, round(f_hz, 4))
-        if key not in self._cache:
-            h = force_frf(self.model, [self._output(item, sensor)], item, [f_hz])[0, 0]
-            self._cache[key] = float(np.abs(h))
-        return self._cache[key]
+    def _variants(self, item: str) -> dict[tuple[str, int], StructuralModel]:
+        if item not in self._models:
+            mount = self._mounts.get(item)
+            nominal = _perturbed(self.vehicle, item, "", 0.0, mount)
+            models = {("", 0): assemble(nominal.vehicle, nominal.equipment)}
+            for which in PARAMETERS:
+                for k in (-1, 1):
+                    cfg = _perturbed(self.vehicle, item, which, float(k), mount)
+                    models[(which, k)] = assemble(cfg.vehicle, cfg.equipment)
+            self._models[item] = models
+        return self._models[item]
+
+    def gain(self, item: str, sensor: str, f_hz: float) -> tuple[float, float]:
+        """(|H(f)| from the item's force to the sensor's acceleration in (m/s²)/N, its relative std)."""
+        key = (item, sensor, round(f_hz, 2))
+        if key in self._cache:
+            return self._cache[key]
+        cal = self.calibration.get((item, sensor))
+        out = [self._output(item, sensor)]
+        models = self._variants(item)
+        h = {k: float(np.abs(force_frf(m, out, item, [f_hz])[0, 0])) for k, m in models.items()}
+        g0 = h[("", 0)]
+        if cal is not None:
+            # the measured coefficient, carried to this frequency by the model's shape |H(f)|/|H(f_cal)|
+            g_cal = float(np.abs(force_frf(models[("", 0)], out, item, [cal.frequency_hz])[0, 0]))
+            g = cal.gain * (g0 / g_cal if g_cal > 0 else 1.0)
+            u = cal.rel_std
+        else:
+            g = g0
+            terms = [
+                (math.log(h[(w, 1)]) - math.log(h[(w, -1)])) / 2
+                for w in PARAMETERS
+                if h[(w, 1)] > 0 and h[(w, -1)] > 0
+            ]
+            u = math.sqrt(sum(t * t for t in terms) + self.vehicle.tolerances.sensor_gain_rel**2)
+        self._cache[key] = (g, u)
+        return g, u
 
     def estimate(self, item: str, sensor: str, f_hz: float, amplitude: float, rel_std: float) -> UnbalanceEstimate:
-        """Unbalance from a 1× peak amplitude (m/s², 0-pk) at ``f_hz`` measured by ``sensor``."""
+        """Unbalance from a 1× amplitude (m/s², 0-pk) at ``f_hz`` measured by ``sensor``, with its uncertainty."""
         omega2 = (2 * math.pi * f_hz) ** 2
-        g = self.gain(item, sensor, f_hz)
+        g, u_model = self.gain(item, sensor, f_hz)
         u_gm = amplitude / (g * omega2) * 1e3 if g > 0 else math.nan
-        return UnbalanceEstimate(u_gm, abs(u_gm) * rel_std, sensor, f_hz)
+        u_rel = math.sqrt(rel_std**2 + u_model**2)
+        cal = (item, sensor) in self.calibration
+        return UnbalanceEstimate(u_gm, abs(u_gm) * u_rel, sensor, f_hz, rel_std, u_model, cal)
+
+    def bound(self, item: str, sensor: str, f_hz: float, amplitude_bound: float) -> float:
+        """Upper bound (g·m) of the unbalance from an amplitude bound: the model's gain taken 2σ low."""
+        omega2 = (2 * math.pi * f_hz) ** 2
+        g, u_model = self.gain(item, sensor, f_hz)
+        if g <= 0:
+            return math.inf
+        return amplitude_bound / (g * math.exp(-2 * u_model) * omega2) * 1e3

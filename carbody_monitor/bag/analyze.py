@@ -35,7 +35,8 @@ from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
 from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_truth
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config, vehicle_config_from_yaml
+from carbody_monitor.model.config import load_vehicle_config, vehicle_config_from_yaml
+from carbody_monitor.model.parameters import VehicleConfig
 
 
 @dataclasses.dataclass

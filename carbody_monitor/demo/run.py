@@ -100,7 +100,7 @@ def run_demo(
         watcher.close()
     if studies:
         from carbody_monitor.figures import study_figures
-        from carbody_monitor.model.parameters import load_vehicle_config
+        from carbody_monitor.model.config import load_vehicle_config
         from carbody_monitor.model.studies import STUDIES, run_study
 
         cfg = load_vehicle_config()

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 from typing import Any
 
 from carbody_monitor.contract import GM_TO_KGM
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.spectra import SPECTRA
-from carbody_monitor.paths import config_path
-from carbody_monitor.schema import build, load_yaml, param
+from carbody_monitor.schema import param
 
 #: Roots of cos(x)·cosh(x) = 1 are computed in :mod:`beam`; β1·L is needed here for EI.
 BETA1_L = 4.730040744862704
@@ -185,6 +183,25 @@ class StudyParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class Tolerances:
+    """Standard uncertainties (1σ) of what the model knows of a real car, relative unless a unit says so.
+
+    They are what the unbalance estimate's uncertainty is built from (propagated through the FRF) and what
+    the mismatch tests draw real cars from. Sources: the car's bending frequency from a modal test is known
+    to a few percent; rubber mounts are specified ±15–20 % in stiffness (ISO 10846 practice) and change with
+    temperature; masses of delivered equipment ±5 %; accelerometer sensitivity ±2–5 % between calibrations.
+    ASSUMPTION: the values below, until a car's own commissioning data replace them (``calibrate``).
+    """
+
+    equipment_mass_rel: float = param(0.05, unit="-", ge=0, le=1, doc="1σ of the equipment mass")
+    mount_stiffness_rel: float = param(0.10, unit="-", ge=0, le=1, doc="1σ of the mount stiffness")
+    mount_damping_rel: float = param(0.30, unit="-", ge=0, le=2, doc="1σ of the mount damping ratio")
+    position_m: float = param(0.10, unit="m", ge=0, le=5, doc="1σ of the item's location")
+    first_bending_rel: float = param(0.05, unit="-", ge=0, le=1, doc="1σ of the first bending frequency")
+    sensor_gain_rel: float = param(0.03, unit="-", ge=0, le=1, doc="1σ of an accelerometer's sensitivity")
+
+
+@dataclasses.dataclass(frozen=True)
 class VehicleConfig:
     """The whole of ``vehicle.yaml``: vehicle, track, the equipment of each car, the studies."""
 
@@ -194,6 +211,7 @@ class VehicleConfig:
     car: str = param("validation", doc="which car's equipment is fitted")
     monitored: str = param("ventilator_980", doc="item carrying the equipment accelerometer")
     studies: StudyParams = param(default_factory=StudyParams)
+    tolerances: Tolerances = param(default_factory=Tolerances)
     source: str = param("<defaults>", doc="file the configuration came from")
 
     def __post_init__(self) -> None:
@@ -300,55 +318,8 @@ def resolve_cars(data: dict[str, Any], source: str) -> dict[str, Any]:
     return data
 
 
-def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
-    """Load and validate a vehicle configuration file.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        YAML file; the packaged ``config/vehicle.yaml`` when omitted.
-
-    Raises
-    ------
-    ConfigError
-        With a one-line message naming the file, key, value, unit and allowed range.
-    """
-    p = Path(path) if path is not None else config_path("vehicle.yaml")
-    data = resolve_cars(dict(load_yaml(p)), str(p))
-    data["source"] = str(p)
-    return check_assembles(build(VehicleConfig, data, source=str(p)))
-
-
-def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
-    """``cfg`` if its model can be assembled and has finite, positive natural frequencies; else one line.
-
-    Each value may lie in its range while the set is still no car (a 1e6 kg body on 1 N/m springs): this is
-    the check of the set, done once at load so that no study or node fails later with a LinAlgError.
-    """
-    import numpy as np
-
-    from carbody_monitor.model.assembly import assemble
-    from carbody_monitor.model.statespace import natural_frequencies, state_space
-
-    try:
-        with np.errstate(all="raise"):
-            model = assemble(cfg.vehicle, cfg.equipment)
-            cond = float(np.linalg.cond(state_space(model, ()).A))
-            fn, _ = natural_frequencies(model)
-        if not cond < 1e13:  # a body no spring holds: the static solution does not exist
-            raise np.linalg.LinAlgError(f"the state matrix is singular (condition number {cond:.3g})")
-        ok = bool(len(fn)) and bool(np.all(np.isfinite(fn))) and float(fn.min()) > 0.01
-    except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
-        why = f"{type(exc).__name__}: {exc}"
-        raise ConfigError(f"{cfg.source}: the vehicle model cannot be assembled ({why})") from None
-    if not ok:
-        lowest = f"{fn.min():g} Hz" if len(fn) else "none"
-        raise ConfigError(f"{cfg.source}: the vehicle model has no sound natural frequencies (lowest: {lowest})")
-    return cfg
-
-
 def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
-    """The configuration as YAML text that :func:`vehicle_config_from_yaml` reads back."""
+    """The configuration as YAML text that :func:`carbody_monitor.model.config.vehicle_config_from_yaml` reads back."""
     import yaml
 
     def plain(obj: Any) -> Any:
@@ -361,17 +332,3 @@ def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
         return obj
 
     return str(yaml.safe_dump(plain(cfg), sort_keys=False))
-
-
-def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
-    """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data)."""
-    from carbody_monitor import yaml_input
-
-    if not isinstance(text, str):
-        raise ConfigError(f"{source}: must be YAML text, got {type(text).__name__}")
-    data = yaml_input.parse(text, source)
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: top level must be a mapping, got {type(data).__name__}")
-    data = resolve_cars(data, source)
-    data["source"] = source
-    return check_assembles(build(VehicleConfig, data, source=source))

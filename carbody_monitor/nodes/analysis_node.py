@@ -36,7 +36,8 @@ from carbody_monitor.analysis.trend import load_baselines
 from carbody_monitor.bag.messages import decode_stream_info, diagnostics_cdr
 from carbody_monitor.bag.qos import STREAM_INFO_QOS
 from carbody_monitor.diagnostics import StreamInfo, StreamInfoError
-from carbody_monitor.model.parameters import VehicleConfig, load_vehicle_config
+from carbody_monitor.model.config import load_vehicle_config
+from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.nodes.ros_io import rclpy_qos
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 

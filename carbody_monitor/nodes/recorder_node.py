@@ -32,7 +32,8 @@ from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.diagnostics import Status, StreamInfoError
-from carbody_monitor.model.parameters import load_vehicle_config, vehicle_config_to_yaml
+from carbody_monitor.model.config import load_vehicle_config
+from carbody_monitor.model.parameters import vehicle_config_to_yaml
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 

@@ -1,0 +1,73 @@
+"""Loading a vehicle configuration: the file (or a bag's embedded copy), validated value by value and as a set.
+
+Separate from :mod:`carbody_monitor.model.parameters` because the check of the set assembles the model
+(:mod:`carbody_monitor.model.assembly` depends on the parameters, not the other way round).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from carbody_monitor import yaml_input
+from carbody_monitor.errors import ConfigError
+from carbody_monitor.model.assembly import assemble
+from carbody_monitor.model.parameters import VehicleConfig, resolve_cars
+from carbody_monitor.model.statespace import natural_frequencies, state_space
+from carbody_monitor.paths import config_path
+from carbody_monitor.schema import build, load_yaml
+
+
+def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
+    """Load and validate a vehicle configuration file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        YAML file; the packaged ``config/vehicle.yaml`` when omitted.
+
+    Raises
+    ------
+    ConfigError
+        With a one-line message naming the file, key, value, unit and allowed range.
+    """
+    p = Path(path) if path is not None else config_path("vehicle.yaml")
+    data = resolve_cars(dict(load_yaml(p)), str(p))
+    data["source"] = str(p)
+    return check_assembles(build(VehicleConfig, data, source=str(p)))
+
+
+def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
+    """``cfg`` if its model can be assembled and has finite, positive natural frequencies; else one line.
+
+    Each value may lie in its range while the set is still no car (a 1e6 kg body on 1 N/m springs): this is
+    the check of the set, done once at load so that no study or node fails later with a LinAlgError.
+    """
+    try:
+        with np.errstate(all="raise"):
+            model = assemble(cfg.vehicle, cfg.equipment)
+            cond = float(np.linalg.cond(state_space(model, ()).A))
+            fn, _ = natural_frequencies(model)
+        if not cond < 1e13:  # a body no spring holds: the static solution does not exist
+            raise np.linalg.LinAlgError(f"the state matrix is singular (condition number {cond:.3g})")
+        ok = bool(len(fn)) and bool(np.all(np.isfinite(fn))) and float(fn.min()) > 0.01
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
+        why = f"{type(exc).__name__}: {exc}"
+        raise ConfigError(f"{cfg.source}: the vehicle model cannot be assembled ({why})") from None
+    if not ok:
+        lowest = f"{fn.min():g} Hz" if len(fn) else "none"
+        raise ConfigError(f"{cfg.source}: the vehicle model has no sound natural frequencies (lowest: {lowest})")
+    return cfg
+
+
+def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
+    """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data)."""
+    if not isinstance(text, str):
+        raise ConfigError(f"{source}: must be YAML text, got {type(text).__name__}")
+    data = yaml_input.parse(text, source)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: top level must be a mapping, got {type(data).__name__}")
+    data = resolve_cars(data, source)
+    data["source"] = source
+    return check_assembles(build(VehicleConfig, data, source=source))
