@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
+ROBUST_CASES = ("matched", "mismatched", "floor_only", "speed_varying")
 
 
 def run(script: str, *args: str) -> dict[str, Any]:
@@ -87,6 +88,24 @@ def main() -> int:
             ),
             ("bags: read with CRCs checked", "", "CRCs off", f"{b['read_crc_ratio']:.2f}", "<= 1.3x"),
             ("bags: analyze per hour of data", f"{b['analyze_s_per_hour']:.1f} s", "", "", "(report)"),
+        ]
+    r = run("bench_robustness.py")
+    if r:
+        rows += [
+            (
+                "robustness: false WARN/ERROR per hour",
+                "/".join(f"{r['false_per_hour_' + c]:.0f}" for c in ROBUST_CASES),
+                "matched/mism./floor/speed", "", "0",
+            ),
+            ("robustness: WARN after a 4 -> 10 g*m step", f"{r['warn_delay_s']:.0f} s", "", "", "<= 120 s"),
+            ("robustness: coverage of +-2 sigma", f"{100 * r['coverage_ramps']:.0f} %", "", "", ">= 90 %"),
+            ("robustness: error after calibration", f"{100 * r['error_after_calibration']:.1f} %", "", "", "<= 5 %"),
+            ("robustness: mount alarm after +20 % stiffness", f"{r['mount_delay_s']:.0f} s", "", "", "<= 600 s"),
+            ("robustness: false mount alarms per hour", f"{r['mount_false_per_hour']:.0f}", "", "", "0"),
+            (
+                "robustness: analysis cost", f"{r['cost_s_per_hour']:.1f} s/h", "scipy welch", f"{r['cost_ratio']:.2f}",
+                "<= 2x",
+            ),
         ]
     k = run("soak.py")
     if k:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from carbody_monitor import __version__
-from carbody_monitor.cli_args import integer, new_folder, number, output_dir, output_file
+from carbody_monitor.cli_args import existing_file, existing_path, integer, new_folder, number, output_dir, output_file
 from carbody_monitor.errors import CarbodyMonitorError
 
 DESCRIPTION = (
@@ -103,7 +103,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from carbody_monitor.analysis.trend import save_baselines
     from carbody_monitor.bag.analyze import analyze_safe, write_figures
 
-    jobs = [(str(b), args.config, args.vehicle, None, True) for b in args.bags]
+    ov = {"calibration_file": str(args.calibration)} if args.calibration else None
+    jobs = [(str(b), args.config, args.vehicle, ov, True) for b in args.bags]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             results = list(pool.map(analyze_safe, jobs))
@@ -190,6 +191,80 @@ def _cmd_bag(args: argparse.Namespace) -> int:
         + ", ".join(f"{t} {n}" for t, n in res["topics"].items())
     )
     print(_lost_line(res["lost"]))
+    return 0
+
+
+def _runs(bag: Path, item: str, vehicle: str | None) -> tuple[str, dict[str, Any]]:
+    """(car, sensor → Run) of an item at the end of a bag (detected lines only)."""
+    from carbody_monitor.analysis.calibration import Run
+    from carbody_monitor.bag.analyze import analyze_bag
+
+    r = analyze_bag(str(bag), None, vehicle)
+    eq = r["equipment"].get(item)
+    if eq is None:
+        raise CarbodyMonitorError(f"{bag}: item {item!r} is not watched (items: {', '.join(r['equipment'])})")
+    runs = {
+        s: Run(d["amplitude"], d["amplitude_rel_std"], d["frequency_hz"])
+        for s, d in eq["detection"].items()
+        if d["detected"]
+    }
+    if not runs:
+        raise CarbodyMonitorError(f"{bag}: the 1x of {item} is detectable on no sensor; cannot calibrate from it")
+    return r["car"], runs
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from carbody_monitor.analysis import calibration as cal
+
+    extra: dict[str, Any] = {}
+    if args.commissioning:
+        if args.unbalance_gm is None:
+            raise CarbodyMonitorError("calibrate --commissioning needs --unbalance-gm (the run's stated unbalance)")
+        car, runs = _runs(args.commissioning, args.item, args.vehicle)
+        by = {s: cal.commissioning(r, args.unbalance_gm, args.unbalance_std_gm) for s, r in runs.items()}
+        method = "commissioning"
+        extra = {"unbalance_gm": args.unbalance_gm, "unbalance_std_gm": args.unbalance_std_gm}
+    else:
+        if args.trial_gm is None:
+            raise CarbodyMonitorError("calibrate --four-run needs --trial-gm (the trial mass times its radius)")
+        got = [_runs(b, args.item, args.vehicle) for b in args.four_run]
+        car = got[0][0]
+        sensors = set.intersection(*(set(r) for _, r in got))
+        if not sensors:
+            raise CarbodyMonitorError("calibrate --four-run: no sensor detects the 1x in all four runs")
+        results = {
+            s: cal.four_run(got[0][1][s], (got[1][1][s], got[2][1][s], got[3][1][s]), args.trial_gm) for s in sensors
+        }
+        by = {s: r.influence for s, r in results.items()}
+        best = results["equipment"] if "equipment" in results else next(iter(results.values()))
+        method = "four_run"
+        extra = {
+            "trial_gm": args.trial_gm,
+            "original_unbalance_gm": best.unbalance_gm,
+            "original_angle_deg": best.angle_deg,
+            "correction_gm": best.correction_gm,
+            "correction_angle_deg": best.correction_angle_deg,
+        }
+        if args.radius_m:
+            extra["correction_mass_g"] = best.correction_gm / args.radius_m
+            extra["radius_m"] = args.radius_m
+    cal.save(args.out, car, args.item, method, by, extra)
+    doc = {"file": str(args.out), "car": car, "item": args.item, "method": method, **extra,
+           "sensors": {s: {"gain_ms2_per_n": i.gain, "rel_std": i.rel_std, "frequency_hz": i.frequency_hz}
+                       for s, i in by.items()}}
+    if args.json:
+        print_json(doc)
+        return 0
+    print(f"calibration of {args.item} on car {car} ({method}) written to {args.out}:")
+    for s, i in by.items():
+        print(f"  {s}: {i.gain:.4g} (m/s2)/N +- {100 * i.rel_std:.1f} % at {i.frequency_hz:.2f} Hz")
+    if method == "four_run":
+        u, ang = extra["original_unbalance_gm"], extra["original_angle_deg"]
+        line = f"  original unbalance {u:.2f} g*m at {ang:.0f} deg;"
+        line += f" correction {extra['correction_gm']:.2f} g*m at {extra['correction_angle_deg']:.0f} deg"
+        if "correction_mass_g" in extra:
+            line += f" = {extra['correction_mass_g']:.1f} g at {args.radius_m:g} m"
+        print(line + " (from the trial mass's 0 deg position)")
     return 0
 
 
@@ -337,7 +412,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write the learned 1x baselines (JSON) for analysis_node's baseline_file",
     )
+    an.add_argument("--calibration", type=existing_file, default=None, help="calibration file from `calibrate`")
     an.set_defaults(func=_cmd_analyze)
+
+    ca = sub.add_parser("calibrate", help="learn an item's influence coefficients from bags of known states")
+    ca.add_argument("item", help="the monitored equipment item")
+    ca.add_argument("--out", type=output_file, required=True, help="calibration file to write (or add the item to)")
+    way = ca.add_mutually_exclusive_group(required=True)
+    way.add_argument("--commissioning", type=existing_path, metavar="BAG", help="a run of known residual unbalance")
+    way.add_argument(
+        "--four-run", nargs=4, type=existing_path, metavar=("ORIGINAL", "T0", "T120", "T240"),
+        help="the original run and three trial-mass runs at 0, 120 and 240 degrees (amplitude-only method)",
+    )
+    ca.add_argument("--unbalance-gm", type=number(0, 1000, lo_open=True), help="commissioning: the stated unbalance")
+    ca.add_argument("--unbalance-std-gm", type=number(0, 1000), default=0.0, help="its standard uncertainty")
+    ca.add_argument("--trial-gm", type=number(0, 1000, lo_open=True), help="four-run: trial unbalance (mass x radius)")
+    ca.add_argument("--radius-m", type=number(0, 10, lo_open=True), default=None, help="correction radius (m)")
+    ca.add_argument("--vehicle", default=None, help="vehicle YAML (default: the one stored in the bags)")
+    ca.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    ca.set_defaults(func=_cmd_calibrate)
 
     ad = sub.add_parser("advise", help="recommend mount frequency, damping (and location) of a rotating item")
     ad.add_argument("item", help="equipment item of the vehicle config")

@@ -104,3 +104,21 @@ def output_file(text: str) -> Path:
     if not existed:
         p.unlink()
     return p
+
+
+def existing_path(text: str) -> Path:
+    """A file or folder that must exist (a bag)."""
+    p = Path(text)
+    if not p.exists():
+        raise argparse.ArgumentTypeError(f"{p}: no such file or folder")
+    return p
+
+
+def existing_file(text: str) -> Path:
+    """A file that must exist and be readable."""
+    p = Path(text)
+    if not p.is_file():
+        raise argparse.ArgumentTypeError(f"{p}: no such file")
+    if not os.access(p, os.R_OK):
+        raise argparse.ArgumentTypeError(f"{p}: not readable")
+    return p

@@ -88,6 +88,7 @@ def worst(*levels: str) -> str:
 # ---------------------------------------------------------------- diagnostic status names
 CHANNEL_STATUS = "accel/"  #: + channel
 ITEM_STATUS = "equipment/"  #: + item
+MOUNT_STATUS = "/mount"  #: after ITEM_STATUS + item: the item's mount
 SPEED_STATUS = "vehicle/speed"
 TRUTH_STATUS = "sim/truth/"  #: + item
 

@@ -26,11 +26,10 @@
     limit_gm: 4.0               # g*m, unbalance limit of new equipment
     error_margin: 0.2           # ERROR above limit*(1+margin), back below limit
     error_confidence: 0.95      # ERROR only when the lower bound at this confidence is above that level
-    false_detection: 0.001      # probability of calling noise a rotor line, per search window
+    false_detection: 0.0001     # probability of calling noise a rotor line, per search window
     drift_fraction: 0.03        # rotor drift searched around the nominal frequency
     calibration_file: ""        # influence coefficients from `carbody-monitor calibrate` ("" = the model)
-    mount_nperseg: 4096         # mount transmissibility segment (0.5 Hz at 2048 Hz)
-    mount_averages: 64          # segments averaged (about 2 min at 2048 Hz)
+    mount_averages: 64          # floor/equipment segment pairs averaged (about 2 min at 2048 Hz)
     mount_baseline_s: 300.0     # s of data to learn each mount's frequency
     mount_change: 0.05          # mount frequency change that is a WARN (hardening or softening)
     mount_broken: 0.30          # mount frequency change that is an ERROR (a broken mount)

@@ -28,6 +28,10 @@ def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing(
             "min_duration_s",
             "growth_ratio",
             "publish_psd",
+            "error_confidence",
+            "false_detection",
+            "mount_change",
+            "mount_broken",
         }
         desc = node.describe_parameter("limit_gm")
         assert "g*m" in desc.description and not desc.read_only

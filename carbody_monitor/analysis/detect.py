@@ -14,7 +14,7 @@ through the wheelset comb filter, a structural resonance: 2–3 Hz wide on the f
 nearly as much as its top bin. Adjacent bins of a Hann-windowed estimate are correlated, so the reference
 counts as ``M/2`` independent bins. A second, shape test rejects what is still wider than a line: the
 excess over the level of the bins two away from the top (the edge of a Hann lobe, under 5 % of the top for
-any bin offset of a pure tone) must stay below a quarter of the top's excess.
+any bin offset of a pure tone) must stay below 15 % of the top's excess.
 
 When the test fails the sensor reports *not detectable*, with an upper bound on the tone amplitude: the
 largest tone that, even at the worst bin offset (the window's scalloping), would still leave the observed
@@ -57,6 +57,12 @@ def welch_dof(window: str, nperseg: int, noverlap: int, n_segments: int) -> floa
     return 2.0 * n_segments / (1.0 + 2.0 * corr)
 
 
+@functools.lru_cache(maxsize=256)
+def _threshold(p: float, dof1: float, dof2: float) -> float:
+    """The F-distribution quantile the ratio must exceed (cached: the same few are asked for all the time)."""
+    return float(fdist.isf(p, dof1, dof2))
+
+
 @functools.lru_cache(maxsize=32)
 def bin_fraction(window: str, nperseg: int, offset: float) -> float:
     """Share of a tone's mean square that lands in its nearest bin, at ``offset`` bins from its centre."""
@@ -91,11 +97,11 @@ class DetectionParams:
 
     false_detection: float = 1e-3  # probability of a false detection per search window
     reference_bins: int = 3  # reference bins on each side, just outside the lobe
-    max_edge_share: float = 0.25  # lobe-edge excess / top excess above which the peak is too wide for a line
+    max_edge_share: float = 0.15  # lobe-edge excess / top excess above which the peak is too wide for a line
     lobe_bins: int = 2
 
 
-def test_line(
+def detect_line(
     f: Array,
     psd: Array,
     f_center: float,
@@ -123,7 +129,7 @@ def test_line(
     if near.size < 4:
         return None
     level = float(np.mean(psd[near]))
-    threshold = float(fdist.isf(params.false_detection / width, dof, dof * near.size / 2))
+    threshold = _threshold(params.false_detection / width, round(dof, 3), round(dof * near.size / 2, 3))
     peak = float(psd[k])
     ratio = peak / level if level > 0 else math.inf
     edge = 0.5 * (float(psd[max(k - lobe, 0)]) + float(psd[min(k + lobe, f.size - 1)]))

@@ -10,6 +10,7 @@ caller asks. :class:`ImuBatcher` groups per-sample IMU messages into arrays for 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,11 +27,20 @@ RATE_WINDOW_S = 30.0  #: blocks: the received rate is compared with the sample r
 class ChannelInput:
     """One channel's data clock, health and streaming PSD."""
 
-    def __init__(self, name: str, welch: WelchParams, p: AnalysisParams) -> None:
+    def __init__(
+        self,
+        name: str,
+        welch: WelchParams,
+        p: AnalysisParams,
+        on_spectra: Callable[[str, Any, int], None] | None = None,
+    ) -> None:
         self.name = name
         self.p = p
         self.fs = welch.fs
-        self.welch = StreamingWelch(welch)
+        self._on_spectra = on_spectra
+        self._restart_sample = 0  # the data-clock sample where the current run of segments starts
+        hook = self._spectra if on_spectra is not None else None
+        self.welch = StreamingWelch(welch, hook)
         self.health = ChannelHealth(hold_s=p.problem_hold_s, stale_timeout_s=p.stale_timeout_s)
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
@@ -49,6 +59,12 @@ class ChannelInput:
     def _restart(self) -> None:
         self.welch.reset()
         self.segments_seen = 0
+        self._restart_sample = -1  # set from the data clock when the next accepted block starts
+
+    def _spectra(self, spec: Any, first_index: int) -> None:
+        """Pass the segments' complex spectra on, keyed by the data-clock sample where each one starts."""
+        assert self._on_spectra is not None
+        self._on_spectra(self.name, spec, self._restart_sample + first_index * self.welch.p.hop)
 
     def _due(self) -> bool:
         """Analyse the averaged PSD every ``analysis_interval_s`` of data.
@@ -71,6 +87,8 @@ class ChannelInput:
         h.flat = is_flat(x, self.p.flat_threshold)
         if is_clipped(x):
             h.report("clipped", now)
+        if self._restart_sample < 0:
+            self._restart_sample = self.samples
         self.samples += x.size
         if self.welch.feed(x) and self._due():
             self.segments_seen = self.welch.segments_total

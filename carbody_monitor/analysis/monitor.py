@@ -23,11 +23,12 @@ from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import Catalogue
 from carbody_monitor.analysis.comfort import iso10816_zone
-from carbody_monitor.analysis.detect import DetectionParams, LineTest, test_line, welch_dof
+from carbody_monitor.analysis.detect import DetectionParams, LineTest, detect_line, welch_dof
 from carbody_monitor.analysis.detectors import ItemJudge, Observation
 from carbody_monitor.analysis.ingest import ChannelInput
 from carbody_monitor.analysis.lines import LineAnalysis, Spectrum, item_sensors
 from carbody_monitor.analysis.modes import car_modes
+from carbody_monitor.analysis.mount import MountWatch, Transmissibility, fit_mount
 from carbody_monitor.analysis.params import LIVE, AnalysisParams
 from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report, peak_label
 from carbody_monitor.analysis.spectrum import WelchParams
@@ -38,6 +39,7 @@ from carbody_monitor.model.parameters import VehicleConfig
 
 Array = NDArray[np.float64]
 MOVING_KMH = 5.0  #: above this speed the track excites the car's modes
+MOUNT_REFIT_SEGMENTS = 16  #: new segment pairs between two fits of the mount (about 32 s at 8192/4096, 2048 Hz)
 
 
 @dataclasses.dataclass
@@ -100,6 +102,21 @@ class Monitor:
         self.estimator = UnbalanceEstimator(vehicle, calibration)
         self.dof = welch_dof(params.window, params.nperseg, params.noverlap, params.n_averages)
         self.rotor: dict[str, tuple[float, float]] = {}  # item -> (rotor frequency Hz, time) from a rotor topic
+        self.mount: tuple[Transmissibility, MountWatch] | None = None
+        self._mount_fitted_at = -MOUNT_REFIT_SEGMENTS
+        mon = vehicle.monitored_item
+        if not mon.rigid and FLOOR in params.channels and EQUIPMENT in params.channels:
+            tol = vehicle.tolerances
+            self.mount = (
+                Transmissibility(self.f, params.mount_averages, self.welch_params.hop),
+                MountWatch(
+                    mon.mount_frequency,
+                    0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel),
+                    params.mount_baseline_s,
+                    params.mount_change,
+                    params.mount_broken,
+                ),
+            )
         self.inputs: dict[str, ChannelInput] = {}
         self.analysed: dict[str, _Analysed] = {}
         for c in params.channels:
@@ -121,11 +138,14 @@ class Monitor:
         self.lines.retune(self.p)
         for it in self.items.values():
             it.judge.retune(self.p)
+        if self.mount is not None:
+            self.mount[1].retune(self.p.mount_change, self.p.mount_broken)
 
     # ------------------------------------------------------------------ input
     def _input(self, name: str) -> ChannelInput:
         if name not in self.inputs:
-            self.inputs[name] = ChannelInput(name, self.welch_params, self.p)
+            hook = self._on_spectra if name in (FLOOR, EQUIPMENT) else None
+            self.inputs[name] = ChannelInput(name, self.welch_params, self.p, hook)
             self.analysed[name] = _Analysed()
         return self.inputs[name]
 
@@ -140,6 +160,11 @@ class Monitor:
     ) -> None:
         """A block of ``channel`` received at ``now`` (see :meth:`ChannelInput.feed_block`)."""
         self._input(channel).feed_block(samples, now, seq, declared_size, t_first)
+
+    def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:
+        """The floor's and the equipment's Welch segments, paired for the mount transmissibility."""
+        if self.mount is not None:
+            self.mount[0].add("base" if channel == FLOOR else "item", spectra, first_start)
 
     def feed_imu(self, channel: str, stamps_s: Any, z: Any, now: float) -> None:
         """Stamped samples (s, m/s² including gravity) of ``channel``, received at ``now``."""
@@ -180,8 +205,29 @@ class Monitor:
                 self.t_data = max(self.t_data, t_end)
                 new_data = True
         if new_data:
+            self._update_mount()
             self._update_items(speed_kmh, now)
         return self._report(now, speed_status)
+
+    def _update_mount(self) -> None:
+        """Identify the monitored item's mount; a confident identification replaces the configured mount."""
+        if self.mount is None:
+            return
+        tr, watch = self.mount
+        if tr.n < max(8, tr.capacity // 2) or tr.segments_total - self._mount_fitted_at < MOUNT_REFIT_SEGMENTS:
+            return
+        self._mount_fitted_at = tr.segments_total
+        mon = self.vehicle.monitored_item
+        lines = [h * w.f_nominal for w in self.watched for h in (1, 2, 3)]
+        it = self.items.get(mon.name)
+        if it is not None and math.isfinite(it.frequency_hz):
+            lines += [h * it.frequency_hz for h in (1, 2, 3)]
+        f, h1, coh = tr.estimate()
+        fit = fit_mount(f, h1, coh, tr.n, mon.mount_frequency, mon.xi_mount, lines)
+        watch.update(self.t_data, fit)
+        if fit is not None and fit.frequency_rel_std < 0.05:
+            k = mon.mass_kg * (2 * math.pi * fit.frequency_hz) ** 2
+            self.estimator.use_mount(mon.name, k, 2 * fit.frequency_rel_std)
 
     def _full(self, sensor: str) -> bool:
         a = self.analysed.get(sensor)
@@ -192,7 +238,7 @@ class Monitor:
             self.p.window, self.p.nperseg, self.p.noverlap, max(n_avg, 1)
         )
         params = DetectionParams(false_detection=self.p.false_detection)
-        return test_line(self.f, psd, f_center, half_window_hz, dof, self.p.window, self.p.nperseg, params)
+        return detect_line(self.f, psd, f_center, half_window_hz, dof, self.p.window, self.p.nperseg, params)
 
     def _drift_window(self, it: _Item) -> float:
         return max(self.p.drift_fraction * it.f_nominal, 2 * self.welch_params.resolution_hz)
@@ -313,6 +359,7 @@ class Monitor:
                 "frequency_hz": t.frequency_hz,
                 "margin_db": t.margin_db,
                 "amplitude": t.amplitude,
+                "amplitude_rel_std": t.amplitude_rel_std,
                 "upper_bound": t.upper_bound,
             }
             for s, t in it.tests.items()
@@ -333,7 +380,7 @@ class Monitor:
             it.bound_gm,
             it.why,
             detection,
-            {},
+            self.mount[1].to_json() if self.mount is not None and it.name == self.monitored else {},
         )
 
     def baselines(self) -> dict[str, dict[str, Baseline]]:

@@ -57,14 +57,15 @@ class AnalysisParams:
         0.95, unit="-", ge=0.5, lt=1, doc="ERROR only when the lower bound at this confidence is above", live=True
     )
     false_detection: float = param(
-        1e-3, unit="-", gt=0, le=0.1, doc="probability of calling noise a rotor line (per search window)", live=True
+        1e-4, unit="-", gt=0, le=0.1, doc="probability of calling noise a rotor line (per search window)", live=True
     )
     drift_fraction: float = param(
         0.03, unit="-", ge=0, le=0.2, doc="rotor frequency drift searched around the nominal (fraction)"
     )
     calibration_file: str = param("", doc="influence coefficients from `carbody-monitor calibrate` ('' = model)")
-    mount_nperseg: int = param(4096, ge=256, le=1 << 18, doc="segment of the mount transmissibility (samples)")
-    mount_averages: int = param(64, ge=4, le=10000, doc="segments averaged for the mount transmissibility")
+    mount_averages: int = param(
+        64, ge=4, le=10000, doc="floor/equipment Welch segment pairs averaged for the mount transmissibility"
+    )
     mount_baseline_s: float = param(300.0, unit="s", ge=0, le=1e6, doc="data seconds to learn the mount frequency")
     mount_change: float = param(
         0.05, unit="-", gt=0, le=1, doc="mount frequency change from its baseline that is a WARN (fraction)", live=True

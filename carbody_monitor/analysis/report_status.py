@@ -82,10 +82,19 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
         for s, d in it.detection.items():
             vals[f"detected_{s}"] = str(d["detected"]).lower()
             vals[f"margin_{s}_db"] = fmt(d["margin_db"])
-        for k, v in it.mount.items():
-            vals[f"mount_{k}"] = fmt(v) if not isinstance(v, str) else v
         status_name = prefix + contract.ITEM_STATUS + name
         out.append(Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals))
+        if it.mount:  # the mount's own state, apart from the unbalance
+            mvals = {k: fmt(v) if not isinstance(v, str) else v for k, v in it.mount.items() if k != "message"}
+            out.append(
+                Status(
+                    status_name + contract.MOUNT_STATUS,
+                    str(it.mount["status"]),
+                    str(it.mount["message"]),
+                    _hw(namespace, contract.ITEM_STATUS + name + contract.MOUNT_STATUS),
+                    mvals,
+                )
+            )
     msg = "ok" if rep.speed_status == contract.OK else "no vehicle/speed (floor baseline not judged)"
     out.append(
         Status(

@@ -15,6 +15,8 @@ Harris, F. J., "On the use of windows for harmonic analysis with the DFT", Proc.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import scipy.fft
@@ -71,10 +73,13 @@ def enbw_bins(win: Array) -> float:
     return float(win.size * np.sum(win**2) / np.sum(win) ** 2)
 
 
-def segment_periodograms(x: Array, p: WelchParams, win: Array, scale: float | None = None) -> Array:
+def segment_periodograms(
+    x: Array, p: WelchParams, win: Array, scale: float | None = None, spectra: list[Any] | None = None
+) -> Array:
     """One-sided density periodograms (n_segments, n_freq) of the full segments of ``x``.
 
-    ``scale`` = 1/(fs·Σw²) may be passed precomputed.
+    ``scale`` = 1/(fs·Σw²) may be passed precomputed; ``spectra``, when given, receives the segments'
+    complex spectra (for cross-spectra with another channel segmented the same way).
     """
     if x.size < p.nperseg:
         return np.zeros((0, p.nperseg // 2 + 1))
@@ -84,6 +89,8 @@ def segment_periodograms(x: Array, p: WelchParams, win: Array, scale: float | No
     s = segs - segs.mean(axis=1, keepdims=True)
     s *= win
     spec = scipy.fft.rfft(s, axis=1)
+    if spectra is not None:
+        spectra.append(spec)
     pxx = spec.real**2 + spec.imag**2
     pxx *= 1.0 / (p.fs * np.sum(win**2)) if scale is None else scale
     pxx[:, 1 : (None if p.nperseg % 2 else -1)] *= 2.0
@@ -104,8 +111,9 @@ class StreamingWelch:
     ``n_averages`` complete segments span ``x[m:n']``.
     """
 
-    def __init__(self, params: WelchParams) -> None:
+    def __init__(self, params: WelchParams, on_spectra: Callable[[Any, int], None] | None = None) -> None:
         self.p = params
+        self.on_spectra = on_spectra  # called with (complex spectra of new segments, index of the first)
         self.win = window_values(params.window, params.nperseg)
         self._scale = 1.0 / (params.fs * float(np.sum(self.win**2)))
         self._pending = np.zeros(0)
@@ -142,8 +150,11 @@ class StreamingWelch:
         if buf.size < self.p.nperseg:
             self._pending = buf.copy()
             return 0
-        pxx = segment_periodograms(buf, self.p, self.win, self._scale)
+        spectra: list[Any] | None = [] if self.on_spectra is not None else None
+        pxx = segment_periodograms(buf, self.p, self.win, self._scale, spectra)
         n_new = pxx.shape[0]
+        if spectra and self.on_spectra is not None:
+            self.on_spectra(spectra[0], self._count)
         if n_new:
             k = self.p.n_averages
             last = pxx[-k:]  # only the newest k segments can be in the average

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor import contract
+from carbody_monitor.analysis.calibration import load as load_calibration
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.monitor import Monitor
@@ -124,7 +125,8 @@ def analyze_bag(
     ov.setdefault("channels", tuple(topics))
     params: AnalysisParams = load_analysis_params(analysis_config, overrides=ov)
     vehicle = _vehicle(bag, vehicle_config)
-    monitor = Monitor(params, vehicle, load_catalogue(params.catalogue or None))
+    calibration = load_calibration(params.calibration_file, vehicle.car) if params.calibration_file else None
+    monitor = Monitor(params, vehicle, load_catalogue(params.catalogue or None), calibration=calibration)
     by_topic = {t: c for c, t in topics.items()}
     speed_topic = _topic(bag, contract.SPEED_TOPIC, FLOAT64)
     truth_topic = _topic(bag, contract.TRUTH_TOPIC, DIAG)
@@ -202,6 +204,7 @@ def analyze_bag(
         "sample_rate_source": "stream_info" if info else "custom_data" if bag.sample_rate_hz() else "configuration",
         "format": params.format,
         "monitored": vehicle.monitored,
+        "car": vehicle.car,
         "warnings": warnings,
         "lost": lost,
         "channels": {topics[c]: r for c, r in doc["channels"].items() if c in topics},

@@ -27,6 +27,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
 from carbody_monitor import contract
+from carbody_monitor.analysis.calibration import load as load_calibration
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.monitor import Monitor
@@ -63,7 +64,8 @@ class AnalysisNode(Node):
         self.vehicle = vehicle_of(p)
         self.catalogue = load_catalogue(p.catalogue or None)
         self.baselines = load_baselines(p.baseline_file) if p.baseline_file else None
-        self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines)
+        self.calibration = load_calibration(p.calibration_file, self.vehicle.car) if p.calibration_file else None
+        self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines, self.calibration)
         self.binding.on_change(self.monitor_retune)
         self.stream: dict[str, StreamInfo] = {}
         self.stream_problem = ""
@@ -131,7 +133,7 @@ class AnalysisNode(Node):
         if fs != self.monitor.p.sample_rate_hz:
             self.get_logger().info(f"stream sample rate {fs:g} Hz: analysing at it")
             p = dataclasses.replace(self.monitor.p, sample_rate_hz=fs)
-            self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines)
+            self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines, self.calibration)
         self._release()
 
     def _release(self) -> None:
