@@ -224,6 +224,32 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         by = {s: cal.commissioning(r, args.unbalance_gm, args.unbalance_std_gm) for s, r in runs.items()}
         method = "commissioning"
         extra = {"unbalance_gm": args.unbalance_gm, "unbalance_std_gm": args.unbalance_std_gm}
+    elif args.trial_run:
+        from carbody_monitor.bag.synchronous import synchronous_vector
+
+        if args.trial_gm is None:
+            raise CarbodyMonitorError("calibrate --trial-run needs --trial-gm (the trial mass times its radius)")
+        car, runs0 = _runs(args.trial_run[0], args.item, args.vehicle)
+        phase = {}
+        for s in runs0:
+            v0, v1 = (synchronous_vector(str(b), args.item, s) for b in args.trial_run)
+            phase[s] = cal.with_phase(
+                v0.value, v1.value, v0.rel_std, v1.rel_std, v0.frequency_hz, args.trial_gm, args.trial_angle_deg
+            )
+        by = {s: r.influence for s, r in phase.items()}
+        best_p = phase["equipment"] if "equipment" in phase else next(iter(phase.values()))
+        method = "with_phase"
+        extra = {
+            "trial_gm": args.trial_gm,
+            "trial_angle_deg": args.trial_angle_deg,
+            "original_unbalance_gm": best_p.unbalance_gm,
+            "original_angle_deg": best_p.angle_deg,
+            "correction_gm": best_p.correction_gm,
+            "correction_angle_deg": best_p.correction_angle_deg,
+        }
+        if args.radius_m:
+            extra["correction_mass_g"] = best_p.correction_gm / args.radius_m
+            extra["radius_m"] = args.radius_m
     else:
         if args.trial_gm is None:
             raise CarbodyMonitorError("calibrate --four-run needs --trial-gm (the trial mass times its radius)")
@@ -258,13 +284,14 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     print(f"calibration of {args.item} on car {car} ({method}) written to {args.out}:")
     for s, i in by.items():
         print(f"  {s}: {i.gain:.4g} (m/s2)/N +- {100 * i.rel_std:.1f} % at {i.frequency_hz:.2f} Hz")
-    if method == "four_run":
+    if method in ("four_run", "with_phase"):
         u, ang = extra["original_unbalance_gm"], extra["original_angle_deg"]
         line = f"  original unbalance {u:.2f} g*m at {ang:.0f} deg;"
         line += f" correction {extra['correction_gm']:.2f} g*m at {extra['correction_angle_deg']:.0f} deg"
         if "correction_mass_g" in extra:
             line += f" = {extra['correction_mass_g']:.1f} g at {args.radius_m:g} m"
-        print(line + " (from the trial mass's 0 deg position)")
+        ref = "the once-per-rev mark" if method == "with_phase" else "the trial mass's 0 deg position"
+        print(f"{line} (angles from {ref}, in the direction of rotation)")
     return 0
 
 
@@ -424,6 +451,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--four-run", nargs=4, type=existing_path, metavar=("ORIGINAL", "T0", "T120", "T240"),
         help="the original run and three trial-mass runs at 0, 120 and 240 degrees (amplitude-only method)",
     )
+    way.add_argument(
+        "--trial-run", nargs=2, type=existing_path, metavar=("ORIGINAL", "TRIAL"),
+        help="the original run and one trial-mass run, with phase from the recorded rotor/<item> reference",
+    )
+    ca.add_argument("--trial-angle-deg", type=number(-360, 360), default=0.0, help="with phase: the trial's angle")
     ca.add_argument("--unbalance-gm", type=number(0, 1000, lo_open=True), help="commissioning: the stated unbalance")
     ca.add_argument("--unbalance-std-gm", type=number(0, 1000), default=0.0, help="its standard uncertainty")
     ca.add_argument("--trial-gm", type=number(0, 1000, lo_open=True), help="four-run: trial unbalance (mass x radius)")

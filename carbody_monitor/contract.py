@@ -35,6 +35,26 @@ def accel_topic(channel: str) -> str:
     return f"{ACCEL_NS}/{channel}"
 
 
+ROTOR_NS = "rotor"
+
+
+def rotor_topic(item: str) -> str:
+    """``rotor/<item>``: the item's tachometer reference (relative).
+
+    A ``std_msgs/Float64MultiArray`` (:data:`FLOAT64_ARRAY`) per accelerometer block:
+    ``[t_s, f_hz, angle_rad]``, the time of the block's first sample (s, the stream's clock), the rotor
+    frequency and the rotor's angle at that time (0 at the once-per-rev mark). A real tachometer's pulses
+    become this through a small bridge.
+    """
+    return f"{ROTOR_NS}/{item}"
+
+
+def item_of_rotor_topic(topic: str) -> str | None:
+    """The item of a ``[/ns]/rotor/<item>`` topic, None for any other."""
+    parts = topic.strip("/").split("/")
+    return parts[-1] if len(parts) >= 2 and parts[-2] == ROTOR_NS else None
+
+
 def psd_topic(channel: str) -> str:
     """``psd/<channel>``: the averaged PSD the analysis node publishes (relative)."""
     return f"psd/{channel}"
@@ -60,12 +80,14 @@ RECORDED_TOPICS = (
     SPEED_TOPIC,
     DIAGNOSTICS_TOPIC,
     TRUTH_TOPIC,
+    f"{ROTOR_NS}/*",  # every item's tachometer reference
 )
 
 # ---------------------------------------------------------------- message types
 BLOCK = "std_msgs/msg/Float32MultiArray"
 IMU = "sensor_msgs/msg/Imu"
 FLOAT64 = "std_msgs/msg/Float64"
+FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"  #: the rotor reference
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
 CLOCK = "rosgraph_msgs/msg/Clock"
 SAMPLES_LABEL = "samples"  #: the one dimension of a block

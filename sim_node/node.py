@@ -22,10 +22,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
+from std_msgs.msg import Float32MultiArray, Float64, Float64MultiArray, MultiArrayDimension
 
 from carbody_monitor import contract
-from carbody_monitor.bag.messages import diagnostics_cdr
+from carbody_monitor.bag.messages import diagnostics_cdr, rotor_cdr
 from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 from carbody_monitor.contract import CHANNELS
 from carbody_monitor.diagnostics import Status, stream_statuses, truth_statuses
@@ -52,6 +52,9 @@ class SimNode(Node):
         self.info_pub = self.create_publisher(DiagnosticArray, contract.STREAM_INFO_TOPIC, rclpy_qos(STREAM_INFO_QOS))
         self.speed_pub = self.create_publisher(Float64, contract.SPEED_TOPIC, rclpy_qos(SPEED_QOS))
         self.truth_pub = self.create_publisher(DiagnosticArray, contract.TRUTH_TOPIC, rclpy_qos(TRUTH_QOS))
+        self.rotor_pub = self.create_publisher(
+            Float64MultiArray, contract.rotor_topic(self.engine.vehicle.monitored), rclpy_qos(SPEED_QOS)
+        )
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC, 10) if p.time_scale != 1.0 else None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         start_ns = self.get_clock().now().nanoseconds  # ROS time of simulated t = 0
@@ -106,6 +109,8 @@ class SimNode(Node):
             self.clock_pub.publish(ClockMsg(clock=stamp(self.t_base + blk.t_end)))
         for _, v in blk.speeds:
             self.speed_pub.publish(Float64(data=v))
+        if blk.rotor is not None:  # the tachometer reference of the monitored rotor, raw CDR (one encoder)
+            self.rotor_pub.publish(rotor_cdr(self.t_base + blk.t_start, *blk.rotor))  # type: ignore[arg-type]
         if blk.truth is not None:
             st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, self.engine.vehicle.monitored)
             self._publish_statuses(self.truth_pub, self.t_base + blk.t_end, st)

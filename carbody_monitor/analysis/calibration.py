@@ -12,6 +12,9 @@ The influence coefficient of an item on a sensor is the sensor's 1× amplitude p
   ``α² = (Σ A_k² − 3A₀²) / (3|T|²)``; the angle of ``U`` follows from ``A_k² − A₀² − α²|T|² =
   2α²|U||T| cos(φ − θ_k)``, and the balancing correction is ``|U|`` placed opposite, at ``φ + 180°``.
 
+* **with phase** (a once-per-rev reference recorded, ``rotor/<item>``): the 1× vectors of the original run
+  and of one trial run, ``α = (V₁ − V₀)/T``, ``U = V₀/α``, the correction ``−U``.
+
 The result is a calibration file; the monitor and ``analyze`` use its coefficients instead of the model's
 FRF (the tolerances then no longer apply, only the calibration's own uncertainty). Measured at one speed of
 the rotor, a coefficient is carried to another rotor frequency by the model's FRF shape.
@@ -19,6 +22,7 @@ the rotor, a coefficient is carried to another rotor frequency by the model's FR
 
 from __future__ import annotations
 
+import cmath
 import dataclasses
 import datetime
 import math
@@ -88,6 +92,37 @@ def four_run(original: Run, trials: tuple[Run, Run, Run], trial_gm: float) -> Fo
     rel = 0.5 * math.sqrt(var) / (alpha2 * 3 * t * t)
     deg = math.degrees(phi) % 360
     return FourRun(Influence(gain, rel, original.frequency_hz), u, deg, u, (deg + 180) % 360)
+
+
+@dataclasses.dataclass(frozen=True)
+class PhaseRun:
+    """The result of the two-run method with phase on one sensor."""
+
+    influence: Influence
+    unbalance_gm: float
+    angle_deg: float
+    correction_gm: float
+    correction_angle_deg: float
+
+
+def with_phase(
+    v0: complex, v1: complex, rel0: float, rel1: float, frequency_hz: float, trial_gm: float, trial_angle_deg: float
+) -> PhaseRun:
+    """Single-plane balancing with phase: the original run ``v0`` and one with a trial ``T∠θ`` (``v1``).
+
+    ``α = (V₁ − V₀) / T∠θ`` is the complex influence coefficient, ``U = V₀ / α`` the original unbalance (its
+    angle against the once-per-rev mark), and the correction is ``−U``: ``|U|`` at ``∠U + 180°``.
+    """
+    trial = cmath.rect(trial_gm, math.radians(trial_angle_deg))
+    diff = v1 - v0
+    if abs(diff) <= 2 * (abs(v0) * rel0 + abs(v1) * rel1):
+        raise ConfigError("phase method: the trial run does not differ from the original beyond its noise")
+    alpha = diff / trial
+    u = v0 / alpha
+    rel_alpha = math.hypot(abs(v0) * rel0, abs(v1) * rel1) / abs(diff)
+    gain = abs(alpha) / (GM_TO_KGM * (2 * math.pi * frequency_hz) ** 2)
+    deg = math.degrees(cmath.phase(u)) % 360
+    return PhaseRun(Influence(gain, rel_alpha, frequency_hz), abs(u), deg, abs(u), (deg + 180) % 360)
 
 
 def save(

@@ -192,6 +192,12 @@ class Monitor:
         """Analyse what is new and report the state at ``now`` (s, caller's clock)."""
         speed_status, speed_kmh = self._speed_kmh(now)
         new_data = False
+        for it in self.items.values():  # a tachometer reference is the best evidence of a rotor's frequency
+            rot = self.rotor.get(it.name)
+            if rot is not None and now - rot[1] <= self.p.speed_timeout_s:
+                it.frequency_hz, it.evidence = rot[0], "rotor_speed"
+            elif it.evidence == "rotor_speed":
+                it.evidence = "nominal"
         # the item's own sensor first: the rotor frequencies it measures place the 1x of the other channels
         for name in sorted(self.inputs, key=lambda c: c != EQUIPMENT):
             snap = self.inputs[name].take_pending()
@@ -246,9 +252,7 @@ class Monitor:
     def _locate_rotors(self, psd: Array, n_avg: int, now: float) -> None:
         """Each item's rotor frequency from the best evidence: a rotor topic, its own sensor, else nominal."""
         for it in self.items.values():
-            rot = self.rotor.get(it.name)
-            if rot is not None and now - rot[1] <= self.p.speed_timeout_s:
-                it.frequency_hz, it.evidence = rot[0], "rotor_speed"
+            if it.evidence == "rotor_speed":
                 continue
             if it.name != self.monitored:
                 it.evidence = "nominal"

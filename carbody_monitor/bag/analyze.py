@@ -30,6 +30,7 @@ from carbody_monitor.bag.messages import (
     decode_diagnostics,
     decode_float64,
     decode_imu,
+    decode_rotor,
     decode_stream_info,
 )
 from carbody_monitor.bag.reader import Bag, open_bag
@@ -139,7 +140,8 @@ def analyze_bag(
     n_total = sum(bag.topics[t].count for t in topics.values())
     decode_errors = 0
     decode_errors_by_topic: dict[str, int] = {}
-    wanted = [*topics.values(), *(t for t in (speed_topic, truth_topic) if t)]
+    rotor_topics = {t: contract.item_of_rotor_topic(t) for t in bag.topics if contract.item_of_rotor_topic(t)}
+    wanted = [*topics.values(), *(t for t in (speed_topic, truth_topic) if t), *rotor_topics]
 
     def report(now: float) -> Report:
         r = monitor.update(now)
@@ -178,6 +180,8 @@ def analyze_bag(
                     print(f"{path}: {100 * n_msgs / max(n_total, 1):.0f} %", file=sys.stderr, flush=True)
             elif m.topic == speed_topic:
                 monitor.set_speed(decode_float64(m.data), now)
+            elif m.topic in rotor_topics:
+                monitor.set_rotor_hz(str(rotor_topics[m.topic]), decode_rotor(m.data)[1], now)
             elif m.topic == truth_topic:
                 truth_series.append((now - (t0 or now), parse_truth(decode_diagnostics(m.data)[1])))
         except Exception:  # a message that does not decode is counted, not fatal

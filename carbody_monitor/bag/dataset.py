@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from carbody_monitor import contract
-from carbody_monitor.bag.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr
+from carbody_monitor.bag.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr, rotor_cdr
 from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CHANNELS, CustomKey
@@ -75,6 +75,8 @@ def write_dataset(
         w.add_topic(info_t, contract.DIAG, [STREAM_INFO_QOS])
         w.add_topic(speed_t, contract.FLOAT64, [SPEED_QOS])
         w.add_topic(truth_t, contract.DIAG, [TRUTH_QOS])
+        rotor_t = "/" + contract.rotor_topic(cfg.monitored)
+        w.add_topic(rotor_t, contract.FLOAT64_ARRAY, [SPEED_QOS])
         w.write(info_t, start_ns, diagnostics_cdr(start_ns * 1e-9, stream_statuses(eng.stream_info(start_ns))), 1)
         last_pct = -1
         for blk in eng.blocks(dur):
@@ -91,6 +93,9 @@ def write_dataset(
                         w.write(topic, ns, imu_cdr(start_ns * 1e-9 + ti, z, contract.frame_id(ch, p.frame_prefix)))
             for t, v in blk.speeds:
                 w.write(speed_t, _ns(start_ns, t), float64_cdr(v))
+            if blk.rotor is not None:
+                ref = rotor_cdr(start_ns * 1e-9 + blk.t_start, blk.rotor[0], blk.rotor[1])
+                w.write(rotor_t, end_ns, ref, blk.index + 1)
             if blk.truth is not None:
                 st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, cfg.monitored)
                 w.write(truth_t, end_ns, diagnostics_cdr(start_ns * 1e-9 + blk.t_end, st))

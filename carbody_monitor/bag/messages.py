@@ -12,7 +12,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.bag.types import deserialize, serialize, typestore
-from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, LEVEL_BYTES, LEVEL_NAMES, SAMPLES_LABEL, split_time
+from carbody_monitor.contract import (
+    BLOCK,
+    DIAG,
+    FLOAT64,
+    FLOAT64_ARRAY,
+    IMU,
+    LEVEL_BYTES,
+    LEVEL_NAMES,
+    SAMPLES_LABEL,
+    split_time,
+)
 from carbody_monitor.diagnostics import Status, StreamInfo, StreamInfoError, parse_stream_info
 
 
@@ -31,6 +41,22 @@ def block_cdr(samples: NDArray[Any]) -> bytes:
     dim = _t("std_msgs/msg/MultiArrayDimension")(label=SAMPLES_LABEL, size=x.size, stride=x.size)
     layout = _t("std_msgs/msg/MultiArrayLayout")(dim=[dim], data_offset=0)
     return serialize(_t(BLOCK)(layout=layout, data=x), BLOCK)
+
+
+def rotor_cdr(t_s: float, f_hz: float, angle_rad: float) -> bytes:
+    """The tachometer reference ``[t_s, f_hz, angle_rad]`` as Float64MultiArray (see contract.rotor_topic)."""
+    x = np.array([t_s, f_hz, angle_rad], dtype=np.float64)
+    dim = _t("std_msgs/msg/MultiArrayDimension")(label="t_f_angle", size=3, stride=3)
+    layout = _t("std_msgs/msg/MultiArrayLayout")(dim=[dim], data_offset=0)
+    return serialize(_t(FLOAT64_ARRAY)(layout=layout, data=x), FLOAT64_ARRAY)
+
+
+def decode_rotor(data: bytes) -> tuple[float, float, float]:
+    """(t_s, f_hz, angle_rad) of a tachometer reference; ValueError when it is not one."""
+    x = np.asarray(deserialize(data, FLOAT64_ARRAY).data, dtype=np.float64)
+    if x.size != 3 or not np.all(np.isfinite(x)) or x[1] <= 0:
+        raise ValueError(f"not a rotor reference [t_s, f_hz, angle_rad]: {x[:4]!r}")
+    return float(x[0]), float(x[1]), float(x[2])
 
 
 def imu_cdr(t_s: float, z: float, frame_id: str) -> bytes:

@@ -24,7 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
+from std_msgs.msg import Float32MultiArray, Float64, Float64MultiArray, MultiArrayDimension
 
 from carbody_monitor import contract
 from carbody_monitor.analysis.calibration import load as load_calibration
@@ -34,7 +34,7 @@ from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report_status import report_statuses, stream_problem_status
 from carbody_monitor.analysis.trend import load_baselines
-from carbody_monitor.bag.messages import decode_stream_info, diagnostics_cdr
+from carbody_monitor.bag.messages import decode_rotor, decode_stream_info, diagnostics_cdr
 from carbody_monitor.bag.qos import STREAM_INFO_QOS
 from carbody_monitor.diagnostics import StreamInfo, StreamInfoError
 from carbody_monitor.model.config import load_vehicle_config
@@ -93,6 +93,14 @@ class AnalysisNode(Node):
             self._on_speed,
             QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
         )
+        for item in self.monitor.items:  # optional tachometer references: the rotor frequency from the best evidence
+            self.create_subscription(
+                Float64MultiArray,
+                contract.rotor_topic(item),
+                functools.partial(self._on_rotor, item),
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
+                raw=True,
+            )
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
         self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, contract.psd_topic(ch), 10) for ch in p.channels}
         self.create_timer(p.report_period_s, self._on_timer)
@@ -174,6 +182,13 @@ class AnalysisNode(Node):
 
     def _on_speed(self, msg: Float64) -> None:
         self.monitor.set_speed(msg.data, self._now())
+
+    def _on_rotor(self, item: str, data: bytes) -> None:
+        try:
+            _, f_hz, _ = decode_rotor(data)
+        except Exception:  # a malformed reference is ignored: the equipment sensor or the nominal frequency serve
+            return
+        self.monitor.set_rotor_hz(item, f_hz, self._now())
 
     def _on_timer(self) -> None:
         if self.held and not self._waiting(self._now()):

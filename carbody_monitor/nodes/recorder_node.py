@@ -75,7 +75,9 @@ class RecorderNode(Node):
             flush_period_s=p.flush_period_s,
             custom_data=custom,
         )
-        self.wanted = {self.resolve_topic_name(t) for t in p.topics}
+        # a topic ending in "/*" stands for every topic under it (rotor/*: each item's tachometer reference)
+        self.wanted = {self.resolve_topic_name(t) for t in p.topics if not t.endswith("/*")}
+        self.prefixes = tuple(self.resolve_topic_name(t[:-2]) + "/" for t in p.topics if t.endswith("/*"))
         self.info_topic = self.resolve_topic_name(contract.STREAM_INFO_TOPIC)
         self.subs: dict[str, Any] = {}
         self.skipped: set[str] = set()
@@ -88,12 +90,14 @@ class RecorderNode(Node):
         self.create_timer(p.discovery_period_s, self._discover, clock=self.steady)
         self.create_timer(p.flush_period_s, self._flush, clock=self.steady)
         self.create_timer(1.0, self._publish_status, clock=self.steady)
-        self.get_logger().info(f"recording {', '.join(sorted(self.wanted))} into {out}")
+        everything = sorted(self.wanted) + [f"{x}*" for x in self.prefixes]
+        self.get_logger().info(f"recording {', '.join(everything)} into {out}")
         self._discover()
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic not in self.wanted or topic in self.subs or not types:
+            wanted = topic in self.wanted or topic.startswith(self.prefixes)
+            if not wanted or topic in self.subs or not types:
                 continue
             msgtype = types[0]
             cls = message_class(msgtype)

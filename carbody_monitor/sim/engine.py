@@ -41,6 +41,7 @@ class Block:
     speed_kmh: float  # at the block end
     speeds: tuple[tuple[float, float], ...]  # (t s, m/s): vehicle/speed samples due in (t_start, t_end]
     truth: dict[str, dict[str, float]] | None  # item → {unbalance_gm, rotor_hz} at t_end, when due
+    rotor: tuple[float, float] | None = None  # the monitored rotor at t_start: (frequency Hz, angle rad)
 
     def sample_times(self, fs: float) -> Array:
         """Times (s) of the block's samples."""
@@ -150,6 +151,8 @@ class SimEngine:
         self.sim.set_speed_kmh(self.speed_at(t1))
         if self.vehicle.monitored_item.rotor_frequency is not None:
             self.sim.set_unbalance_gm(self.vehicle.monitored, self.unbalance_at(t1))
+        r = self.sim.synth.rotors.get(self.vehicle.monitored)
+        rotor = (float(r.f_hz), float(r.angle)) if r is not None else None  # the angle of the first sample
         chans = self.sim.step(self.p.block_size)
         v_end = self.sim.speed_kmh
         speeds = tuple(
@@ -157,7 +160,7 @@ class SimEngine:
             for t in _due(t0, t1, self.p.speed_rate_hz)
         )
         truth = self.sim.truth() if _due(t0, t1, self.p.truth_rate_hz) else None
-        blk = Block(self.k, t0, t1, chans, v_end, speeds, truth)
+        blk = Block(self.k, t0, t1, chans, v_end, speeds, truth, rotor)
         self.k += 1
         return blk
 
