@@ -109,7 +109,16 @@ def trend_figure(trends: dict[str, Any], path: Path, title: str) -> Path:
             m = np.asarray(tr["status"]) == st
             if m.any():
                 ax1.scatter(t[m], a[m], s=6, color=c, label=f"{name} {st}")
-        ax2.plot(t, tr["estimate"], lw=1.0, label=name)
+        est = np.asarray(tr["estimate"], dtype=float)
+        ax2.plot(t, est, lw=1.0, label=f"{name} estimate")
+        std = np.asarray(tr.get("std", []), dtype=float)
+        if std.size == est.size and np.isfinite(std).any():
+            ax2.fill_between(t, est - 2 * std, est + 2 * std, alpha=0.25, label=f"{name} ±2σ")
+        truth = tr.get("truth") or []
+        if truth:
+            ax2.plot([x for x, _ in truth], [y for _, y in truth], "k--", lw=0.8, label="truth")
+        if tr.get("error_level_gm"):
+            ax2.axhline(float(tr["error_level_gm"]), color="tab:red", lw=0.8, ls=":", label="ERROR level")
     ax1.set_ylabel("1x amplitude (m/s², 0-pk)")
     ax1.legend(fontsize=7, ncol=2)
     ax1.grid(True, alpha=0.3)

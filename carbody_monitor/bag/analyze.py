@@ -49,6 +49,7 @@ class Trend:
     amplitude: list[float] = dataclasses.field(default_factory=list)
     status: list[str] = dataclasses.field(default_factory=list)
     estimate: list[float] = dataclasses.field(default_factory=list)
+    std: list[float] = dataclasses.field(default_factory=list)
 
 
 def accel_topics(bag: Bag) -> dict[str, str]:
@@ -151,6 +152,7 @@ def analyze_bag(
             tr.amplitude.append(it.amplitude.get(it.sensor, math.nan))
             tr.status.append(it.status)
             tr.estimate.append(it.estimate.unbalance_gm if it.estimate else math.nan)
+            tr.std.append(it.estimate.std_gm if it.estimate else math.nan)
         return r
 
     now = 0.0
@@ -217,10 +219,26 @@ def analyze_bag(
         "baselines": {n: by for n, by in monitor.baselines().items() if by},
         "truth": truth_series[-1][1] if truth_series else None,
         "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_series],
-        "trends": {n: dataclasses.asdict(t) for n, t in trends.items() if any(np.isfinite(t.amplitude))},
+        "trends": {
+            n: dataclasses.asdict(t)
+            | {
+                "error_level_gm": params.limit_gm * (1 + params.error_margin),
+                "truth": [(ts, _truth_gm(tv, n)) for ts, tv in truth_series if _truth_gm(tv, n) is not None],
+            }
+            for n, t in trends.items()
+            if any(np.isfinite(t.amplitude))
+        },
         "psd": {topics[c]: p for c, p in doc.get("psd", {}).items() if c in topics},
         "frequency_hz": doc["frequency_hz"],
     }
+
+
+def _truth_gm(truth: dict[str, dict[str, str]], item: str) -> float | None:
+    """The simulator's true unbalance of ``item`` in a ``sim/truth`` record, None when absent."""
+    try:
+        return float(truth[item][contract.TruthKey.UNBALANCE_GM])
+    except (KeyError, ValueError):
+        return None
 
 
 def analyze_safe(args: tuple[str, str | None, str | None, dict[str, Any] | None, bool]) -> dict[str, Any]:

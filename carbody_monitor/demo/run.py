@@ -155,6 +155,9 @@ def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out
                 "amplitude": [r["amplitude"] for r in w.series],
                 "status": [r["status"] for r in w.series],
                 "estimate": [r["estimate"] for r in w.series],
+                "std": [r.get("std", math.nan) for r in w.series],
+                "error_level_gm": ap.limit_gm * (1 + ap.error_margin),
+                "truth": w.truth,
             }
         }
         figures.append(str(trend_figure(trends, out / "demo_trend.png", f"{mon}: 1x trend and alarm states")))

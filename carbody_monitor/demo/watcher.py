@@ -70,7 +70,8 @@ class Watcher:
         it = self.items.get(self.monitored)
         if it is not None:
             amp = it.amplitude.get(contract.EQUIPMENT, math.nan)
-            self.series.append({"t": self.t, "status": it.state, "amplitude": amp, "estimate": it.unbalance_gm})
+            est, std = it.unbalance_gm, it.unbalance_std_gm
+            self.series.append({"t": self.t, "status": it.state, "amplitude": amp, "estimate": est, "std": std})
 
     def _on_truth(self, msg: Any) -> None:
         truth = parse_truth(statuses_from_msg(msg)).get(self.monitored)
