@@ -224,56 +224,33 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         by = {s: cal.commissioning(r, args.unbalance_gm, args.unbalance_std_gm) for s, r in runs.items()}
         method = "commissioning"
         extra = {"unbalance_gm": args.unbalance_gm, "unbalance_std_gm": args.unbalance_std_gm}
-    elif args.trial_run:
-        from carbody_monitor.bag.synchronous import synchronous_vector
-
-        if args.trial_gm is None:
-            raise CarbodyMonitorError("calibrate --trial-run needs --trial-gm (the trial mass times its radius)")
-        car, runs0 = _runs(args.trial_run[0], args.item, args.vehicle)
-        phase = {}
-        for s in runs0:
-            v0, v1 = (synchronous_vector(str(b), args.item, s) for b in args.trial_run)
-            phase[s] = cal.with_phase(
-                v0.value, v1.value, v0.rel_std, v1.rel_std, v0.frequency_hz, args.trial_gm, args.trial_angle_deg
-            )
-        by = {s: r.influence for s, r in phase.items()}
-        best_p = phase["equipment"] if "equipment" in phase else next(iter(phase.values()))
-        method = "with_phase"
-        extra = {
-            "trial_gm": args.trial_gm,
-            "trial_angle_deg": args.trial_angle_deg,
-            "original_unbalance_gm": best_p.unbalance_gm,
-            "original_angle_deg": best_p.angle_deg,
-            "correction_gm": best_p.correction_gm,
-            "correction_angle_deg": best_p.correction_angle_deg,
-        }
-        if args.radius_m:
-            extra["correction_mass_g"] = best_p.correction_gm / args.radius_m
-            extra["radius_m"] = args.radius_m
     else:
         if args.trial_gm is None:
-            raise CarbodyMonitorError("calibrate --four-run needs --trial-gm (the trial mass times its radius)")
-        got = [_runs(b, args.item, args.vehicle) for b in args.four_run]
+            raise CarbodyMonitorError("calibrate needs --trial-gm (the trial mass times its radius)")
+        bags = args.trial_run or args.four_run
+        got = [_runs(b, args.item, args.vehicle) for b in bags]
         car = got[0][0]
         sensors = set.intersection(*(set(r) for _, r in got))
         if not sensors:
-            raise CarbodyMonitorError("calibrate --four-run: no sensor detects the 1x in all four runs")
-        results = {
-            s: cal.four_run(got[0][1][s], (got[1][1][s], got[2][1][s], got[3][1][s]), args.trial_gm) for s in sensors
-        }
+            raise CarbodyMonitorError(f"calibrate: no sensor detects the 1x in all {len(bags)} runs")
+        results: dict[str, cal.Balancing] = {}
+        for s in sorted(sensors):
+            if args.trial_run:
+                from carbody_monitor.bag.synchronous import synchronous_vector
+
+                v0, v1 = (synchronous_vector(str(b), args.item, s) for b in bags)
+                results[s] = cal.with_phase(
+                    v0.value, v1.value, v0.rel_std, v1.rel_std, v0.frequency_hz, args.trial_gm, args.trial_angle_deg
+                )
+            else:
+                seq = [r[s] for _, r in got]
+                results[s] = cal.four_run(seq[0], (seq[1], seq[2], seq[3]), args.trial_gm)
         by = {s: r.influence for s, r in results.items()}
         best = results["equipment"] if "equipment" in results else next(iter(results.values()))
-        method = "four_run"
-        extra = {
-            "trial_gm": args.trial_gm,
-            "original_unbalance_gm": best.unbalance_gm,
-            "original_angle_deg": best.angle_deg,
-            "correction_gm": best.correction_gm,
-            "correction_angle_deg": best.correction_angle_deg,
-        }
-        if args.radius_m:
-            extra["correction_mass_g"] = best.correction_gm / args.radius_m
-            extra["radius_m"] = args.radius_m
+        method = "with_phase" if args.trial_run else "four_run"
+        extra = {"trial_gm": args.trial_gm, **best.summary(args.radius_m)}
+        if args.trial_run:
+            extra["trial_angle_deg"] = args.trial_angle_deg
     cal.save(args.out, car, args.item, method, by, extra)
     doc = {"file": str(args.out), "car": car, "item": args.item, "method": method, **extra,
            "sensors": {s: {"gain_ms2_per_n": i.gain, "rel_std": i.rel_std, "frequency_hz": i.frequency_hz}

@@ -59,9 +59,17 @@ def output_dir(text: str) -> Path:
         if not os.access(p, os.W_OK | os.X_OK):
             raise argparse.ArgumentTypeError(f"{p}: folder is not writable")
         return p
+    return _create(p, keep=True)
+
+
+def _create(p: Path, keep: bool) -> Path:
+    """Create the folder ``p`` now (``keep``) or only probe that it can be (a writable-looking /proc says yes
+    to access(), only trying is sure)."""
     _writable_parent(p)
     try:
         p.mkdir(parents=True)
+        if not keep:
+            p.rmdir()
     except OSError as exc:
         raise argparse.ArgumentTypeError(f"{p}: cannot create the folder ({exc.strerror})") from None
     return p
@@ -76,13 +84,7 @@ def new_folder(text: str) -> Path:
         if not os.access(p, os.W_OK | os.X_OK):
             raise argparse.ArgumentTypeError(f"{p}: folder is not writable")
         return p
-    _writable_parent(p)
-    try:  # the only sure test that it can be created (a writable-looking /proc says yes to access())
-        p.mkdir(parents=True)
-        p.rmdir()
-    except OSError as exc:
-        raise argparse.ArgumentTypeError(f"{p}: cannot create the folder ({exc.strerror})") from None
-    return p
+    return _create(p, keep=False)
 
 
 def output_file(text: str) -> Path:

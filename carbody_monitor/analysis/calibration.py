@@ -57,17 +57,29 @@ def commissioning(run: Run, unbalance_gm: float, unbalance_std_gm: float) -> Inf
 
 
 @dataclasses.dataclass(frozen=True)
-class FourRun:
-    """The result of the four-run method on one sensor."""
+class Balancing:
+    """What a balancing method finds on one sensor: the influence coefficient, the unbalance, its correction."""
 
     influence: Influence
     unbalance_gm: float  # the original unbalance |U|
-    angle_deg: float  # its angle, from the trial mass's 0° position, in the direction of the trial angles
+    angle_deg: float  # its angle (from the trial's 0° position or the once-per-rev mark, with the rotation)
     correction_gm: float  # the correction: |U| ...
     correction_angle_deg: float  # ... at this angle (opposite the unbalance)
 
+    def summary(self, radius_m: float | None = None) -> dict[str, float]:
+        """The values a calibration file and the CLI report; the correction mass when a radius is given."""
+        out = {
+            "original_unbalance_gm": self.unbalance_gm,
+            "original_angle_deg": self.angle_deg,
+            "correction_gm": self.correction_gm,
+            "correction_angle_deg": self.correction_angle_deg,
+        }
+        if radius_m:
+            out |= {"correction_mass_g": self.correction_gm / radius_m, "radius_m": radius_m}
+        return out
 
-def four_run(original: Run, trials: tuple[Run, Run, Run], trial_gm: float) -> FourRun:
+
+def four_run(original: Run, trials: tuple[Run, Run, Run], trial_gm: float) -> Balancing:
     """The four-run amplitude-only method with trials at 0°, 120°, 240° of ``trial_gm`` (g·m)."""
     a0 = original.amplitude
     ak = [t.amplitude for t in trials]
@@ -91,23 +103,12 @@ def four_run(original: Run, trials: tuple[Run, Run, Run], trial_gm: float) -> Fo
     var += (6 * a0 * a0 * original.rel_std) ** 2
     rel = 0.5 * math.sqrt(var) / (alpha2 * 3 * t * t)
     deg = math.degrees(phi) % 360
-    return FourRun(Influence(gain, rel, original.frequency_hz), u, deg, u, (deg + 180) % 360)
-
-
-@dataclasses.dataclass(frozen=True)
-class PhaseRun:
-    """The result of the two-run method with phase on one sensor."""
-
-    influence: Influence
-    unbalance_gm: float
-    angle_deg: float
-    correction_gm: float
-    correction_angle_deg: float
+    return Balancing(Influence(gain, rel, original.frequency_hz), u, deg, u, (deg + 180) % 360)
 
 
 def with_phase(
     v0: complex, v1: complex, rel0: float, rel1: float, frequency_hz: float, trial_gm: float, trial_angle_deg: float
-) -> PhaseRun:
+) -> Balancing:
     """Single-plane balancing with phase: the original run ``v0`` and one with a trial ``T∠θ`` (``v1``).
 
     ``α = (V₁ − V₀) / T∠θ`` is the complex influence coefficient, ``U = V₀ / α`` the original unbalance (its
@@ -122,7 +123,7 @@ def with_phase(
     rel_alpha = math.hypot(abs(v0) * rel0, abs(v1) * rel1) / abs(diff)
     gain = abs(alpha) / (GM_TO_KGM * (2 * math.pi * frequency_hz) ** 2)
     deg = math.degrees(cmath.phase(u)) % 360
-    return PhaseRun(Influence(gain, rel_alpha, frequency_hz), abs(u), deg, abs(u), (deg + 180) % 360)
+    return Balancing(Influence(gain, rel_alpha, frequency_hz), abs(u), deg, abs(u), (deg + 180) % 360)
 
 
 def save(
