@@ -24,6 +24,7 @@ from carbody_monitor.model.beam import bending_frequencies, mode_shapes
 from carbody_monitor.model.parameters import Equipment, VehicleParams
 
 Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +65,26 @@ def bogie(i: int) -> Output:
 
 
 @dataclasses.dataclass(frozen=True)
+class Maxwell:
+    """A damper ``c`` in series with a stiffness ``k_s`` (end bushings, oil column): a Maxwell element.
+
+    Its elongation is ``g·q − w·z_w`` (``w`` picks a wheelset input for a primary damper, zero otherwise).
+    In the frequency domain it is the complex stiffness ``iωc·k_s / (k_s + iωc)``: a dashpot at low
+    frequency, the spring ``k_s`` above ``k_s / (2πc)`` Hz; ``k_s → ∞`` is the Kelvin–Voigt dashpot.
+    """
+
+    g: Array  # (n_dof,)
+    w: Array  # (4,) wheelset-input row
+    c: float  # N·s/m
+    k_s: float  # N/m
+
+    def stiffness(self, omega: Array) -> CArray:
+        """Complex dynamic stiffness (N/m) at angular frequencies ``omega`` (rad/s)."""
+        iwc = 1j * np.asarray(omega, dtype=float) * self.c
+        return iwc * self.k_s / (self.k_s + iwc)  # type: ignore[no-any-return]
+
+
+@dataclasses.dataclass(frozen=True)
 class StructuralModel:
     """Assembled second-order model of one car.
 
@@ -77,6 +98,8 @@ class StructuralModel:
         Input matrix of the equipment forces (N), one column per item.
     wheel_offsets_m : ndarray (4,)
         Distance of each wheelset behind the leading one, d_a (m).
+    maxwell : tuple of Maxwell
+        Dampers with a series stiffness; they are not in ``C``/``Cw`` (their force is a state).
     """
 
     vehicle: VehicleParams
@@ -90,6 +113,7 @@ class StructuralModel:
     wheel_offsets_m: Array
     bending_hz: Array
     elastic_dof: dict[str, int]
+    maxwell: tuple[Maxwell, ...] = ()
 
     @property
     def n_dof(self) -> int:
@@ -175,6 +199,7 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
     M = np.zeros((n_dof, n_dof))
     C = np.zeros((n_dof, n_dof))
     K = np.zeros((n_dof, n_dof))
+    maxwell: list[Maxwell] = []
 
     # Car body: rigid bounce and pitch, flexible modes with modal mass m_c.
     f_bend = bending_frequencies(n, v.L, v.bending_stiffness, v.rho_a)
@@ -195,7 +220,10 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
         g = -_body_row(v, n_dof, xb)
         g[iz] += 1.0
         _spring(K, v.k2, g)
-        _spring(C, v.c2, g)
+        if v.k2_series is None:
+            _spring(C, v.c2, g)
+        elif v.c2 > 0:
+            maxwell.append(Maxwell(g, np.zeros(4), v.c2, v.k2_series))
 
     # Primary suspension: axle a on bogie i, relative displacement z_wa − u_a.
     x_axle = (v.l_b + v.l_w, v.l_b - v.l_w, -v.l_b + v.l_w, -v.l_b - v.l_w)
@@ -207,9 +235,12 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
         h[nb + 2 * i] = 1.0
         h[nb + 2 * i + 1] = xa - x_bogie[i]
         _spring(K, v.k1, h)
-        _spring(C, v.c1, h)
         Kw[:, a] = v.k1 * h
-        Cw[:, a] = v.c1 * h
+        if v.k1_series is None:
+            _spring(C, v.c1, h)
+            Cw[:, a] = v.c1 * h
+        elif v.c1 > 0:
+            maxwell.append(Maxwell(h, np.eye(4)[a], v.c1, v.k1_series))
 
     # Equipment.
     Bu = np.zeros((n_dof, len(items)))
@@ -240,6 +271,7 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
         wheel_offsets_m=offsets,
         bending_hz=f_bend,
         elastic_dof=elastic_dof,
+        maxwell=tuple(maxwell),
     )
 
 

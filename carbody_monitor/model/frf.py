@@ -25,9 +25,14 @@ CArray = NDArray[np.complex128]
 
 
 def _solve(model: StructuralModel, f_hz: Array, rhs: CArray) -> CArray:
-    """Z(ω)⁻¹·rhs for each frequency; rhs has shape (n_f, n_dof, n_rhs)."""
+    """Z(ω)⁻¹·rhs for each frequency; rhs has shape (n_f, n_dof, n_rhs).
+
+    ``Z(ω) = K − ω²M + iωC + Σ k_j(ω)·g_j g_jᵀ`` with the Maxwell dampers' complex stiffnesses ``k_j(ω)``.
+    """
     w = 2 * np.pi * f_hz
     Z = model.K[None] - (w**2)[:, None, None] * model.M[None] + (1j * w)[:, None, None] * model.C[None]
+    for d in model.maxwell:
+        Z = Z + d.stiffness(w)[:, None, None] * np.outer(d.g, d.g)[None]
     return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return,return-value]
 
 
@@ -50,7 +55,10 @@ def track_frf(model: StructuralModel, outputs: Sequence[Output], f_hz: ArrayLike
     if speed_mps <= 0:
         return np.zeros((len(outputs), f.size), dtype=complex)
     delay = np.exp(-1j * np.outer(w, model.wheel_offsets_m / speed_mps))  # (n_f, 4)
-    force = (model.Kw[None] + (1j * w)[:, None, None] * model.Cw[None]) @ delay[:, :, None]  # (n_f, n_dof, 1)
+    gen = model.Kw[None] + (1j * w)[:, None, None] * model.Cw[None]  # (n_f, n_dof, 4)
+    for d in model.maxwell:  # a primary Maxwell damper pushes with k_j(ω)·(w·z_w) at its wheelset
+        gen = gen + d.stiffness(w)[:, None, None] * np.outer(d.g, d.w)[None]
+    force = gen @ delay[:, :, None]  # (n_f, n_dof, 1)
     x = _solve(model, f, force)[:, :, 0]
     return -(w**2)[None, :] * (_rows(model, outputs) @ x.T)  # type: ignore[no-any-return]
 

@@ -37,6 +37,12 @@ class VehicleParams:
     c1: float = param(8.0e4, unit="N*s/m", ge=0, le=1e8, doc="primary damping per axle")
     k2: float = param(6.0e5, unit="N/m", gt=0, le=1e10, doc="secondary stiffness per bogie")
     c2: float = param(8.0e4, unit="N*s/m", ge=0, le=1e8, doc="secondary damping per bogie")
+    k1_series: float | None = param(
+        None, unit="N/m", gt=0, le=1e10, doc="series stiffness of the primary damper (Maxwell; None = rigid)"
+    )
+    k2_series: float | None = param(
+        None, unit="N/m", gt=0, le=1e10, doc="series stiffness of the secondary damper (Maxwell; None = rigid)"
+    )
     l_b: float = param(8.6875, unit="m", gt=0, le=50, doc="half bogie-centre distance")
     l_w: float = param(1.25, unit="m", gt=0, le=10, doc="half wheelbase")
 

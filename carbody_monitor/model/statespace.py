@@ -43,15 +43,35 @@ class StateSpace:
 
 
 def state_space(model: StructuralModel, outputs: Sequence[Output]) -> StateSpace:
-    """State space of ``model`` with accelerations of ``outputs`` as outputs."""
+    """State space of ``model`` with accelerations of ``outputs`` as outputs.
+
+    States ``[q, q̇, f]``: ``f`` are the Maxwell dampers' forces (internal states),
+    ``ḟ_j = k_j·(g_j·q̇ − w_j·ż_w) − (k_j/c_j)·f_j`` and ``M q̈ = −Kq − Cq̇ − Σ g_j f_j + Kw z_w + Cw ż_w + Bu u``.
+    Inputs ``[z_w (4), ż_w (4), item forces]``.
+    """
     n = model.n_dof
+    m = len(model.maxwell)
+    G = np.array([d.g for d in model.maxwell]).T.reshape(n, m)
     minv_k = np.linalg.solve(model.M, model.K)
     minv_c = np.linalg.solve(model.M, model.C)
+    minv_g = np.linalg.solve(model.M, G)
     minv_in = np.linalg.solve(model.M, np.hstack([model.Kw, model.Cw, model.Bu]))
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_c]])
-    B = np.vstack([np.zeros((n, minv_in.shape[1])), minv_in])
+    ks = np.array([d.k_s for d in model.maxwell])
+    rate = np.diag([d.k_s / d.c for d in model.maxwell]).reshape(m, m)
+    A = np.block(
+        [
+            [np.zeros((n, n)), np.eye(n), np.zeros((n, m))],
+            [-minv_k, -minv_c, -minv_g],
+            [np.zeros((m, n)), ks[:, None] * G.T, -rate],
+        ]
+    )
+    n_in = minv_in.shape[1]
+    B_f = np.zeros((m, n_in))
+    for j, d in enumerate(model.maxwell):
+        B_f[j, 4:8] = -d.k_s * d.w  # the wheelset velocity end of a primary damper
+    B = np.vstack([np.zeros((n, n_in)), minv_in, B_f])
     rows = np.array([model.output_row(o) for o in outputs]).reshape(len(outputs), n)
-    C = np.hstack([-rows @ minv_k, -rows @ minv_c])
+    C = np.hstack([-rows @ minv_k, -rows @ minv_c, -rows @ minv_g])
     D = rows @ minv_in
     return StateSpace(A=A, B=B, C=C, D=D, outputs=tuple(outputs), n_items=model.Bu.shape[1])
 
