@@ -17,6 +17,8 @@ vehicle:
   c1: 8.0e4           # N*s/m per axle
   k2: 6.0e5           # N/m per bogie
   c2: 8.0e4           # N*s/m per bogie
+  k1_series: null     # N/m, series stiffness of the primary damper (Maxwell); null = rigid (Kelvin-Voigt)
+  k2_series: null     # N/m, the same for the secondary damper; a few MN/m is typical (ASSUMPTION, issue 14)
   l_b: 8.6875         # m, half bogie-centre distance
   l_w: 1.25           # m, half wheelbase
 
@@ -24,6 +26,8 @@ track:
   spectrum: tbt3352   # tbt3352 | german_low | german_high
   wavelength_min_m: 2.0
   wavelength_max_m: 200.0
+  extend_to_m: null         # m: continue the spectrum below 2 m with its own slope down to this (ASSUMPTION)
+  contact_patch_m: 0.0      # m: wheel-rail contact patch averaging the profile (about 0.013 m)
 
 # Every underframe item, defined once: mass, mount, rotor and the values of its installation.
 equipment:

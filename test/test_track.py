@@ -70,3 +70,34 @@ def test_profile_is_periodic_without_seam():
     z, _ = p.evaluate(s)
     z0, _ = p.evaluate(s - p.period_m)
     np.testing.assert_allclose(z, z0, atol=1e-15)
+
+
+def test_the_spectrum_continued_below_2_m_follows_its_own_slope_and_is_zero_by_default():
+    plain = TrackParams()
+    ext = dataclasses.replace(plain, extend_to_m=0.5)
+    f_end = 1 / plain.wavelength_min_m
+    f = np.array([0.9 * f_end, f_end, 1.5 * f_end, 1.99])
+    s_plain, s_ext = spatial_psd(plain, f), spatial_psd(ext, f)
+    assert s_plain[2] == 0 and s_plain[3] == 0  # today: nothing below 2 m
+    np.testing.assert_allclose(s_ext[:2], s_plain[:2])  # unchanged in the published band
+    # the continuation: TB/T 3352's last piece, n = 3.4516, continued
+    assert s_ext[2] == pytest.approx(s_plain[1] * 1.5**-3.4516, rel=1e-3)
+    assert spatial_psd(ext, np.array([2.1]))[0] == 0  # and nothing below the extension's end
+    assert band_rms(ext) > band_rms(plain)
+
+
+def test_the_contact_patch_filters_only_the_shortest_wavelengths():
+    tr = dataclasses.replace(TrackParams(), extend_to_m=0.01, contact_patch_m=0.013)
+    bare = dataclasses.replace(tr, contact_patch_m=0.0)
+    f = np.array([0.1, 1.0, 10.0, 1 / 0.013, 60.0])
+    ratio = spatial_psd(tr, f) / np.maximum(spatial_psd(bare, f), 1e-300)
+    assert ratio[0] == pytest.approx(1.0, abs=1e-4) and ratio[1] == pytest.approx(1.0, abs=1e-3)
+    assert ratio[3] == pytest.approx(0.0, abs=1e-12)  # the first zero: a wavelength equal to the patch
+    assert 0 < ratio[2] < 1
+
+
+def test_a_realisation_of_the_extended_spectrum_has_its_variance():
+    tr = dataclasses.replace(TrackParams(), extend_to_m=0.5)
+    prof = realise(tr, seed=3, n_points=1 << 20)
+    assert prof.ds == pytest.approx(0.5 / 16)
+    assert np.std(prof.z) == pytest.approx(band_rms(tr), rel=0.05)

@@ -6,15 +6,17 @@ Separate from :mod:`carbody_monitor.model.parameters` because the check of the s
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
+import scipy.linalg
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.assembly import assemble
 from carbody_monitor.model.parameters import VehicleConfig, resolve_cars
-from carbody_monitor.model.statespace import natural_frequencies, state_space
+from carbody_monitor.model.statespace import natural_frequencies
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml
 
@@ -47,10 +49,13 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
     try:
         with np.errstate(all="raise"):
             model = assemble(cfg.vehicle, cfg.equipment)
-            cond = float(np.linalg.cond(state_space(model, ()).A))
+            # a body no spring holds has a zero-frequency mode and no static solution: the undamped
+            # eigenvalues of (K, M) must all be positive (a scale-free test, unlike cond(A))
+            w2 = scipy.linalg.eigh(model.K, model.M, eigvals_only=True)
             fn, _ = natural_frequencies(model)
-        if not cond < 1e13:  # a body no spring holds: the static solution does not exist
-            raise np.linalg.LinAlgError(f"the state matrix is singular (condition number {cond:.3g})")
+        if not float(w2.min()) > 1e-12 * float(w2.max()):
+            f0 = math.sqrt(max(float(w2.min()), 0.0)) / (2 * math.pi)
+            raise np.linalg.LinAlgError(f"a part of the car is held by no spring (lowest undamped mode {f0:.3g} Hz)")
         ok = bool(len(fn)) and bool(np.all(np.isfinite(fn))) and float(fn.min()) > 0.01
     except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
         why = f"{type(exc).__name__}: {exc}"

@@ -109,7 +109,7 @@ def line_amplitudes(model: StructuralModel, outputs: Sequence[Output], lines: Se
 def frequency_grid(speed_mps: float, track: TrackParams, f_max: float, df: float = 0.005) -> Array:
     """Linear grid covering the track band at ``speed_mps`` (capped at ``f_max``)."""
     lo = speed_mps / track.wavelength_max_m
-    hi = min(speed_mps / track.wavelength_min_m, f_max)
+    hi = min(speed_mps / track.shortest_m, f_max)
     if hi <= lo:
         return np.zeros(0)
     return np.linspace(lo, hi, max(math.ceil((hi - lo) / df) + 1, 2))

@@ -157,8 +157,23 @@ class TrackParams:
     spectrum: str = param("tbt3352", choices=tuple(SPECTRA), doc="irregularity spectrum")
     wavelength_min_m: float = param(2.0, unit="m", ge=0.01, le=1000, doc="shortest wavelength")
     wavelength_max_m: float = param(200.0, unit="m", gt=0.01, le=1000, doc="longest wavelength")
+    extend_to_m: float | None = param(
+        None, unit="m", gt=0.005, le=100, doc="continue the spectrum below wavelength_min_m down to this (None = 0)"
+    )
+    contact_patch_m: float = param(
+        0.0, unit="m", ge=0, le=0.1, doc="wheel-rail contact patch length averaging the irregularity (0 = none)"
+    )
+
+    @property
+    def shortest_m(self) -> float:
+        """The shortest wavelength with any irregularity (the extension's end, else ``wavelength_min_m``)."""
+        return self.extend_to_m if self.extend_to_m is not None else self.wavelength_min_m
 
     def __post_init__(self) -> None:
+        if self.extend_to_m is not None and self.extend_to_m >= self.wavelength_min_m:
+            raise ValueError(
+                f"extend_to_m = {self.extend_to_m:g} m must be < wavelength_min_m = {self.wavelength_min_m:g} m"
+            )
         if self.wavelength_min_m >= self.wavelength_max_m:
             raise ValueError(
                 f"wavelength_min_m = {self.wavelength_min_m:g} m must be < wavelength_max_m = "

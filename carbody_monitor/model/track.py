@@ -19,11 +19,28 @@ from carbody_monitor.model.spectra import SPECTRA
 Array = NDArray[np.float64]
 
 def spatial_psd(track: TrackParams, fs: ArrayLike) -> Array:
-    """The configured spectrum at ``fs`` (1/m), zero outside the wavelength band."""
+    """The configured spectrum at ``fs`` (1/m), zero outside the wavelength band.
+
+    Below ``wavelength_min_m`` (the spectrum's published end, 2 m for TB/T 3352) it is continued down to
+    ``extend_to_m`` when that is set: ASSUMPTION, the published spectrum's own power law at its end,
+    ``S(f) = S(f_e)·(f/f_e)^−n`` with ``n`` its local log-log slope there (for TB/T 3352 the last piece's
+    3.45) — the smooth continuation, not a measured short-wave spectrum. The wheel–rail contact patch of
+    length ``contact_patch_m`` averages the profile seen by the wheel: ``|sinc(f·l)|²`` (a rectangular
+    moving average, the first approximation of Remington's contact filter, J. Sound Vib. 116 (1987)).
+    """
     f = np.asarray(fs, dtype=float)
-    inside = (f >= 1 / track.wavelength_max_m) & (f <= 1 / track.wavelength_min_m)
-    safe = np.where(inside, f, 1.0)
-    s = SPECTRA[track.spectrum].psd(safe)
+    f_end = 1 / track.wavelength_min_m
+    f_top = 1 / track.shortest_m
+    inside = (f >= 1 / track.wavelength_max_m) & (f <= f_top)
+    spec = SPECTRA[track.spectrum].psd
+    safe = np.where(inside, np.minimum(f, f_end), 1.0)
+    s = spec(safe)
+    if track.extend_to_m is not None:
+        n = -math.log(float(spec(f_end)) / float(spec(f_end / 1.01))) / math.log(1.01)  # local slope at the end
+        beyond = inside & (f > f_end)
+        s = np.where(beyond, float(spec(f_end)) * (np.maximum(f, f_end) / f_end) ** (-n), s)
+    if track.contact_patch_m > 0:
+        s = s * np.sinc(f * track.contact_patch_m) ** 2  # numpy's sinc is sin(πx)/(πx)
     return np.where(inside, s, 0.0)
 
 
@@ -36,7 +53,7 @@ def temporal_psd(track: TrackParams, f: ArrayLike, speed_mps: float) -> Array:
 
 def band_rms(track: TrackParams, n: int = 200_000) -> float:
     """RMS (m) of the irregularity over its wavelength band, by integration of the PSD."""
-    f = np.geomspace(1 / track.wavelength_max_m, 1 / track.wavelength_min_m, n)
+    f = np.geomspace(1 / track.wavelength_max_m, 1 / track.shortest_m, n)
     return math.sqrt(float(trapezoid(spatial_psd(track, f), f)))
 
 
@@ -92,7 +109,7 @@ def realise(track: TrackParams, seed: int, n_points: int = 1 << 22, ds: float | 
     """
     if n_points < 16 or n_points % 2:
         raise ValueError(f"n_points = {n_points} (allowed: even, >= 16)")
-    step = track.wavelength_min_m / 16 if ds is None else ds
+    step = track.shortest_m / 16 if ds is None else ds
     rng = np.random.default_rng(seed)
     m = np.arange(n_points // 2 + 1)
     dfs = 1.0 / (n_points * step)
