@@ -300,6 +300,7 @@ def _cmd_advise(args: argparse.Namespace) -> int:
     item = cfg.item(args.item)
     x_bounds = (-(cfg.vehicle.L / 2 - 1.0), cfg.vehicle.L / 2 - 1.0) if args.location else None
     settings = AdvisorSettings(
+        objective=args.objective,
         speeds_kmh=args.speeds,
         weight_center=args.weight_center,
         weight_floor=args.weight_floor,
@@ -332,14 +333,15 @@ def _cmd_advise(args: argparse.Namespace) -> int:
         print_json(doc)
         return 0
     c, r, iso, dva = adv.current, adv.recommended, adv.isolation, adv.dva_effect
+    unit = {"comfort": "m/s2 (Wk RMS)", "line": "m/s2 (0-pk)", "absorber": "(m/s2)/m"}.get(adv.objective, "(relative)")
     print(f"{item.name} (rotor {iso['rotor_hz']:g} Hz), speeds {', '.join(f'{v:g}' for v in settings.speeds_kmh)} km/h")
     print(
         f"  current:     f_e {c['f_mount_hz']:.2f} Hz, xi {c['xi_mount']:.3f}, x {c['x_m']:.2f} m, "
-        f"k {c['k_mount_n_per_m'] / 1e6:.3f} MN/m -> objective {adv.objective_current:.5f} m/s2"
+        f"k {c['k_mount_n_per_m'] / 1e6:.3f} MN/m -> {adv.objective} {adv.objective_current:.5g} {unit}"
     )
     print(
         f"  recommended: f_e {r['f_mount_hz']:.2f} Hz, xi {r['xi_mount']:.3f}, x {r['x_m']:.2f} m, "
-        f"k {r['k_mount_n_per_m'] / 1e6:.3f} MN/m -> objective {adv.objective_recommended:.5f} m/s2 "
+        f"k {r['k_mount_n_per_m'] / 1e6:.3f} MN/m -> {adv.objective} {adv.objective_recommended:.5g} {unit} "
         f"({doc['improvement_percent']:.1f} % better)"
     )
     print(
@@ -388,6 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     s.set_defaults(func=_cmd_study)
 
+    from carbody_monitor.model.advisor import OBJECTIVES
     from carbody_monitor.model.scenarios import SCENARIOS
 
     ds = sub.add_parser("dataset", help="write a field-style bag straight from the model")
@@ -448,6 +451,12 @@ def build_parser() -> argparse.ArgumentParser:
     ad.add_argument("--speeds", type=_floats, default=(200.0, 300.0, 350.0), help="km/h, e.g. 200,300,350")
     ad.add_argument("--unbalance-gm", type=number(0, 1000), default=None, help="g*m to design for (the item's)")
     ad.add_argument("--location", action="store_true", help="also search the location x_e")
+    ad.add_argument(
+        "--objective", choices=OBJECTIVES, default="comfort",
+        help="comfort (default: ISO 2631 Wk RMS at the centre and above the item), line (the rotor line on the "
+        "floor above the item), absorber (the centre response at the first bending), balanced (comfort and line, "
+        "each against the current mount)",
+    )
     ad.add_argument("--weight-center", type=number(0, 1000), default=1.0, help="objective weight of the centre RMS")
     ad.add_argument("--weight-floor", type=number(0, 1000), default=1.0, help="objective weight of the floor RMS")
     ad.add_argument("--max-deflection-mm", type=number(0, 1000, lo_open=True), default=25.0, help="static limit, mm")

@@ -68,3 +68,25 @@ def test_bad_inputs(cfg):
         text=True,
     )
     assert res.returncode == 2 and "comma-separated" in res.stderr
+
+
+@pytest.mark.parametrize("objective", ["comfort", "line", "absorber", "balanced"])
+def test_each_objective_improves_its_own_measure_and_names_itself(cfg, objective):
+    adv = Advisor(cfg, "ventilator_980", AdvisorSettings(objective=objective, speeds_kmh=(300.0,)))
+    advice = adv.advise()
+    assert advice.objective == objective
+    assert advice.objective_recommended <= advice.objective_current * (1 + 1e-9)
+
+
+def test_the_objectives_pull_the_mount_where_their_physics_says(cfg):
+    def rec(objective):
+        return Advisor(cfg, "ventilator_980", AdvisorSettings(objective=objective, speeds_kmh=(300.0,))).advise()
+
+    line, absorber = rec("line"), rec("absorber")
+    # isolation wants the softest mount the static deflection allows; the absorber wants the first bending
+    f_static = math.sqrt(9.80665 / 0.025) / (2 * math.pi)
+    assert line.recommended["f_mount_hz"] == pytest.approx(f_static, rel=0.02)
+    f1 = absorber.dva_effect["first_bending_hz"]
+    assert 0.8 * f1 < absorber.recommended["f_mount_hz"] < 1.15 * f1
+    assert line.isolation["isolation_percent"] > absorber.isolation["isolation_percent"]
+    assert absorber.dva_effect["reduction_percent"] > line.dva_effect["reduction_percent"]

@@ -1,11 +1,24 @@
 """Suspension advisor: mount frequency, damping (and location) of a rotating item, by optimisation.
 
 The elastic mount must do two things at once: act as a dynamic vibration absorber (DVA) for the
-car body's bending under track excitation, and isolate the rotor's unbalance force. The objective
-is the weighted mean, over the speeds, of the exact RMS vertical acceleration at the car-body
-centre and on the floor above the item (track PSD + the item's unbalance lines)::
+car body's bending under track excitation, and isolate the rotor's unbalance force. What "best" means
+is the objective, named (:data:`OBJECTIVES`):
 
-    J = mean_v [ w_c·σ_centre(v) + w_f·σ_floor(v) ]
+* ``comfort`` (the default) — the passengers' ride: the mean over the speeds of the ISO 2631-1 Wk-weighted RMS
+  acceleration at the car-body centre and on the floor above the item (track PSD + unbalance lines),
+  ``J = mean_v [w_c·σ_Wk,centre(v) + w_f·σ_Wk,floor(v)]``;
+* ``line`` — the rotor's 1× (and 2×) line on the floor above the item: what passengers feel in their
+  feet there, and what the field test's cure (the 7.1 Hz mount) was chosen for;
+* ``absorber`` — the car body's centre track FRF at its first bending: the mount as a DVA;
+* ``balanced`` — ``comfort`` and ``line``, each relative to the current mount, added. The line can be
+  cut by 90 % and more with a very soft mount while the ride changes by tens of percent, so this sum
+  is pulled to the softest mount the constraints allow and gives up the absorber effect.
+
+Why ``comfort`` is the default: it is the standard measure of what passengers feel (ISO 2631-1), it
+holds both duties of the mount — the bending response the absorber reduces and the unbalance lines
+the isolation reduces, each weighted as a passenger feels it — and it does not trade one for the other
+by a choice of normalisation. ``line`` answers the field test's question (the floor above the item);
+``advise --objective`` shows each.
 
 under the constraints a designer needs: static deflection ``g/(2π f_e)²`` at most ``max_deflection_m``,
 RMS mount displacement (item relative to the floor) at most ``max_stroke_m``, and ``f_e`` at least
@@ -30,6 +43,7 @@ from numpy.typing import NDArray
 from scipy.integrate import trapezoid
 from scipy.optimize import minimize
 
+from carbody_monitor.analysis.comfort import wk_weighting
 from carbody_monitor.errors import StudyError
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, frequency_grid, rms_response, track_frf, unbalance_lines
@@ -41,10 +55,14 @@ G = 9.80665
 KMH = 1 / 3.6
 
 
+OBJECTIVES = ("comfort", "line", "absorber", "balanced")
+
+
 @dataclasses.dataclass(frozen=True)
 class AdvisorSettings:
-    """Objective weights and constraints."""
+    """Objective, its weights, and the constraints."""
 
+    objective: str = "comfort"
     speeds_kmh: tuple[float, ...] = (200.0, 300.0, 350.0)
     weight_center: float = 1.0
     weight_floor: float = 1.0
@@ -62,6 +80,8 @@ class AdvisorSettings:
             raise StudyError("weights must be >= 0 and not both 0")
         if not 0 <= self.margin < 1:
             raise StudyError(f"margin = {self.margin:g} (allowed: 0 <= margin < 1)")
+        if self.objective not in OBJECTIVES:
+            raise StudyError(f"objective = {self.objective!r} (allowed: {', '.join(OBJECTIVES)})")
 
 
 def optimise(
@@ -116,6 +136,7 @@ def stroke_rms(cfg: VehicleConfig, item: Equipment, speed_mps: float) -> float:
 @dataclasses.dataclass(frozen=True)
 class Advice:
     item: str
+    objective: str
     current: dict[str, float]
     recommended: dict[str, float]
     objective_current: float
@@ -149,6 +170,7 @@ class Advisor:
             base = base.with_(mount="elastic", f_mount_hz=10.0)
         self.base = base if unbalance_gm is None else base.with_(unbalance_gm=unbalance_gm)
         self.f_rot = float(f_rot)
+        self._ref: tuple[float, float] | None = None
 
     def item_with(self, f_e: float, xi: float, x: float | None = None) -> Equipment:
         return self.base.with_(f_mount_hz=float(f_e), xi_mount=float(xi), x_m=self.base.x_m if x is None else float(x))
@@ -156,14 +178,49 @@ class Advisor:
     def car_with(self, item: Equipment) -> VehicleConfig:
         return self.cfg.replace_item(item)
 
-    def objective(self, item: Equipment) -> float:
+    def comfort(self, item: Equipment) -> float:
+        """Mean over the speeds of the weighted Wk RMS at the centre and above the item, m/s²."""
         cfg = self.car_with(item)
         model = assemble(cfg.vehicle, cfg.equipment)
         total = 0.0
         for v in self.s.speeds_kmh:
-            r = rms_response(model, [carbody(0.0), carbody(item.x_m)], cfg.track, v * KMH).total
+            r = rms_response(model, [carbody(0.0), carbody(item.x_m)], cfg.track, v * KMH, weighting=wk_weighting).total
             total += self.s.weight_center * r[0] + self.s.weight_floor * r[1]
         return total / len(self.s.speeds_kmh)
+
+    def line(self, item: Equipment) -> float:
+        """The item's 1× and 2× lines on the floor above it (root sum of squares of the amplitudes), m/s²."""
+        a1 = self.floor_line(item, self.f_rot)
+        a2 = self.floor_line(item, 2 * self.f_rot) if item.harmonic2_ratio > 0 else 0.0
+        return math.hypot(a1, a2)
+
+    def absorber(self, item: Equipment) -> float:
+        """Peak of the centre track FRF around the first bending at the highest speed, (m/s²)/m."""
+        return self._bending_peak(item)
+
+    def objective(self, item: Equipment) -> float:
+        """The value the settings' objective gives a mount (smaller is better)."""
+        name = self.s.objective
+        if name == "comfort":
+            return self.comfort(item)
+        if name == "line":
+            return self.line(item)
+        if name == "absorber":
+            return self.absorber(item)
+        ref = self._reference()
+        return self.comfort(item) / ref[0] + self.line(item) / ref[1]
+
+    def _reference(self) -> tuple[float, float]:
+        if self._ref is None:
+            self._ref = (self.comfort(self.base), max(self.line(self.base), 1e-12))
+        return self._ref
+
+    def _bending_peak(self, item: Equipment) -> float:
+        f1 = float(assemble(self.cfg.vehicle).bending_hz[0]) if self.cfg.vehicle.n_modes else math.nan
+        cfg = self.car_with(item)
+        model = assemble(cfg.vehicle, cfg.equipment)
+        f = np.linspace(0.8 * f1, 1.2 * f1, 81)
+        return float(np.abs(track_frf(model, [carbody(0.0)], f, max(self.s.speeds_kmh) * KMH)[0]).max())
 
     def _x(self, p: Array) -> Equipment:
         return self.item_with(p[0], p[1], p[2] if len(p) > 2 else None)
@@ -200,6 +257,7 @@ class Advisor:
         }
         return Advice(
             item=self.base.name,
+            objective=s.objective,
             current={
                 "f_mount_hz": self.base.mount_frequency,
                 "xi_mount": self.base.xi_mount,
@@ -265,13 +323,7 @@ class Advisor:
     def dva_effect(self, cur: Equipment, rec: Equipment) -> dict[str, float]:
         """Car-body centre track FRF magnitude at the first bending frequency, current vs recommended."""
         f1 = float(assemble(self.cfg.vehicle).bending_hz[0]) if self.cfg.vehicle.n_modes else math.nan
-        v = max(self.s.speeds_kmh) * KMH
-        mags = []
-        for it in (cur, rec):
-            cfg = self.car_with(it)
-            model = assemble(cfg.vehicle, cfg.equipment)
-            f = np.linspace(0.8 * f1, 1.2 * f1, 81)
-            mags.append(float(np.abs(track_frf(model, [carbody(0.0)], f, v)[0]).max()))
+        mags = [self._bending_peak(it) for it in (cur, rec)]
         return {
             "first_bending_hz": f1,
             "centre_peak_current": mags[0],

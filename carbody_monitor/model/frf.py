@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -136,12 +136,14 @@ def rms_response(
     band_hz: tuple[float, float] | None = None,
     f_max: float = 500.0,
     df: float = 0.005,
+    weighting: Callable[[Array], Array] | None = None,
 ) -> RmsResult:
     """Exact RMS acceleration from the track PSD plus the unbalance lines.
 
     ``σ² = ∫ |H_track(f)|²·S_t(f) df + Σ_lines |A_line|²/2``, the integral by the trapezoidal
     rule on a grid of step ``df`` (Hz) over the track band (and ``band_hz`` if given). Lines
-    at the same frequency are added as phasors, others in power.
+    at the same frequency are added as phasors, others in power. ``weighting`` (a frequency
+    weighting's gain, e.g. ISO 2631-1 Wk) multiplies the PSD and the lines by its square.
     """
     lo, hi = band_hz if band_hz is not None else (0.0, math.inf)
     f = frequency_grid(speed_mps, track, min(f_max, hi), df) if speed_mps > 0 else np.zeros(0)
@@ -149,6 +151,8 @@ def rms_response(
     if f.size >= 2:
         h = track_frf(model, outputs, f, speed_mps)
         psd = np.abs(h) ** 2 * temporal_psd(track, f, speed_mps)[None, :]
+        if weighting is not None:
+            psd = psd * (np.asarray(weighting(f)) ** 2)[None, :]
         tr = np.sqrt(trapezoid(psd, f, axis=1))
     else:
         tr = np.zeros(len(outputs))
@@ -157,5 +161,6 @@ def rms_response(
     power = np.zeros(len(outputs))
     for fr in sorted({ln.f_hz for ln in lines}):
         idx = [k for k, ln in enumerate(lines) if ln.f_hz == fr]
-        power += np.abs(amps[:, idx].sum(axis=1)) ** 2 / 2
+        gain2 = float(np.asarray(weighting(np.array([fr])))[0]) ** 2 if weighting is not None else 1.0
+        power += gain2 * np.abs(amps[:, idx].sum(axis=1)) ** 2 / 2
     return RmsResult(outputs=tuple(outputs), track=np.asarray(tr), lines=np.sqrt(power))
