@@ -278,3 +278,35 @@ def test_bad_arguments_exit_2_with_one_line(small, tmp_path, capsys, argv):
     code, _, err = run(capsys, *args)
     assert code == 2
     assert len([ln for ln in err.strip().splitlines() if not ln.startswith("usage:")]) == 1, err
+
+
+def test_a_chunk_whose_crc_matches_a_half_written_record_is_a_counted_loss(tmp_path, capsys):
+    """What a writer interrupted in the middle of adding a message leaves (seen once in CI after SIGINT)."""
+    import zlib
+
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex, Schema
+
+    from carbody_monitor.bag.mcap_scan import MAGIC
+    from carbody_monitor.bag.messages import float64_cdr
+
+    inner = RecordBuilder()
+    Schema(id=1, name="std_msgs/msg/Float64", encoding="ros2msg", data=b"float64 data").write(inner)
+    Channel(id=1, topic="/vehicle/speed", message_encoding="cdr", schema_id=1, metadata={}).write(inner)
+    for k in range(3):
+        Message(channel_id=1, sequence=k, log_time=k, publish_time=k, data=float64_cdr(80.0)).write(inner)
+    good = inner.end()
+    records = good + bytes([0x05]) + (40).to_bytes(8, "little") + b"\x01\x00" + bytes(6)  # a half message
+    out = RecordBuilder()
+    Header(profile="ros2", library="test").write(out)
+    Chunk(compression="", data=records, message_start_time=0, message_end_time=3,
+          uncompressed_crc=zlib.crc32(records), uncompressed_size=len(records)).write(out)
+    MessageIndex(channel_id=1, records=[(k, 0) for k in range(4)]).write(out)  # the index counted 4
+    DataEnd(data_section_crc=0).write(out)
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(out)
+    d = tmp_path / "b"
+    d.mkdir()
+    (d / "b_0.mcap").write_bytes(MAGIC + out.end() + MAGIC)
+    info = _info(capsys, d)
+    assert info["message_count"] == 3
+    assert info["lost"]["messages"] == 1 and "malformed record" in info["lost"]["regions"][0]["reason"]

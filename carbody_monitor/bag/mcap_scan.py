@@ -224,20 +224,37 @@ def _parse_chunk(mm: mmap.mmap, pos: int, check_crc: bool = True) -> _ChunkRead:
     return first
 
 
+class _MalformedRecordError(Exception):
+    """A record inside a chunk does not decode although the chunk's CRC matched."""
+
+
 def _inner(data: bytes) -> Iterator[Schema | Channel | Message]:
-    """Records inside a sound chunk (its CRC matched, so a parse failure here is a writer bug: raised)."""
+    """Records inside a sound chunk.
+
+    The CRC only says the chunk is as written: a writer interrupted in the middle of adding a record (a
+    signal in a Python writer) leaves a chunk whose CRC matches a half record. That is
+    :class:`_MalformedRecordError`, for the caller to count what the rest of the chunk held.
+    """
     pos, end = 0, len(data)
     while pos < end:
+        if end - pos < 9:
+            raise _MalformedRecordError(f"{end - pos} stray bytes at the end of the chunk")
         op, length = data[pos], _u64(data, pos + 1)
         body = data[pos + 9 : pos + 9 + length]
         if len(body) != length:
-            raise BagError(f"chunk record at {pos} runs past the chunk")
-        if op == OP_MESSAGE:
-            yield Message.read(_stream(body), length)
-        elif op == OP_SCHEMA:
-            yield Schema.read(_stream(body))
-        elif op == OP_CHANNEL:
-            yield Channel.read(_stream(body))
+            raise _MalformedRecordError(f"a record at byte {pos} of the chunk runs past its end")
+        try:
+            if op == OP_MESSAGE:
+                yield Message.read(_stream(body), length)
+            elif op == OP_SCHEMA:
+                yield Schema.read(_stream(body))
+            elif op == OP_CHANNEL:
+                yield Channel.read(_stream(body))
+        except _MalformedRecordError:
+            raise
+        except Exception as exc:
+            what = f"record 0x{op:02x} at byte {pos} of the chunk ({type(exc).__name__})"
+            raise _MalformedRecordError(what) from None
         pos += 9 + length
 
 
@@ -446,8 +463,18 @@ def _scan(mm: mmap.mmap, fd: int | None, summary: Summary | None, check_crcs: bo
                 pos, crc_ok = nxt, False
                 continue
             unknown: dict[int, int] = {}
-            for rec in _inner(data):
-                yield from _checked(rec, known_channels, summary, unknown)
+            got: dict[int, int] = {}
+            try:
+                for rec in _inner(data):
+                    if isinstance(rec, Message):
+                        got[rec.channel_id] = got.get(rec.channel_id, 0) + 1
+                    yield from _checked(rec, known_channels, summary, unknown)
+            except _MalformedRecordError as exc:
+                ci = by_offset.get(pos)
+                held = _indexed_counts(mm, ci) if ci is not None else _message_indexes(mm, pos + 9 + length, end)[0]
+                lost = {c: n - got.get(c, 0) for c, n in (held or {}).items() if n > got.get(c, 0)}
+                why = f"a malformed record inside a chunk whose CRC matches ({exc}: a writer interrupted mid-record)"
+                yield Loss(pos, 9 + length, why, lost, counted=bool(held))
             if unknown:
                 yield Loss(pos, 9 + length, "messages on a channel no readable record defines", unknown)
         elif pos + 9 + length > end:

@@ -16,6 +16,7 @@ chunks already flushed stay readable, later messages are counted as dropped, and
 from __future__ import annotations
 
 import functools
+import signal
 import sys
 from typing import Any
 
@@ -163,10 +164,16 @@ class RecorderNode(Node):
 
     # ------------------------------------------------------------------ failures and status
     def _guard(self, fn: Any, *args: Any) -> bool:
-        """Call a writer method; a failed write stops the recording (True when it worked)."""
+        """Call a writer method; a failed write stops the recording (True when it worked).
+
+        SIGINT and SIGTERM are held back for the length of the call: a Ctrl-C raising KeyboardInterrupt in
+        the middle of the mcap writer adding a record would leave a half record in a chunk whose CRC is then
+        computed over it. The signal is delivered as soon as the call returns.
+        """
         if self.failure is not None:
             self.dropped += 1
             return False
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
             fn(*args)
             return True
@@ -174,6 +181,8 @@ class RecorderNode(Node):
             self._fail(exc)
             self.dropped += 1
             return False
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
     def _fail(self, exc: OSError | str) -> None:
         if self.failure is not None:

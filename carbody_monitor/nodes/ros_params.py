@@ -172,6 +172,22 @@ def help_requested(prog: str, description: str, argv: Sequence[str] | None = Non
     return False
 
 
+def _hold_signals() -> None:
+    """From here on a second Ctrl-C or SIGTERM cannot interrupt the closing of a bag half-way (kill -9 can).
+
+    The signals are blocked at the OS level; a KeyboardInterrupt from a signal that arrived just before
+    (its Python handler runs at the next bytecode) is absorbed by trying again.
+    """
+    while True:
+        try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            return
+        except KeyboardInterrupt:
+            continue
+
+
 def run_node(
     name: str,
     doc: str | None,
@@ -207,9 +223,7 @@ def run_node(
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
-        # a second Ctrl-C or SIGTERM must not interrupt the closing of a bag half-way (kill -9 still can)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _hold_signals()
         if node is not None and closer is not None:
             closer(node)
         if node is not None:
