@@ -51,8 +51,12 @@ def _expanded(node: yaml.Node, memo: dict[int, int], source: str) -> int:
     return n
 
 
-def parse(text: str | bytes, source: str) -> Any:
-    """The value of one YAML document, checked as the module says; ``None`` for an empty document."""
+def compose(text: str | bytes, source: str) -> yaml.Node | None:
+    """The checked node tree of one YAML document (None when empty), before any value is built.
+
+    For readers that need YAML as its nodes (untyped scalars), like the rosbag2 rules; :func:`parse`
+    builds the values from it.
+    """
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
@@ -74,19 +78,32 @@ def parse(text: str | bytes, source: str) -> Any:
             elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
                 depth -= 1
         node = yaml.compose(text, Loader=Loader)
-        if node is None:
-            return None
-        _expanded(node, {}, source)
-        loader = Loader(text)
-        try:
-            return loader.construct_document(node)
-        finally:
-            loader.dispose()
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or type(exc).__name__
-        raise ConfigError(f"{source}: malformed YAML{where}: {problem}") from None
+        raise _malformed(exc, source) from None
+    if node is not None:
+        _expanded(node, {}, source)
+    return node
+
+
+def parse(text: str | bytes, source: str) -> Any:
+    """The value of one YAML document, checked as the module says; ``None`` for an empty document."""
+    node = compose(text, source)
+    if node is None:
+        return None
+    loader = Loader("")
+    try:
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        raise _malformed(exc, source) from None
+    finally:
+        loader.dispose()
+
+
+def _malformed(exc: yaml.YAMLError, source: str) -> ConfigError:
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    problem = getattr(exc, "problem", None) or type(exc).__name__
+    return ConfigError(f"{source}: malformed YAML{where}: {problem}")
 
 
 def read(path: str | Path) -> Any:

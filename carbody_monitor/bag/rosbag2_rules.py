@@ -33,6 +33,9 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Metadata
 
+from carbody_monitor import yaml_input
+from carbody_monitor.errors import ConfigError
+
 # rmw/src/qos_string_conversions.c (the names rmw_qos_*_policy_from_str accepts), plus "unknown", which
 # rosbag2's own encoder writes for *_UNKNOWN (qos.cpp; the history of a discovered publisher is unknown). Any
 # other string silently becomes *_UNKNOWN too, so a typo is a bag rosbag2 cannot replay as recorded.
@@ -153,9 +156,9 @@ class _Decoder:
         if text == "":
             return 0
         try:
-            node = yaml.compose(text)
-        except yaml.YAMLError as exc:
-            raise _DecodeError(f"{path}: not YAML ({str(exc).splitlines()[0]})") from None
+            node = yaml_input.compose(text, path)
+        except ConfigError as exc:
+            raise _DecodeError(str(exc)) from None
         if node is None:
             raise _DecodeError(f"{path}: empty YAML document where a sequence is needed")
         return self.qos_vector(node, path)
@@ -229,11 +232,12 @@ def _kind(node: yaml.Node) -> str:
     return "sequence" if isinstance(node, yaml.SequenceNode) else "scalar"
 
 
-def _compose(text: str, where: str, problems: list[str]) -> yaml.Node | None:
+def _compose(text: str | bytes, where: str, problems: list[str]) -> yaml.Node | None:
+    """The node tree through the project's guarded YAML reading (encoding, nesting, alias expansion)."""
     try:
-        node = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        problems.append(f"{where}: not YAML ({str(exc).splitlines()[0]})")
+        node = yaml_input.compose(text, where)
+    except ConfigError as exc:
+        problems.append(f"refused before decoding: {exc}")
         return None
     if node is None:
         problems.append(f"{where}: empty")
@@ -244,9 +248,9 @@ def check_metadata_yaml(path: Path) -> tuple[list[str], dict[str, object] | None
     """``metadata.yaml`` as ``MetadataIo::read_metadata`` decodes it: (problems, decoded fields)."""
     problems: list[str] = []
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        return [f"{path}: unreadable ({type(exc).__name__})"], None
+        text = path.read_bytes()
+    except OSError as exc:
+        return [f"{path}: unreadable ({exc.strerror})"], None
     node = _compose(text, str(path), problems)
     if node is None:
         return problems, None
