@@ -196,6 +196,26 @@ METADATA_MUTANTS = {
 }
 
 
+@pytest.mark.parametrize("name", sorted(METADATA_MUTANTS))
+def test_metadata_yaml_mutants(small, tmp_path, capsys, name):
+    _, _, _, total = small
+    dst = _mutant(small, tmp_path, name)
+    meta = dst / "metadata.yaml"
+    text = meta.read_text()
+    new = METADATA_MUTANTS[name](text)
+    if isinstance(new, bytes):
+        meta.write_bytes(new)
+    else:
+        assert new != text, "the mutation must change something"
+        meta.write_text(new)
+    info = _info(capsys, dst)
+    assert info["message_count"] == total  # the messages do not depend on metadata.yaml
+    code, _, err = run(capsys, "analyze", str(dst), "--json")
+    # what was wrong is said: by info, or (a value only analyze uses, the embedded vehicle config) by analyze
+    assert info["warnings"] or (code == 2 and "vehicle_config" in err), (info["warnings"], err)
+    run(capsys, "bag", "check", str(dst))  # the rosbag2 rules judge it without a traceback, exit 0 or 2
+
+
 SHIPPED = (Path(__file__).resolve().parents[1] / "config" / "vehicle.yaml").read_text()
 
 
