@@ -72,6 +72,18 @@ def bin_fraction(window: str, nperseg: int, offset: float) -> float:
     return float(coherent / (nperseg * np.dot(w, w)))
 
 
+def edge_share(psd: Array, k: int, level: float, lobe: int = 2) -> float:
+    """Excess over ``level`` of the bins ``lobe`` away from bin ``k``, as a share of bin ``k``'s excess.
+
+    Under 0.05 for a pure tone through a Hann window at any bin offset; near 1 for anything as wide as a
+    few bins (a hump, a lightly damped resonance at coarse resolution). ``inf`` when bin ``k`` is not above
+    ``level`` at all.
+    """
+    top = float(psd[k]) - level
+    edge = 0.5 * (float(psd[max(k - lobe, 0)]) + float(psd[min(k + lobe, psd.size - 1)])) - level
+    return edge / top if top > 0 else math.inf
+
+
 @dataclasses.dataclass(frozen=True)
 class LineTest:
     """The test of one expected line on one PSD."""
@@ -132,8 +144,7 @@ def detect_line(
     threshold = _threshold(params.false_detection / width, round(dof, 3), round(dof * near.size / 2, 3))
     peak = float(psd[k])
     ratio = peak / level if level > 0 else math.inf
-    edge = 0.5 * (float(psd[max(k - lobe, 0)]) + float(psd[min(k + lobe, f.size - 1)]))
-    narrow = edge - level <= params.max_edge_share * (peak - level)
+    narrow = edge_share(psd, k, level, lobe) <= params.max_edge_share
     detected = ratio > threshold and narrow
     # sub-bin frequency: parabola through the log power of the top bin and its neighbours
     la, lb, lc = (math.log(max(float(psd[i]), 1e-300)) for i in (k - 1, k, k + 1))

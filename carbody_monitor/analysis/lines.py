@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed, Watched, attribute
 from carbody_monitor.analysis.comfort import band_weights, velocity_gain2, wk_weighting
+from carbody_monitor.analysis.detect import edge_share
 from carbody_monitor.analysis.modes import Mode, label
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
@@ -66,7 +67,7 @@ class LineAnalysis:
     def _narrow(self, psd: Array, a: Attributed) -> bool:
         df = float(self.f[1] - self.f[0])
         k = min(max(round(a.peak.frequency_hz / df), 0), psd.size - 1)
-        return _edge_share(psd, k, a.peak.noise_floor) <= 0.25
+        return edge_share(psd, k, a.peak.noise_floor) <= 0.25
 
     def analyse(
         self, psd: Array, n_averages: int, reference_hz: dict[str, float] | None = None, moving: bool = False
@@ -89,13 +90,6 @@ class LineAnalysis:
             math.sqrt(max(float(self._w_comfort @ psd), 0.0)),
             math.sqrt(max(float(self._w_velocity @ psd), 0.0)) * 1e3,
         )
-
-
-def _edge_share(psd: Array, k: int, floor: float) -> float:
-    """Excess over ``floor`` two bins from the top, as a share of the top's excess (a Hann line: < 0.05)."""
-    top = float(psd[k]) - floor
-    edge = 0.5 * (float(psd[max(k - 2, 0)]) + float(psd[min(k + 2, psd.size - 1)])) - floor
-    return edge / top if top > 0 else math.inf
 
 
 def one_x(peaks: Sequence[Attributed], item: str) -> Attributed | None:
