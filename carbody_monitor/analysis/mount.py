@@ -79,11 +79,6 @@ class Transmissibility:
         self._sxy += pair[2]
         self.segments_total += 1
 
-    def reset(self) -> None:
-        self._pairs.clear()
-        self._waiting = {"base": {}, "item": {}}
-        self._sxx, self._syy, self._sxy = np.zeros(self.f.size), np.zeros(self.f.size), np.zeros(self.f.size, complex)
-
     @property
     def n(self) -> int:
         return len(self._pairs)
