@@ -171,6 +171,8 @@ class Advisor:
         self.base = base if unbalance_gm is None else base.with_(unbalance_gm=unbalance_gm)
         self.f_rot = float(f_rot)
         self._ref: tuple[float, float] | None = None
+        # the car body's first bending, where the absorber acts (the bare body's: the item's mount moves it)
+        self.f_bend1 = float(assemble(cfg.vehicle).bending_hz[0]) if cfg.vehicle.n_modes else math.nan
 
     def item_with(self, f_e: float, xi: float, x: float | None = None) -> Equipment:
         return self.base.with_(f_mount_hz=float(f_e), xi_mount=float(xi), x_m=self.base.x_m if x is None else float(x))
@@ -216,7 +218,7 @@ class Advisor:
         return self._ref
 
     def _bending_peak(self, item: Equipment) -> float:
-        f1 = float(assemble(self.cfg.vehicle).bending_hz[0]) if self.cfg.vehicle.n_modes else math.nan
+        f1 = self.f_bend1
         cfg = self.car_with(item)
         model = assemble(cfg.vehicle, cfg.equipment)
         f = np.linspace(0.8 * f1, 1.2 * f1, 81)
@@ -322,7 +324,7 @@ class Advisor:
 
     def dva_effect(self, cur: Equipment, rec: Equipment) -> dict[str, float]:
         """Car-body centre track FRF magnitude at the first bending frequency, current vs recommended."""
-        f1 = float(assemble(self.cfg.vehicle).bending_hz[0]) if self.cfg.vehicle.n_modes else math.nan
+        f1 = self.f_bend1
         mags = [self._bending_peak(it) for it in (cur, rec)]
         return {
             "first_bending_hz": f1,
