@@ -223,7 +223,7 @@ def analyze_bag(
             n: dataclasses.asdict(t)
             | {
                 "error_level_gm": params.limit_gm * (1 + params.error_margin),
-                "truth": [(ts, _truth_gm(tv, n)) for ts, tv in truth_series if _truth_gm(tv, n) is not None],
+                "truth": [(ts, u) for ts, tv in truth_series if (u := _truth_gm(tv, n)) is not None],
             }
             for n, t in trends.items()
             if any(np.isfinite(t.amplitude))

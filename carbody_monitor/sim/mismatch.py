@@ -112,8 +112,7 @@ def synthesise(
     noise = {c: SensorNoise(m.noise_density, offsets[c]) for c in CHANNELS}
 
     def make(factor: float, part: int) -> CarSimulation:
-        sim = CarSimulation(true_car(cfg, m, factor), fs, seed + 7919 * part, profile.speed_kmh(0.0), noise, 1 << 20)
-        return sim
+        return CarSimulation(true_car(cfg, m, factor), fs, seed + 7919 * part, profile.speed_kmh(0.0), noise, 1 << 20)
 
     sim = make(1.0, 0)
     changed = False
