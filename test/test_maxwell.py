@@ -11,10 +11,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from synthutil import steady_line_amplitudes
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, track_frf
-from carbody_monitor.model.synthesis import Synthesizer
 
 F = np.array([1.0, 5.0, 10.0, 20.0, 37.5, 60.0])
 V = 300 / 3.6
@@ -85,15 +85,8 @@ def test_the_reduced_element_matches_the_internal_node_written_out(cfg):
 
 def test_the_time_synthesis_follows_the_frf_with_maxwell_dampers(cfg):
     model = _car(cfg, 3e6, 4e6)
-    fs = 2048.0
     out = [equipment(cfg.monitored), carbody(cfg.monitored_item.x_m)]
-    syn = Synthesizer(model, out, fs, None)
-    syn.step(int(10 * fs))
-    y = syn.step(int(8 * fs))
-    t = np.arange(y.shape[1]) / fs
-    basis = np.vstack([np.sin(2 * np.pi * 37.5 * t), np.cos(2 * np.pi * 37.5 * t)]).T
-    coef, *_ = np.linalg.lstsq(basis, y.T, rcond=None)
-    amp = np.hypot(coef[0], coef[1])
+    amp = steady_line_amplitudes(model, out, 37.5)
     item = cfg.monitored_item
     force = item.unbalance * (2 * np.pi * 37.5) ** 2
     want = np.abs(force_frf(model, out, cfg.monitored, [37.5])[:, 0]) * force

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 from scipy.integrate import trapezoid
+from synthutil import steady_line_amplitudes
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, track_frf
@@ -64,15 +65,7 @@ def test_psd_of_long_series_equals_frf_squared_times_track_psd(profile):
 
 
 def test_unbalance_amplitude_equals_frf_times_u_omega_squared(model):
-    fs = 2048.0
-    syn = Synthesizer(model, OUTS, fs, None)
-    syn.step(int(10 * fs))
-    n = int(8 * fs)  # 300 periods of 37.5 Hz
-    y = syn.step(n)
-    t = np.arange(n) / fs
-    basis = np.vstack([np.sin(2 * np.pi * 37.5 * t), np.cos(2 * np.pi * 37.5 * t)]).T
-    coef, *_ = np.linalg.lstsq(basis, y.T, rcond=None)
-    amp = np.hypot(coef[0], coef[1])
+    amp = steady_line_amplitudes(model, OUTS, 37.5)
     expected = np.abs(force_frf(model, OUTS, "fan", [37.5])[:, 0]) * 0.010 * (2 * np.pi * 37.5) ** 2
     np.testing.assert_allclose(amp, expected, rtol=2e-3)
 

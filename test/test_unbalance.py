@@ -2,24 +2,17 @@
 
 import numpy as np
 import pytest
+from synthutil import steady_line_amplitudes
 
 from carbody_monitor.analysis.unbalance import UnbalanceEstimator
 from carbody_monitor.model.assembly import assemble, carbody, equipment
-from carbody_monitor.model.synthesis import Synthesizer
 
 
 def test_estimate_recovers_unbalance_of_a_synthesised_parked_car(cfg):
     est = UnbalanceEstimator(cfg)
     item = cfg.monitored_item
     model = assemble(cfg.vehicle, cfg.equipment)
-    fs = 2048.0
-    syn = Synthesizer(model, [equipment(item.name), carbody(item.x_m)], fs, None)
-    syn.step(int(10 * fs))
-    y = syn.step(int(8 * fs))
-    t = np.arange(y.shape[1]) / fs
-    basis = np.vstack([np.sin(2 * np.pi * 37.5 * t), np.cos(2 * np.pi * 37.5 * t)]).T
-    coef, *_ = np.linalg.lstsq(basis, y.T, rcond=None)
-    amp = np.hypot(coef[0], coef[1])
+    amp = steady_line_amplitudes(model, [equipment(item.name), carbody(item.x_m)], 37.5)
     # 0.11 % is the first-order-hold error of a sampled 37.5 Hz force at 2048 Hz: 1 − sinc²
     e = est.estimate(item.name, "equipment", 37.5, float(amp[0]), 0.01)
     assert e.unbalance_gm == pytest.approx(item.unbalance_gm, rel=2e-3)
