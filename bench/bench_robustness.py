@@ -93,7 +93,7 @@ def main() -> int:
         rep = mon.update(b.t_end)
     assert rep is not None
     d = rep.items[car.monitored].detection["equipment"]
-    inf = cal.commissioning(cal.Run(d["amplitude"], d["amplitude_rel_std"], d["frequency_hz"]), 4.0, 0.1)
+    inf = cal.commissioning(cal.Run(d.amplitude, d.amplitude_rel_std, d.frequency_hz), 4.0, 0.1)
     before = run(mism, Profile(unbalance_gm=lambda t: 8.0), 300.0, seed=31)
     calibration = {(car.monitored, "equipment"): inf}
     after = run(mism, Profile(unbalance_gm=lambda t: 8.0), 300.0, seed=31, calibration=calibration)

@@ -138,6 +138,22 @@ class StreamKey:
     GRAVITY_MS2 = "gravity_ms2"  #: added to imu z, m/s²
 
 
+#: Name of the ``accel/stream_info`` status that says whose stream it is (beside the ``accel/<channel>`` ones).
+IDENTITY_STATUS = "identity"
+
+
+class IdentityKey:
+    """Keys of the ``identity`` status of ``accel/stream_info``: whose data these are, judged on which model."""
+
+    CAR_ID = "car_id"  #: the car's identity (fleet number, namespace)
+    TRAIN_ID = "train_id"
+    VEHICLE_CAR = "vehicle_car"  #: the car of the vehicle configuration the data come from
+    MONITORED = "monitored"  #: the item carrying the equipment sensor
+    ITEMS = "items"  #: comma-separated equipment fitted to that car
+    VEHICLE_DIGEST = "vehicle_digest"  #: sha256 (16 hex digits) of the vehicle configuration's YAML
+    VEHICLE_CONFIG = "vehicle_config"  #: the vehicle configuration itself (YAML)
+
+
 class CustomKey:
     """Keys of a bag's ``custom_data`` (metadata.yaml and the MCAP metadata record)."""
 
@@ -153,6 +169,8 @@ class CustomKey:
     CHUNK_COMPRESSION = "carbody_monitor.chunk_compression"
     CAR = "carbody_monitor.car"  #: the car's identity (e.g. its namespace or fleet number)
     TRAIN = "carbody_monitor.train"
+    VEHICLE_CAR = "carbody_monitor.vehicle_car"  #: the car of the vehicle configuration (its model, not its identity)
+    VEHICLE_DIGEST = "carbody_monitor.vehicle_digest"  #: digest of the vehicle configuration the stream declared
     ITEMS = "carbody_monitor.items"  #: comma-separated monitored equipment
     OPERATING_HOURS = "carbody_monitor.operating_hours"  #: h, at the bag's start
     EVENT_KIND = "carbody_monitor.event_kind"  #: alarm, snapshot or continuous

@@ -15,8 +15,10 @@ import math
 from typing import Any
 
 from carbody_monitor import contract
-from carbody_monitor.contract import StreamKey, TruthKey
+from carbody_monitor.contract import IdentityKey, StreamKey, TruthKey
 from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.model.config import vehicle_config_from_yaml, vehicle_digest
+from carbody_monitor.model.parameters import VehicleConfig, vehicle_config_to_yaml
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,3 +143,87 @@ def parse_stream_info(statuses: list[Status]) -> dict[str, StreamInfo]:
             )
         out[ch] = info
     return out
+
+
+# ---------------------------------------------------------------- accel/stream_info: whose stream
+@dataclasses.dataclass(frozen=True)
+class StreamIdentity:
+    """Whose data a stream carries and the model it comes from (the ``identity`` status of stream_info).
+
+    ``car_id``/``train_id`` name the car in the fleet; ``vehicle_car`` and ``monitored`` select the car and
+    the instrumented item of the vehicle configuration ``vehicle_config`` (YAML, its digest beside it).
+    """
+
+    car_id: str = ""
+    train_id: str = ""
+    vehicle_car: str = ""
+    monitored: str = ""
+    items: tuple[str, ...] = ()
+    vehicle_digest: str = ""
+    vehicle_config: str = ""
+
+    def status(self) -> Status:
+        values = {
+            IdentityKey.CAR_ID: self.car_id,
+            IdentityKey.TRAIN_ID: self.train_id,
+            IdentityKey.VEHICLE_CAR: self.vehicle_car,
+            IdentityKey.MONITORED: self.monitored,
+            IdentityKey.ITEMS: ",".join(self.items),
+            IdentityKey.VEHICLE_DIGEST: self.vehicle_digest,
+            IdentityKey.VEHICLE_CONFIG: self.vehicle_config,
+        }
+        return Status(contract.IDENTITY_STATUS, contract.OK, "whose stream this is", self.car_id, values)
+
+    def vehicle(self, source: str = "accel/stream_info identity") -> VehicleConfig | None:
+        """The vehicle configuration the stream declares (car and item selected), None when it declares none.
+
+        Raises StreamInfoError when its text does not match its digest, ConfigError when it is no configuration.
+        """
+        if not self.vehicle_config:
+            return None
+        got = vehicle_digest(self.vehicle_config)
+        if self.vehicle_digest and got != self.vehicle_digest:
+            raise StreamInfoError(f"{source}: vehicle_config digest {got} is not the declared {self.vehicle_digest}")
+        cfg = vehicle_config_from_yaml(self.vehicle_config, source=f"{source} vehicle_config")
+        if self.vehicle_car and self.vehicle_car in cfg.cars:
+            cfg = cfg.with_car(self.vehicle_car, self.monitored or None)
+        return cfg
+
+    def custom_data(self) -> dict[str, str]:
+        """The bag ``custom_data`` entries that carry this identity (what a recorder writes of it)."""
+        CK = contract.CustomKey
+        return {
+            CK.CAR: self.car_id,
+            CK.TRAIN: self.train_id,
+            CK.VEHICLE_CAR: self.vehicle_car,
+            CK.MONITORED: self.monitored,
+            CK.ITEMS: ",".join(self.items),
+            CK.VEHICLE_DIGEST: self.vehicle_digest,
+            CK.VEHICLE_CONFIG: self.vehicle_config,
+        }
+
+
+def identity_of(cfg: VehicleConfig, car_id: str = "", train_id: str = "") -> StreamIdentity:
+    """The identity of a stream of the car ``cfg`` (its selected car and monitored item), named ``car_id``."""
+    text = vehicle_config_to_yaml(cfg)
+    items = tuple(e.name for e in cfg.equipment)
+    return StreamIdentity(car_id, train_id, cfg.car, cfg.monitored, items, vehicle_digest(text), text)
+
+
+def parse_identity(statuses: list[Status]) -> StreamIdentity | None:
+    """The identity a stream_info message carries, None when it has none (streams of other publishers)."""
+    for s in statuses:
+        if s.name != contract.IDENTITY_STATUS:
+            continue
+        v = s.values
+        items = tuple(i for i in v.get(IdentityKey.ITEMS, "").split(",") if i)
+        return StreamIdentity(
+            v.get(IdentityKey.CAR_ID, ""),
+            v.get(IdentityKey.TRAIN_ID, ""),
+            v.get(IdentityKey.VEHICLE_CAR, ""),
+            v.get(IdentityKey.MONITORED, ""),
+            items,
+            v.get(IdentityKey.VEHICLE_DIGEST, ""),
+            v.get(IdentityKey.VEHICLE_CONFIG, ""),
+        )
+    return None

@@ -61,7 +61,10 @@ class SimNode(Node):
         self.t_base = start_ns * 1e-9
         self.steady_start = self.steady.now().nanoseconds * 1e-9
         self.frames = {c: contract.frame_id(c, p.frame_prefix) for c in CHANNELS}
-        self._publish_statuses(self.info_pub, self.t_base, stream_statuses(self.engine.stream_info(start_ns)))
+        # whose stream: the car's identity (its namespace unless car_id says another) and the simulated vehicle
+        identity = self.engine.identity(p.car_id or self.get_namespace().strip("/"), p.train_id)
+        info = [*stream_statuses(self.engine.stream_info(start_ns)), identity.status()]
+        self._publish_statuses(self.info_pub, self.t_base, info)
         # one tick per block period of the steady clock; a late tick publishes every block it owes
         period = max(self.engine.block_seconds / p.time_scale, 1e-3)
         self.create_timer(period, self._tick, clock=self.steady)

@@ -120,7 +120,7 @@ def test_calibration_removes_the_model_error(car, params, catalogue):
         mon.set_speed(b.speed_mps, b.t_end)
         rep = mon.update(b.t_end)
     d = rep.items[car.monitored].detection["equipment"]
-    inf = cal.commissioning(cal.Run(d["amplitude"], d["amplitude_rel_std"], d["frequency_hz"]), 4.0, 0.1)
+    inf = cal.commissioning(cal.Run(d.amplitude, d.amplitude_rel_std, d.frequency_hz), 4.0, 0.1)
     pts = run(car, params, catalogue, m, Profile(unbalance_gm=lambda t: 9.0), 200.0, seed=22,
               calibration={(car.monitored, "equipment"): inf})
     last = pts[-1]

@@ -10,8 +10,12 @@ Today's two rules:
   stayed above ``cusum_h`` for ``min_duration_s``; back to OK when it stayed below ``cusum_h/2``
   as long (the baseline and CUSUM are in :mod:`carbody_monitor.analysis.trend`).
 - :class:`LimitDetector` — ERROR when the estimated unbalance's lower bound (``error_confidence``) has
-  stayed above ``limit_gm·(1 + error_margin)`` for ``min_duration_s``; WARN when only the estimate is;
-  back to OK below ``limit_gm`` (hysteresis).
+  stayed above ``limit_gm·(1 + error_margin)`` for ``min_duration_s``; WARN when the measurement alone
+  (the estimate's lower bound from its PSD statistics, the model's tolerances left out) has: the model
+  cannot tell whether the line is above the level, the data can; back to OK below ``limit_gm`` (hysteresis).
+
+Every verdict also says the level its latest evidence supports and, while that is not confirmed (the
+condition has not held for ``min_duration_s`` of data yet, or the record ended first), what is needed.
 """
 
 from __future__ import annotations
@@ -55,6 +59,11 @@ class Hold:
             self.since = t
         return t - self.since >= self.duration
 
+    def needs(self, t: float, what: str) -> str:
+        """``over 3 s of data, 5 s needed to confirm WARN`` while the condition holds but is not yet confirmed."""
+        held = t - self.since if self.since is not None else 0.0
+        return f"over {held:.0f} s of data, {self.duration:g} s needed to confirm {what}"
+
 
 class Detector(Protocol):
     name: ClassVar[str]
@@ -94,7 +103,14 @@ class GrowthDetector:
             self.level = WARN
         values = {"cusum": cusum, "learning_baseline": tr.learning if tr else True}
         values.update({f"ratio_{s}": r for s, r in self.ratios().items()})
-        return Verdict(self.level, "growth detected" if self.level == WARN else "", values)
+        evidence, pending = self.level, ""
+        if self.level == OK and cusum > self.p.cusum_h:
+            evidence = WARN
+            pending = f"1x growing (CUSUM {cusum:.1f} > {self.p.cusum_h:g}) {self._on.needs(obs.t, WARN)}"
+        elif self.level == WARN and cusum < self.p.cusum_h / 2:
+            evidence, pending = OK, f"1x back at its baseline {self._off.needs(obs.t, OK)}"
+        reason = "growth detected" if self.level == WARN else ""
+        return Verdict(self.level, reason, values, evidence, pending)
 
     def ratios(self) -> dict[str, float]:
         return {s: t.ratio for s, t in self.trends.items() if math.isfinite(t.ratio)}
@@ -135,11 +151,14 @@ class LimitDetector:
         e = obs.estimate
         u = e.unbalance_gm if e is not None and math.isfinite(e.unbalance_gm) else None
         std = e.std_gm if e is not None and math.isfinite(e.std_gm) else math.inf
+        psd_std = abs(u) * e.rel_std_psd if e is not None and u is not None else math.inf
         error_level = self.p.limit_gm * (1 + self.p.error_margin)
         lower = u - self.z * std if u is not None else None
-        sure = self._sure(lower is not None and lower > error_level, obs.t)
-        maybe = self._maybe(u is not None and u > error_level, obs.t)
-        low = self._off(u is None or u < self.p.limit_gm, obs.t)
+        measured = u - self.z * psd_std if u is not None else None  # the data alone, the model's tolerance aside
+        sure_now = lower is not None and lower > error_level
+        maybe_now = measured is not None and measured > error_level
+        low_now = u is None or u < self.p.limit_gm
+        sure, maybe, low = self._sure(sure_now, obs.t), self._maybe(maybe_now, obs.t), self._off(low_now, obs.t)
         if sure:
             self.level = ERROR
         elif self.level == ERROR and low:
@@ -152,8 +171,21 @@ class LimitDetector:
         if self.level != OK and e is not None and u is not None:
             word = "above" if self.level == ERROR else "possibly above"
             reason = f"unbalance {e.text()} {word} {error_level:g} g*m"
-        values = {"error_level_gm": error_level, "lower_bound_gm": lower if lower is not None else math.nan}
-        return Verdict(self.level, reason, values)
+        values = {
+            "error_level_gm": error_level,
+            "lower_bound_gm": lower if lower is not None else math.nan,
+            "measured_lower_bound_gm": measured if measured is not None else math.nan,
+        }
+        evidence, pending = self.level, ""
+        text = e.text() if e is not None else ""
+        if sure_now and self.level != ERROR:
+            evidence, pending = ERROR, f"unbalance {text} above {error_level:g} g*m {self._sure.needs(obs.t, ERROR)}"
+        elif maybe_now and self.level == OK:
+            evidence = WARN
+            pending = f"unbalance {text} possibly above {error_level:g} g*m {self._maybe.needs(obs.t, WARN)}"
+        elif low_now and self.level == ERROR:
+            evidence, pending = OK, f"unbalance below {self.p.limit_gm:g} g*m {self._off.needs(obs.t, OK)}"
+        return Verdict(self.level, reason, values, evidence, pending)
 
 
 #: The registered detectors, run in this order for every item.
@@ -167,8 +199,22 @@ class ItemJudge:
         self.detectors = {cls.name: cls(p, sensors) for cls in DETECTORS}
         self.verdicts: dict[str, Verdict] = {n: Verdict(OK) for n in self.detectors}
         self.status = OK
-        self.first_warn_s: float | None = None
+        self.first_warn_s: float | None = None  # data time (s) of the first confirmed WARN or ERROR
         self.first_error_s: float | None = None
+
+    @property
+    def evidence(self) -> str:
+        """The state the latest evidence supports (the worst of the detectors' evidence)."""
+        return worst(*(v.supported for v in self.verdicts.values()))
+
+    @property
+    def confirmed(self) -> bool:
+        return all(v.confirmed for v in self.verdicts.values())
+
+    @property
+    def pending(self) -> str:
+        """What is needed to confirm the evidence, "" when it is confirmed."""
+        return "; ".join(v.pending for v in self.verdicts.values() if v.pending and not v.confirmed)
 
     @property
     def growth(self) -> GrowthDetector:

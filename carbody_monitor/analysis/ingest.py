@@ -2,13 +2,20 @@
 
 :class:`ChannelInput` takes blocks (with publication sequence numbers) or stamped IMU samples,
 reports what is wrong with them to its :class:`~carbody_monitor.analysis.health.ChannelHealth`,
-keeps a data clock (the time of its samples, not of their arrival) and snapshots the averaged
-PSD at fixed segment counts, so that what is analysed depends on the data only, not on when the
-caller asks. :class:`ImuBatcher` groups per-sample IMU messages into arrays for it.
+keeps a data clock (the time of its samples, not of their arrival) and queues the averaged PSD at
+fixed points of that clock (:class:`Snapshot`), so that what is analysed depends on the data only,
+not on when the caller asks or in which order the channels' messages arrived.
+
+The data clock of every channel of a monitor counts samples from one origin, the stream's start
+(:class:`DataClock`: the first sample any channel delivered). Welch segments start only at multiples
+of the hop on that clock — after a gap a channel waits for the next one — so the channels of one car
+produce their snapshots at the same sample indices (the snapshot's ``epoch``) and the monitor can
+analyse them together, in data-time order, whatever the arrival order.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -24,6 +31,29 @@ Array = NDArray[np.float64]
 RATE_WINDOW_S = 30.0  #: blocks: the received rate is compared with the sample rate over windows this long
 
 
+@dataclasses.dataclass
+class DataClock:
+    """The data time origin shared by the channels of one monitor: the stream's first sample (s)."""
+
+    origin_s: float | None = None
+
+    def anchor(self, t_first: float) -> float:
+        """The origin, set from the first sample of the first channel that delivers data."""
+        if self.origin_s is None:
+            self.origin_s = float(t_first)
+        return self.origin_s
+
+
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """An averaged PSD to analyse: its epoch (data-clock sample index of its end), PSD, segments, end time."""
+
+    epoch: int
+    psd: Array
+    segments: int
+    t_end: float  # data time (s) of the end of its newest segment
+
+
 class ChannelInput:
     """One channel's data clock, health and streaming PSD."""
 
@@ -33,72 +63,99 @@ class ChannelInput:
         welch: WelchParams,
         p: AnalysisParams,
         on_spectra: Callable[[str, Any, int], None] | None = None,
+        clock: DataClock | None = None,
     ) -> None:
         self.name = name
         self.p = p
         self.fs = welch.fs
+        self.wp = welch
+        self.clock = clock if clock is not None else DataClock()
         self._on_spectra = on_spectra
-        self._restart_sample = 0  # the data-clock sample where the current run of segments starts
         hook = self._spectra if on_spectra is not None else None
         self.welch = StreamingWelch(welch, hook)
         self.health = ChannelHealth(hold_s=p.problem_hold_s, stale_timeout_s=p.stale_timeout_s)
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
-        self.t0: float | None = None  # data time of this channel's first sample, s
-        self.samples = 0  # samples accepted (data clock)
-        self.segments_seen = 0
+        self.index: int | None = None  # data-clock sample index of the next sample (None before any data)
+        self._seg0 = -1  # data-clock index where the current run of segments starts (-1: waiting for the grid)
         self.rate_ref: tuple[float, int] | None = None  # (arrival time, samples) at the start of the rate window
-        self.pending: tuple[Array, int, float] | None = None  # (PSD, segments, data time) to analyse
-        hop = welch.hop
-        self._every = max(1, round(p.analysis_interval_s * self.fs / hop))
+        self.pending: list[Snapshot] = []
+        self._every = max(1, round(p.analysis_interval_s * self.fs / welch.hop))
+
+    @property
+    def started(self) -> bool:
+        return self.index is not None
 
     @property
     def data_time(self) -> float:
-        return (self.t0 or 0.0) + self.samples / self.fs
+        """Data time (s) of the end of the samples received so far (nan before any)."""
+        if self.index is None or self.clock.origin_s is None:
+            return math.nan
+        return self.clock.origin_s + self.index / self.fs
+
+    def _start_at(self, t_first: float) -> None:
+        self.index = round((t_first - self.clock.anchor(t_first)) * self.fs)
 
     def _restart(self) -> None:
         self.welch.reset()
-        self.segments_seen = 0
-        self._restart_sample = -1  # set from the data clock when the next accepted block starts
+        self._seg0 = -1
 
     def _spectra(self, spec: Any, first_index: int) -> None:
         """Pass the segments' complex spectra on, keyed by the data-clock sample where each one starts."""
         assert self._on_spectra is not None
-        self._on_spectra(self.name, spec, self._restart_sample + first_index * self.welch.p.hop)
+        self._on_spectra(self.name, spec, self._seg0 + first_index * self.wp.hop)
 
-    def _due(self) -> bool:
-        """Analyse the averaged PSD every ``analysis_interval_s`` of data.
+    def _due(self, count: int, end: int) -> bool:
+        """Is the snapshot after the ``count``-th segment of this run (ending at sample ``end``) analysed?
 
-        The averaged window (``n_averages`` segments) is longer than the interval, so every
-        sample takes part in an analysis; while the window fills, every segment is analysed.
+        While the window fills every segment is; once full, every ``analysis_interval_s`` of data counted on
+        the shared clock from the end of a full window started at the origin — so every channel of the car
+        is analysed at the same epochs, and after a restart a channel rejoins them.
         """
-        if self.welch.n_segments < self.p.n_averages:
+        if count <= self.p.n_averages:
             return True
-        first_full = self.segments_seen < self.p.n_averages
-        return first_full or self.welch.segments_total - self.segments_seen >= self._every
+        return ((end - self.wp.span_samples) // self.wp.hop) % self._every == 0
+
+    def _feed_welch(self, x: Array) -> None:
+        """Feed samples that start at ``self.index``, one segment boundary at a time (each snapshot kept)."""
+        hop = self.wp.hop
+        assert self.index is not None
+        if self._seg0 < 0:  # (re)start: the first segment begins at the next multiple of the hop
+            skip = (-self.index) % hop
+            if skip >= x.size:
+                self.index += x.size
+                return
+            x = x[skip:]
+            self.index += skip
+            self._seg0 = self.index
+        while x.size:
+            count = self.welch.segments_total
+            next_end = self._seg0 + count * hop + self.wp.nperseg  # end of the next segment to complete
+            n = max(1, min(x.size, next_end - self.index))
+            done = self.welch.feed(x[:n])
+            self.index += n
+            x = x[n:]
+            if done and self._due(self.welch.segments_total, next_end):
+                t_end = (self.clock.origin_s or 0.0) + next_end / self.fs
+                self.pending.append(Snapshot(next_end, self.welch.psd(), self.welch.n_segments, t_end))
 
     def _accept(self, x: Array, now: float) -> None:
         h = self.health
+        assert self.index is not None
         if not np.all(np.isfinite(x)):
             h.report("nonfinite", now, int(np.count_nonzero(~np.isfinite(x))))
             self._restart()
-            self.samples += x.size  # the data clock keeps running across the dropped block
+            self.index += x.size  # the data clock keeps running across the dropped block
             return
         h.flat = is_flat(x, self.p.flat_threshold)
         if is_clipped(x):
             h.report("clipped", now)
-        if self._restart_sample < 0:
-            self._restart_sample = self.samples
-        self.samples += x.size
-        if self.welch.feed(x) and self._due():
-            self.segments_seen = self.welch.segments_total
-            t_end = self.data_time - self.welch.pending_samples / self.fs
-            self.pending = (self.welch.psd(), self.welch.n_segments, t_end)
+        self._feed_welch(x)
 
-    def take_pending(self) -> tuple[Array, int, float] | None:
-        """The PSD snapshot waiting for analysis (PSD, segments averaged, data time of its end), once."""
-        snap, self.pending = self.pending, None
-        return snap
+    def take_pending(self) -> list[Snapshot]:
+        """The snapshots waiting for analysis, oldest first, once."""
+        snaps, self.pending = self.pending, []
+        return snaps
 
     def feed_block(
         self,
@@ -122,7 +179,7 @@ class ChannelInput:
             return
         if self.p.expected_block_size and x.size != self.p.expected_block_size:
             h.report("size_mismatch", now)
-        if seq is not None and self.last_seq is not None:
+        if seq is not None and self.last_seq is not None and self.index is not None:
             if seq <= self.last_seq:
                 h.report("out_of_order", now)
                 return
@@ -133,11 +190,11 @@ class ChannelInput:
                 else:
                     h.report("gap", now, missing)
                 self._restart()
-                self.samples += missing * x.size
+                self.index += missing * x.size
         if seq is not None:
             self.last_seq = seq
-        if self.t0 is None:
-            self.t0 = t_first if t_first is not None else now - x.size / self.fs
+        if self.index is None:
+            self._start_at(t_first if t_first is not None else now - x.size / self.fs)
         self._check_rate(now)
         self._accept(x, now)
 
@@ -160,6 +217,7 @@ class ChannelInput:
             if t.size == 0:
                 return
         steps = np.diff(np.concatenate([[prev], t])) if prev is not None else np.diff(t)
+        restarted = self.index is None
         if steps.size:
             if np.any(steps > 1.5 * dt):
                 holes = steps[steps > 1.5 * dt]
@@ -169,13 +227,14 @@ class ChannelInput:
                 if np.any(~jumps):
                     h.report("gap", now, int(np.sum(np.round(holes[~jumps] / dt) - 1)))
                 self._restart()
+                restarted = True
             regular = steps[steps <= 1.5 * dt]
             if regular.size >= 4 and abs(float(np.median(regular)) / dt - 1) > 0.01:
                 h.report("rate_mismatch", now)
-        if self.t0 is None:
-            self.t0 = float(t[0])
+        origin = self.clock.anchor(float(t[0]))
+        if restarted:  # the data clock follows the stamps at a start and across a gap; else it counts samples
+            self.index = round((t[0] - origin) / dt)
         self.last_stamp = float(t[-1])
-        self.samples = round((t[-1] - self.t0) / dt) + 1 - x.size
         self._accept(x, now)
 
     def _check_rate(self, now: float) -> None:

@@ -13,19 +13,13 @@ from typing import Any
 from carbody_monitor import contract
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import live_fields, load_node_params, param
+from carbody_monitor.settings import StreamFallback, VehicleSelection
 
 
 @dataclasses.dataclass(frozen=True)
-class AnalysisParams:
-    """Every analysis setting, with unit and range."""
+class AnalysisParams(StreamFallback, VehicleSelection):
+    """Every analysis setting, with unit and range (the shared ones declared in :mod:`carbody_monitor.settings`)."""
 
-    sample_rate_hz: float = param(
-        contract.SAMPLE_RATE_HZ,
-        unit="Hz",
-        gt=0,
-        le=100000,
-        doc="accelerometer sample rate when the stream publishes no accel/stream_info",
-    )
     format: str = param("block", choices=contract.FORMATS, doc="accelerometer message format")
     imu_decode: str = param(
         "raw", choices=("raw", "typed"),
@@ -89,9 +83,6 @@ class AnalysisParams:
     speed_timeout_s: float = param(5.0, unit="s", gt=0, le=3600, doc="no speed for this long: STALE")
     problem_hold_s: float = param(10.0, unit="s", gt=0, le=3600, doc="a problem keeps WARN this long")
     machine_class: str = param("I", choices=("I", "II", "III", "IV"), doc="ISO 10816-1 class of the equipment")
-    vehicle_config: str = param("", doc="vehicle YAML ('' = packaged config/vehicle.yaml)")
-    car: str = param("", doc="car of the vehicle config ('' = its default)")
-    monitored: str = param("", doc="item carrying the equipment sensor ('' = the config's)")
     catalogue: str = param("", doc="catalogue YAML ('' = packaged config/catalogue.yaml)")
     baseline_file: str = param("", doc="JSON baseline to load instead of learning ('' = learn)")
     report_period_s: float = param(1.0, unit="s", gt=0, le=3600, doc="diagnostics period")

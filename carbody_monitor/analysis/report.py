@@ -7,24 +7,43 @@ encoding (:mod:`carbody_monitor.analysis.report_status`); nothing else serialise
 from __future__ import annotations
 
 import dataclasses
+import datetime
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed
+from carbody_monitor.analysis.detect import LineTest
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate
+from carbody_monitor.contract import ERROR, SEVERITY, WARN, worst
 
 Array = NDArray[np.float64]
 
 
 @dataclasses.dataclass(frozen=True)
 class Verdict:
-    """What one detector says of one item: a level, a message fragment and its key–values."""
+    """What one detector says of one item: a level, a message fragment and its key–values.
+
+    ``level`` is the confirmed state (a condition held for ``min_duration_s`` of data); ``evidence`` the
+    level the latest evidence supports, and ``pending`` what is still needed to confirm it when the two
+    differ (e.g. ``unbalance 10.0 ± 0.5 g*m above 4.8 g*m over 0 s of data, 5 s needed to confirm ERROR``).
+    """
 
     level: str  # OK, WARN or ERROR
     reason: str = ""  # e.g. "growth detected"; "" when there is nothing to say
     values: dict[str, Any] = dataclasses.field(default_factory=dict)
+    evidence: str = ""  # "" = the same as level
+    pending: str = ""
+
+    @property
+    def supported(self) -> str:
+        """The level the evidence supports."""
+        return self.evidence or self.level
+
+    @property
+    def confirmed(self) -> bool:
+        return self.supported == self.level
 
 
 @dataclasses.dataclass
@@ -62,8 +81,20 @@ class ItemReport:
     evidence: str = "nominal"  # where the rotor frequency came from: equipment, rotor_speed, nominal
     bound_gm: float | None = None  # the unbalance's upper bound when no sensor detects the line
     why: str = ""  # which sensor the estimate or bound comes from, and why
-    detection: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # sensor -> line test
+    detection: dict[str, LineTest] = dataclasses.field(default_factory=dict)  # sensor -> line test
     mount: dict[str, Any] = dataclasses.field(default_factory=dict)  # the mount's identified state
+    confirmed: bool = True  # the state is what the evidence supports (held long enough)
+    pending: str = ""  # what is still needed to confirm the evidence ("" when confirmed)
+    evidence_status: str = ""  # the state the latest evidence supports
+
+    @property
+    def supported_status(self) -> str:
+        """The state a record that ends now supports: the confirmed one, at least WARN when evidence of a
+        higher state was not yet confirmed (never a silent OK)."""
+        ev = self.evidence_status or self.status
+        if self.confirmed or SEVERITY.get(ev, 0) <= SEVERITY.get(self.status, 0) or ev not in (WARN, ERROR):
+            return self.status
+        return worst(self.status, WARN)
 
     def value(self, key: str, default: Any = None) -> Any:
         """A key–value of any detector's verdict (e.g. ``cusum``)."""
@@ -75,31 +106,50 @@ class ItemReport:
 
 @dataclasses.dataclass
 class Report:
-    time_s: float
+    """The monitor's state at one time.
+
+    Every time in it counts from ``stream_start_s``, the data time of the stream's first sample (its absolute
+    value, in the stream's clock, is ``stream_start_s`` itself): ``data_time_s`` is how much data was analysed,
+    the items' first WARN and ERROR are data times from the start.
+    """
+
+    time_s: float  # the caller's clock when the report was made
     channels: dict[str, ChannelReport]
     items: dict[str, ItemReport]
     speed_status: str
     speed_mps: float | None
     f_hz: Array
     sample_rate_hz: float
+    stream_start_s: float | None = None  # data time of the stream's first sample (s, the stream's clock)
+    data_time_s: float = 0.0  # data analysed, s from the stream start
 
-    def to_json(self, psd: bool = False, t0: float = 0.0) -> dict[str, Any]:
-        """JSON-ready dict; ``psd`` adds the PSDs and their frequencies, times are relative to ``t0``."""
+    @property
+    def stream_start_ns(self) -> int | None:
+        return None if self.stream_start_s is None else round(self.stream_start_s * 1e9)
 
-        def rel(t: float | None) -> float | None:
-            return None if t is None else t - t0
-
+    def to_json(self, psd: bool = False) -> dict[str, Any]:
+        """JSON-ready dict; ``psd`` adds the PSDs and their frequencies. Times count from the stream start."""
         doc: dict[str, Any] = {
-            "time_s": self.time_s - t0,
+            "stream_start_ns": self.stream_start_ns,
+            "stream_start_utc": utc(self.stream_start_ns),
+            "data_time_s": self.data_time_s,
             "sample_rate_hz": self.sample_rate_hz,
             "speed": {"status": self.speed_status, "speed_mps": self.speed_mps},
             "channels": {n: channel_json(c) for n, c in self.channels.items()},
-            "equipment": {n: item_json(i, rel) for n, i in self.items.items()},
+            "equipment": {n: item_json(i) for n, i in self.items.items()},
         }
         if psd:
             doc["frequency_hz"] = self.f_hz.tolist()
             doc["psd"] = {n: c.psd.tolist() for n, c in self.channels.items() if c.psd is not None}
         return doc
+
+
+def utc(t_ns: int | None) -> str | None:
+    """ISO 8601 UTC of a time in ns since the epoch (``2023-11-14T22:13:20.000000Z``), None for None."""
+    if t_ns is None:
+        return None
+    d = datetime.datetime.fromtimestamp(t_ns // 1_000_000_000, tz=datetime.UTC)
+    return d.strftime("%Y-%m-%dT%H:%M:%S") + f".{(t_ns % 1_000_000_000) // 1000:06d}Z"
 
 
 def peak_label(source: str, harmonic: int) -> str:
@@ -136,9 +186,24 @@ def _uncertainty_json(e: UnbalanceEstimate | None) -> dict[str, Any] | None:
     return {"psd_rel": e.rel_std_psd, "model_rel": e.rel_std_model, "calibrated": e.calibrated}
 
 
-def item_json(i: ItemReport, rel: Any = lambda t: t) -> dict[str, Any]:
+def line_test_json(t: LineTest) -> dict[str, Any]:
     return {
-        "status": i.status,
+        "detected": t.detected,
+        "frequency_hz": t.frequency_hz,
+        "margin_db": t.margin_db,
+        "amplitude": t.amplitude,
+        "amplitude_rel_std": t.amplitude_rel_std,
+        "upper_bound": t.upper_bound,
+    }
+
+
+def item_json(i: ItemReport) -> dict[str, Any]:
+    return {
+        "status": i.supported_status,
+        "confirmed": i.confirmed,
+        "confirmed_status": i.status,
+        "evidence_status": i.evidence_status or i.status,
+        "pending": i.pending,
         "message": i.message,
         "frequency_hz": i.frequency_hz,
         "sensor": i.sensor,
@@ -151,9 +216,13 @@ def item_json(i: ItemReport, rel: Any = lambda t: t) -> dict[str, Any]:
         "unbalance_bound_gm": i.bound_gm,
         "frequency_evidence": i.evidence,
         "why": i.why,
-        "detection": i.detection,
+        "detection": {s: line_test_json(t) for s, t in i.detection.items()},
         "mount": i.mount,
-        "first_warn_s": rel(i.first_warn_s),
-        "first_error_s": rel(i.first_error_s),
-        "detectors": {n: {"level": v.level, "reason": v.reason, **v.values} for n, v in i.verdicts.items()},
+        "first_warn_s": i.first_warn_s,
+        "first_error_s": i.first_error_s,
+        "detectors": {
+            n: {"level": v.level, "reason": v.reason, "confirmed": v.confirmed, "evidence": v.supported,
+                "pending": v.pending, **v.values}
+            for n, v in i.verdicts.items()
+        },
     }

@@ -58,9 +58,14 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
         vals = {
             "frequency_hz": fmt(it.frequency_hz),
             "state": it.status,
+            "confirmed": fmt(it.confirmed),
+            "evidence_state": it.evidence_status or it.status,
+            "pending": it.pending,
             "sensor": it.sensor,
             "first_warn_s": fmt(it.first_warn_s),
             "first_error_s": fmt(it.first_error_s),
+            "data_time_s": fmt(rep.data_time_s),
+            "stream_start_ns": fmt(rep.stream_start_ns),
         }
         for det, v in it.verdicts.items():
             vals[f"{det}_level"] = v.level
@@ -80,8 +85,8 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
         vals["frequency_evidence"] = it.evidence
         vals["why"] = it.why
         for s, d in it.detection.items():
-            vals[f"detected_{s}"] = str(d["detected"]).lower()
-            vals[f"margin_{s}_db"] = fmt(d["margin_db"])
+            vals[f"detected_{s}"] = str(d.detected).lower()
+            vals[f"margin_{s}_db"] = fmt(d.margin_db)
         status_name = prefix + contract.ITEM_STATUS + name
         out.append(Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals))
         if it.mount:  # the mount's own state, apart from the unbalance
@@ -131,8 +136,12 @@ class ItemStatus:
     unbalance_gm: float
     unbalance_std_gm: float
     amplitude: dict[str, float]
-    first_warn_s: float
+    first_warn_s: float  # data time from the stream's start, s (nan: never)
     first_error_s: float
+    data_time_s: float = math.nan  # data analysed when the status was made, s from the stream's start
+    stream_start_ns: int | None = None
+    confirmed: bool = True
+    evidence_state: str = ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +173,10 @@ def read_item(s: Status) -> ItemStatus | None:
         amps,
         s.number("first_warn_s"),
         s.number("first_error_s"),
+        s.number("data_time_s"),
+        int(s.values["stream_start_ns"]) if s.values.get("stream_start_ns", "").isdigit() else None,
+        s.values.get("confirmed", "true") == "true",
+        s.values.get("evidence_state", ""),
     )
 
 

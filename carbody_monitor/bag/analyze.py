@@ -18,10 +18,8 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor import contract
-from carbody_monitor.analysis.calibration import load as load_calibration
-from carbody_monitor.analysis.catalogue import load_catalogue
+from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.ingest import ImuBatcher
-from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report import Report, peak_label
 from carbody_monitor.bag.errors import BagError
@@ -31,19 +29,19 @@ from carbody_monitor.bag.messages import (
     decode_float64,
     decode_imu,
     decode_rotor,
-    decode_stream_info,
+    decode_stream,
 )
 from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
-from carbody_monitor.diagnostics import StreamInfo, StreamInfoError, parse_truth
+from carbody_monitor.diagnostics import StreamIdentity, StreamInfo, StreamInfoError, parse_truth
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.model.config import load_vehicle_config, vehicle_config_from_yaml
+from carbody_monitor.model.config import vehicle_config_from_yaml
 from carbody_monitor.model.parameters import VehicleConfig
 
 
 @dataclasses.dataclass
 class Trend:
-    """Per item: data time (s from bag start), 1× amplitude on its sensor, state, estimate."""
+    """Per item and analysed epoch: data time (s from the stream start), 1× amplitude on its sensor, state, estimate."""
 
     t: list[float] = dataclasses.field(default_factory=list)
     amplitude: list[float] = dataclasses.field(default_factory=list)
@@ -66,27 +64,71 @@ def _topic(bag: Bag, suffix: str, msgtype: str) -> str | None:
     return next((n for n, t in bag.topics.items() if n.endswith(suffix) and t.msgtype == msgtype), None)
 
 
-def stream_info(bag: Bag, warnings: list[str]) -> dict[str, StreamInfo]:
-    """The bag's ``accel/stream_info`` (its first message), {} when it has none or it is unreadable."""
+def stream_description(bag: Bag, warnings: list[str]) -> tuple[dict[str, StreamInfo], StreamIdentity | None]:
+    """The bag's ``accel/stream_info`` (its first message): the channels and the identity, empty when absent."""
     topic = _topic(bag, contract.STREAM_INFO_TOPIC, DIAG)
     if topic is None:
-        return {}
+        return {}, None
     for m in bag.messages([topic]):
         try:
-            return decode_stream_info(m.data)
+            return decode_stream(m.data)
         except StreamInfoError as exc:
             warnings.append(f"{topic}: unreadable stream description ({exc}); using custom_data")
         break
-    return {}
+    return {}, None
 
 
-def _vehicle(bag: Bag, config: str | None) -> VehicleConfig:
-    if config:
-        return load_vehicle_config(config)
-    text = bag.custom_data.get(CustomKey.VEHICLE_CONFIG)
-    if text:
-        return vehicle_config_from_yaml(text, source=f"{bag.path} custom_data {CustomKey.VEHICLE_CONFIG}")
-    return load_vehicle_config()
+def stream_info(bag: Bag, warnings: list[str]) -> dict[str, StreamInfo]:
+    """The channels the bag's ``accel/stream_info`` describes, {} when it has none or it is unreadable."""
+    return stream_description(bag, warnings)[0]
+
+
+def bag_identity(
+    bag: Bag, ident: StreamIdentity | None, warnings: list[str]
+) -> tuple[StreamIdentity | None, VehicleConfig | None]:
+    """What a bag says of whose data it holds: its identity and the vehicle configuration it carries.
+
+    ``custom_data`` (what the recorder or the dataset writer stored) first, else the identity ``ident`` of the
+    bag's ``accel/stream_info``; a configuration whose digest does not match is reported.
+    """
+    c = bag.custom_data
+    text = c.get(CustomKey.VEHICLE_CONFIG) or (ident.vehicle_config if ident else "")
+    items = tuple(i for i in c.get(CustomKey.ITEMS, "").split(",") if i)
+    merged = StreamIdentity(
+        c.get(CustomKey.CAR, "") or (ident.car_id if ident else ""),
+        c.get(CustomKey.TRAIN, "") or (ident.train_id if ident else ""),
+        c.get(CustomKey.VEHICLE_CAR, "") or (ident.vehicle_car if ident else ""),
+        c.get(CustomKey.MONITORED, "") or (ident.monitored if ident else ""),
+        items or (ident.items if ident else ()),
+        c.get(CustomKey.VEHICLE_DIGEST, "") or (ident.vehicle_digest if ident else ""),
+        text,
+    )
+    if merged == StreamIdentity():
+        return None, None
+    source = f"{bag.path} custom_data {CustomKey.VEHICLE_CONFIG}"
+    try:
+        vehicle = merged.vehicle(source) if text else None
+    except StreamInfoError as exc:
+        warnings.append(f"{exc}; using it anyway")
+        vehicle = vehicle_config_from_yaml(text, source=source)
+    if vehicle is not None and not merged.vehicle_car and merged.car_id in vehicle.cars:
+        merged = dataclasses.replace(merged, vehicle_car=merged.car_id)  # bags of earlier versions: one key for both
+    return merged, vehicle
+
+
+@dataclasses.dataclass
+class SpeedSummary:
+    """The vehicle speed a bag recorded: median (km/h), the time of its first sample (s), samples."""
+
+    values_mps: list[float] = dataclasses.field(default_factory=list)
+    first_s: float | None = None
+
+    def add(self, v: float, t: float) -> None:
+        self.values_mps.append(v)
+        self.first_s = t if self.first_s is None else self.first_s
+
+    def median_kmh(self) -> float:
+        return float(np.median(self.values_mps)) * 3.6 if self.values_mps else math.nan
 
 
 def analyze_bag(
@@ -106,10 +148,13 @@ def analyze_bag(
         YAML files; by default the packaged analysis config and the vehicle config stored in
         the bag's ``custom_data`` (else the packaged one).
     overrides : dict, optional
-        Analysis parameters to override (e.g. ``sample_rate_hz``).
+        Analysis parameters to override (e.g. ``sample_rate_hz``, ``car``, ``monitored``).
 
     The sample rate is the one the stream described (``accel/stream_info`` in the bag), else the
-    bag's ``custom_data`` label, else the analysis configuration's.
+    bag's ``custom_data`` label, else the analysis configuration's. The vehicle, car and monitored item
+    are what ``vehicle_config``/``overrides`` set, else what the bag says (its ``custom_data``, its stream's
+    identity), else the packaged configuration's (:func:`carbody_monitor.analysis.factory.setup_monitor`).
+    Every time in the result counts from the stream's first sample (``stream_start_ns``).
     """
     bag = open_bag(path)
     bag.scan()
@@ -117,8 +162,10 @@ def analyze_bag(
     if not topics:
         raise BagError(f"{path}: no accelerometer topics (.../accel/<channel> of {BLOCK} or {IMU})")
     warnings = list(bag.warnings)
-    info = stream_info(bag, warnings)
+    info, stream_ident = stream_description(bag, warnings)
     ov = dict(overrides or {})
+    if vehicle_config:
+        ov["vehicle_config"] = vehicle_config
     fs = next(iter(info.values())).sample_rate_hz if info else bag.sample_rate_hz()
     if fs and "sample_rate_hz" not in ov:
         ov["sample_rate_hz"] = fs
@@ -126,14 +173,18 @@ def analyze_bag(
     ov.setdefault("format", "imu" if fmt == {IMU} else "block")
     ov.setdefault("channels", tuple(topics))
     params: AnalysisParams = load_analysis_params(analysis_config, overrides=ov)
-    vehicle = _vehicle(bag, vehicle_config)
-    calibration = load_calibration(params.calibration_file, vehicle.car) if params.calibration_file else None
-    monitor = Monitor(params, vehicle, load_catalogue(params.catalogue or None), calibration=calibration)
+    identity, declared = bag_identity(bag, stream_ident, warnings)
+    setup = setup_monitor(
+        params, declared, identity.vehicle_car if identity else None, identity.monitored if identity else None
+    )
+    monitor = setup.monitor()
+    vehicle = setup.vehicle
     by_topic = {t: c for c, t in topics.items()}
     speed_topic = _topic(bag, contract.SPEED_TOPIC, FLOAT64)
     truth_topic = _topic(bag, contract.TRUTH_TOPIC, DIAG)
     trends = {name: Trend() for name in monitor.items}
     truth_series: list[tuple[float, dict[str, dict[str, str]]]] = []
+    speeds = SpeedSummary()
     batcher = ImuBatcher()
     t0: float | None = None
     next_report = None
@@ -144,11 +195,13 @@ def analyze_bag(
     rotor_topics = {t: contract.item_of_rotor_topic(t) for t in bag.topics if contract.item_of_rotor_topic(t)}
     wanted = [*topics.values(), *(t for t in (speed_topic, truth_topic) if t), *rotor_topics]
 
-    def report(now: float) -> Report:
-        r = monitor.update(now)
+    def report(now: float, final: bool = False) -> Report:
+        r = monitor.update(now, final)
+        if not trends or (r.data_time_s <= 0 or (next(iter(trends.values())).t[-1:] == [r.data_time_s])):
+            return r
         for name, it in r.items.items():
             tr = trends[name]
-            tr.t.append(now - (t0 or 0.0))
+            tr.t.append(r.data_time_s)
             tr.amplitude.append(it.amplitude.get(it.sensor, math.nan))
             tr.status.append(it.status)
             tr.estimate.append(it.estimate.unbalance_gm if it.estimate else math.nan)
@@ -169,11 +222,11 @@ def analyze_bag(
                 ch = by_topic[m.topic]
                 n_msgs += 1
                 if m.msgtype == BLOCK:
-                    x, declared = decode_block(m.data)
+                    x, declared_size = decode_block(m.data)
                     seq = m.sequence or None
                     si = info.get(ch)
                     t_first = si.block_start_s(seq) if si is not None and seq is not None else None
-                    monitor.feed_block(ch, x, now, seq=seq, declared_size=declared, t_first=t_first)
+                    monitor.feed_block(ch, x, now, seq=seq, declared_size=declared_size, t_first=t_first)
                 else:
                     batch = batcher.add(ch, *decode_imu(m.data))
                     if batch is not None:
@@ -181,11 +234,14 @@ def analyze_bag(
                 if progress and n_msgs % 20000 == 0:
                     print(f"{path}: {100 * n_msgs / max(n_total, 1):.0f} %", file=sys.stderr, flush=True)
             elif m.topic == speed_topic:
-                monitor.set_speed(decode_float64(m.data), now)
+                v = decode_float64(m.data)
+                monitor.set_speed(v, now)
+                speeds.add(v, now)
             elif m.topic in rotor_topics:
-                monitor.set_rotor_hz(str(rotor_topics[m.topic]), decode_rotor(m.data)[1], now)
+                t_ref, f_ref, _ = decode_rotor(m.data)
+                monitor.set_rotor_hz(str(rotor_topics[m.topic]), f_ref, t_ref)
             elif m.topic == truth_topic:
-                truth_series.append((now - (t0 or now), parse_truth(decode_diagnostics(m.data)[1])))
+                truth_series.append((now, parse_truth(decode_diagnostics(m.data)[1])))
         except Exception:  # a message that does not decode is counted, not fatal
             decode_errors += 1
             decode_errors_by_topic[m.topic] = decode_errors_by_topic.get(m.topic, 0) + 1
@@ -193,7 +249,8 @@ def analyze_bag(
         monitor.feed_imu(ch, stamps, zs, now)
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
-    rep = report(now)
+    rep = report(now, final=True)
+    start = monitor.stream_start_s if monitor.stream_start_s is not None else t0
     warnings += [w for w in bag.warnings if w not in warnings]  # losses met while reading
     if decode_errors:
         warnings.append(
@@ -202,28 +259,42 @@ def analyze_bag(
         )
     lost = bag.loss_report()
     lost["undecodable"] = dict(decode_errors_by_topic)
-    doc = rep.to_json(psd=True, t0=t0)
+    doc = rep.to_json(psd=True)
+    truth_rel = [(t - start, d) for t, d in truth_series]
     return {
         "bag": str(path),
         "duration_s": now - t0,
+        "stream_start_ns": doc["stream_start_ns"],
+        "stream_start_utc": doc["stream_start_utc"],
+        "data_time_s": doc["data_time_s"],
         "sample_rate_hz": params.sample_rate_hz,
         "sample_rate_source": "stream_info" if info else "custom_data" if bag.sample_rate_hz() else "configuration",
         "format": params.format,
         "monitored": vehicle.monitored,
         "car": vehicle.car,
+        "identity": {
+            "car_id": identity.car_id if identity else "",
+            "train_id": identity.train_id if identity else "",
+            "vehicle_car": vehicle.car,
+            "monitored": vehicle.monitored,
+            "vehicle_digest": identity.vehicle_digest if identity else "",
+            "vehicle_source": setup.vehicle_source,
+        },
+        "speed_kmh_median": speeds.median_kmh(),
+        "speed_first_s": None if speeds.first_s is None else speeds.first_s - start,
         "warnings": warnings,
         "lost": lost,
         "channels": {topics[c]: r for c, r in doc["channels"].items() if c in topics},
         "equipment": doc["equipment"],
         # learned 1x baselines, item -> sensor -> Baseline (saved with trend.save_baselines)
         "baselines": {n: by for n, by in monitor.baselines().items() if by},
-        "truth": truth_series[-1][1] if truth_series else None,
-        "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_series],
+        "truth": truth_rel[-1][1] if truth_rel else None,
+        "truth_series": [(t, {k: v.get("unbalance_gm") for k, v in d.items()}) for t, d in truth_rel],
         "trends": {
             n: dataclasses.asdict(t)
             | {
                 "error_level_gm": params.limit_gm * (1 + params.error_margin),
-                "truth": [(ts, u) for ts, tv in truth_series if (u := _truth_gm(tv, n)) is not None],
+                "truth": [(ts, u) for ts, tv in truth_rel if (u := _truth_gm(tv, n)) is not None],
             }
             for n, t in trends.items()
             if any(np.isfinite(t.amplitude))

@@ -19,7 +19,7 @@ from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CHANNELS, CustomKey
 from carbody_monitor.diagnostics import stream_statuses, truth_statuses
-from carbody_monitor.model.parameters import VehicleConfig, vehicle_config_to_yaml
+from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.sim.engine import SimEngine
 from carbody_monitor.sim.params import SimParams
 
@@ -59,16 +59,17 @@ def write_dataset(
     assert eng.scenario is not None
     cfg = eng.vehicle
     dur = eng.scenario.duration_s
+    extra = dict(custom_extra or {})
+    identity = eng.identity(extra.get(CustomKey.CAR, ""), extra.get(CustomKey.TRAIN, ""), declared)
     custom = {
         CustomKey.SAMPLE_RATE_HZ: f"{p.sample_rate_hz:g}",
         CustomKey.FORMAT: p.format,
         CustomKey.BLOCK_SIZE: str(p.block_size),
         CustomKey.SCENARIO: name,
         CustomKey.SEED: str(p.seed),
-        CustomKey.MONITORED: cfg.monitored,
-        CustomKey.VEHICLE_CONFIG: vehicle_config_to_yaml(declared or cfg),
+        **identity.custom_data(),
         CustomKey.RATE_SOURCE: "stream_info",
-        **(custom_extra or {}),
+        **extra,
     }
     msgtype = contract.IMU if p.format == "imu" else contract.BLOCK
     accel = {c: "/" + contract.accel_topic(c) for c in CHANNELS}
@@ -83,7 +84,8 @@ def write_dataset(
         w.add_topic(truth_t, contract.DIAG, [TRUTH_QOS])
         rotor_t = "/" + contract.rotor_topic(cfg.monitored)
         w.add_topic(rotor_t, contract.FLOAT64_ARRAY, [SPEED_QOS])
-        w.write(info_t, start_ns, diagnostics_cdr(start_ns * 1e-9, stream_statuses(eng.stream_info(start_ns))), 1)
+        info = [*stream_statuses(eng.stream_info(start_ns)), identity.status()]
+        w.write(info_t, start_ns, diagnostics_cdr(start_ns * 1e-9, info), 1)
         last_pct = -1
         for blk in eng.blocks(dur):
             end_ns = _ns(start_ns, blk.t_end)

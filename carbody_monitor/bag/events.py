@@ -200,6 +200,12 @@ class EventArchive:
         if self.open is not None:
             self._declare(self.open.writer, topic)
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Change one ``custom_data`` entry of every bag from now on (the open one too)."""
+        self.custom[str(key)] = str(value)
+        if self.open is not None:
+            self.open.writer.set_custom_data(key, value)
+
     def write(self, topic: str, t_ns: int, data: bytes, sequence: int = 0) -> None:
         """One message received at ``t_ns``: into the ring, and into the open bag while its window lasts."""
         if topic not in self.topics:

@@ -23,7 +23,14 @@ from carbody_monitor.contract import (
     SAMPLES_LABEL,
     split_time,
 )
-from carbody_monitor.diagnostics import Status, StreamInfo, StreamInfoError, parse_stream_info
+from carbody_monitor.diagnostics import (
+    Status,
+    StreamIdentity,
+    StreamInfo,
+    StreamInfoError,
+    parse_identity,
+    parse_stream_info,
+)
 
 
 def _t(name: str) -> Any:
@@ -118,11 +125,16 @@ def decode_diagnostics(data: bytes | memoryview) -> tuple[float, list[Status]]:
 
 def decode_stream_info(data: bytes | memoryview) -> dict[str, StreamInfo]:
     """channel → :class:`StreamInfo` of an ``accel/stream_info`` message; any defect is a StreamInfoError."""
+    return decode_stream(data)[0]
+
+
+def decode_stream(data: bytes | memoryview) -> tuple[dict[str, StreamInfo], StreamIdentity | None]:
+    """The channels an ``accel/stream_info`` message describes and its identity (None: it has none)."""
     try:
         statuses = decode_diagnostics(data)[1]
     except Exception as exc:  # rosbags raises several kinds for a CDR it cannot read
         raise StreamInfoError(f"stream_info: not a readable DiagnosticArray ({type(exc).__name__})") from None
-    return parse_stream_info(statuses)
+    return parse_stream_info(statuses), parse_identity(statuses)
 
 
 def decode_block(data: bytes) -> tuple[NDArray[np.float64], int | None]:

@@ -6,11 +6,12 @@ import dataclasses
 
 from carbody_monitor import contract
 from carbody_monitor.schema import param
+from carbody_monitor.settings import IdentityParams, StreamFallback, VehicleSelection
 
 
 @dataclasses.dataclass(frozen=True)
-class RecorderParams:
-    """recorder_node settings."""
+class RecorderParams(StreamFallback, VehicleSelection, IdentityParams):
+    """recorder_node settings (the vehicle, identity and rate fallback shared with the other nodes)."""
 
     output: str = param("", doc="bag folder to create ('' = rec_<node time>)")
     topics: tuple[str, ...] = param(
@@ -20,14 +21,6 @@ class RecorderParams:
     split_size_mb: float = param(0.0, unit="MB", ge=0, le=1e6, doc="start a new file above this size (0 = never)")
     split_duration_s: float = param(0.0, unit="s", ge=0, le=1e7, doc="start a new file after this long (0 = never)")
     flush_period_s: float = param(1.0, unit="s", gt=0, le=60, doc="close and flush chunks at least this often")
-    sample_rate_hz: float = param(
-        contract.SAMPLE_RATE_HZ,
-        unit="Hz",
-        gt=0,
-        le=100000,
-        doc="accelerometer rate stored in custom_data when the stream publishes no accel/stream_info",
-    )
-    vehicle_config: str = param("", doc="vehicle YAML stored in custom_data ('' = packaged)")
     discovery_period_s: float = param(1.0, unit="s", gt=0, le=60, doc="how often to look for new publishers")
     mode: str = param("continuous", choices=("continuous", "event"), doc="record everything, or events on a car")
     archive: str = param("archive", doc="event mode: the archive folder of the car's bags")
@@ -43,8 +36,6 @@ class RecorderParams:
     )
     quota_mb: float = param(2000.0, unit="MB", gt=0.5, le=1e7, doc="event mode: disk quota of the archive")
     trigger: str = param("analysis_node", doc="event mode: /diagnostics statuses whose name contains this trigger")
-    car_id: str = param("", doc="the car's identity in custom_data ('' = the node's namespace)")
-    train_id: str = param("", doc="the train's identity in custom_data")
     operating_hours: float = param(
         0.0, unit="h", ge=0, le=1e6, doc="operating hours at start (event mode continues the archive's count)"
     )

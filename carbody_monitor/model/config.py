@@ -19,6 +19,7 @@ from carbody_monitor.model.parameters import VehicleConfig, resolve_cars
 from carbody_monitor.model.statespace import natural_frequencies
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml
+from carbody_monitor.settings import VehicleSelection
 
 
 def load_vehicle_config(path: str | Path | None = None) -> VehicleConfig:
@@ -76,3 +77,35 @@ def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>
     data = resolve_cars(data, source)
     data["source"] = source
     return check_assembles(build(VehicleConfig, data, source=source))
+
+
+def vehicle_digest(yaml_text: str) -> str:
+    """The digest of a vehicle configuration's YAML: 16 hex digits of its SHA-256 (what a stream declares)."""
+    import hashlib
+
+    return hashlib.sha256(yaml_text.encode("utf-8")).hexdigest()[:16]
+
+
+def select_vehicle(
+    selection: VehicleSelection,
+    vehicle: VehicleConfig | None = None,
+    car: str | None = None,
+    monitored: str | None = None,
+) -> VehicleConfig:
+    """The vehicle configuration with its car and monitored item selected.
+
+    What ``selection`` sets (a node's or the command line's non-empty ``vehicle_config``, ``car``,
+    ``monitored``) wins; else ``vehicle``, ``car`` and ``monitored`` (what the stream or the bag says of
+    itself); else the configuration's own defaults (the packaged file when no configuration is given).
+    """
+    if selection.vehicle_config:
+        cfg = load_vehicle_config(selection.vehicle_config)
+    else:
+        cfg = vehicle if vehicle is not None else load_vehicle_config()
+    chosen_car = selection.car or car or cfg.car
+    chosen_item = selection.monitored or monitored or None
+    if chosen_car != cfg.car or chosen_item not in (None, cfg.monitored):
+        if chosen_item is None and chosen_car == cfg.car:
+            chosen_item = cfg.monitored
+        cfg = cfg.with_car(chosen_car, chosen_item)
+    return cfg

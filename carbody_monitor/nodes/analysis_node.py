@@ -8,13 +8,14 @@ sample) and ``vehicle/speed`` (std_msgs/Float64, m/s); publishes ``/diagnostics`
 
 The sample rate comes from the stream: data that arrives before ``accel/stream_info`` is held for
 up to ``stream_info_timeout_s`` (so the first PSD is on the right grid), after which a stream
-without one is analysed at the ``sample_rate_hz`` parameter.
+without one is analysed at the ``sample_rate_hz`` parameter. The stream's identity (its vehicle
+configuration, car and monitored item) is used where the parameters leave them empty, as ``analyze``
+uses a bag's: the monitor is built by :func:`carbody_monitor.analysis.factory.setup_monitor` either way.
 """
 
 from __future__ import annotations
 
 import array
-import dataclasses
 import functools
 import sys
 from typing import Any
@@ -27,32 +28,20 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, Float64MultiArray, MultiArrayDimension
 
 from carbody_monitor import contract
-from carbody_monitor.analysis.calibration import load as load_calibration
-from carbody_monitor.analysis.catalogue import load_catalogue
+from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.ingest import ImuBatcher
-from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report_status import report_statuses, stream_problem_status
-from carbody_monitor.analysis.trend import load_baselines
 from carbody_monitor.bag.imu_cdr import decode_batch
-from carbody_monitor.bag.messages import decode_rotor, decode_stream_info, diagnostics_cdr
+from carbody_monitor.bag.messages import decode_rotor, decode_stream, diagnostics_cdr
 from carbody_monitor.bag.qos import STREAM_INFO_QOS
-from carbody_monitor.diagnostics import StreamInfo, StreamInfoError
-from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.diagnostics import StreamIdentity, StreamInfo
+from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.ros_io import rclpy_qos
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 
 #: A block's stream time may differ from its arrival by this much plus two blocks before it is not trusted (s).
 STREAM_TIME_TOLERANCE_S = 2.0
-
-
-def vehicle_of(p: AnalysisParams) -> VehicleConfig:
-    """The vehicle configuration and car the parameters select."""
-    vehicle = load_vehicle_config(p.vehicle_config or None)
-    if p.car or p.monitored:
-        vehicle = vehicle.with_car(p.car or vehicle.car, p.monitored or None)
-    return vehicle
 
 
 RAW_BATCH = 64  #: raw IMU messages decoded at once (32 ms of one 2 kHz sensor)
@@ -65,13 +54,12 @@ class AnalysisNode(Node):
         super().__init__("analysis_node")
         self.binding = ParameterBinding(self, AnalysisParams, load_analysis_params())
         p: AnalysisParams = self.binding.value
-        self.vehicle = vehicle_of(p)
-        self.catalogue = load_catalogue(p.catalogue or None)
-        self.baselines = load_baselines(p.baseline_file) if p.baseline_file else None
-        self.calibration = load_calibration(p.calibration_file, self.vehicle.car) if p.calibration_file else None
-        self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines, self.calibration)
+        self.setup = setup_monitor(p)
+        self.monitor = self.setup.monitor()
+        self.identity: StreamIdentity | None = None
         self.binding.on_change(self.monitor_retune)
         self.stream: dict[str, StreamInfo] = {}
+        self.stream_time: bool | None = None  # do the blocks' stream times agree with their arrival?
         self.stream_problem = ""
         self.held: list[tuple[str, Any, float, int | None, int | None]] = []
         self.hold_since: float | None = None  # arrival of the first block held for the stream description
@@ -100,21 +88,28 @@ class AnalysisNode(Node):
             self._on_speed,
             QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
         )
-        for item in self.monitor.items:  # optional tachometer references: the rotor frequency from the best evidence
-            self.create_subscription(
-                Float64MultiArray,
-                contract.rotor_topic(item),
-                functools.partial(self._on_rotor, item),
-                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
-                raw=True,
-            )
+        self.rotor_subs: dict[str, Any] = {}
+        self._subscribe_rotors()
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
         self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, contract.psd_topic(ch), 10) for ch in p.channels}
         self.create_timer(p.report_period_s, self._on_timer)
         self.get_logger().info(
-            f"monitoring {', '.join(p.channels)} ({p.format}), monitored item {self.vehicle.monitored}; "
-            f"sample rate from accel/stream_info (else {p.sample_rate_hz:g} Hz after {p.stream_info_timeout_s:g} s)"
+            f"monitoring {', '.join(p.channels)} ({p.format}), car {self.setup.vehicle.car}, monitored item "
+            f"{self.setup.vehicle.monitored}; sample rate from accel/stream_info (else {p.sample_rate_hz:g} Hz "
+            f"after {p.stream_info_timeout_s:g} s)"
         )
+
+    def _subscribe_rotors(self) -> None:
+        """Optional tachometer references of the watched items: the rotor frequency from the best evidence."""
+        for item in self.monitor.items:
+            if item not in self.rotor_subs:
+                self.rotor_subs[item] = self.create_subscription(
+                    Float64MultiArray,
+                    contract.rotor_topic(item),
+                    functools.partial(self._on_rotor, item),
+                    QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
+                    raw=True,
+                )
 
     def monitor_retune(self, params: AnalysisParams) -> None:
         self.monitor.retune(params)
@@ -133,8 +128,11 @@ class AnalysisNode(Node):
 
     def _on_stream_info(self, data: bytes) -> None:
         try:
-            info = decode_stream_info(data)
-        except StreamInfoError as exc:
+            info, identity = decode_stream(data)
+            setup = self.setup
+            if identity is not None and identity != self.identity:  # the stream's vehicle, where ours is open
+                setup = setup_monitor(self.binding.value, identity.vehicle(), identity.vehicle_car, identity.monitored)
+        except CarbodyMonitorError as exc:  # reported on /diagnostics; the node goes on with what it had
             self.stream_problem = str(exc)
             self.get_logger().warning(self.stream_problem)
             return
@@ -145,10 +143,14 @@ class AnalysisNode(Node):
         if len(rates) > 1:
             self.stream_problem = f"stream_info: channels at different rates ({sorted(rates)} Hz); using {fs:g} Hz"
         self.stream.update(info)
-        if fs != self.monitor.p.sample_rate_hz:
-            self.get_logger().info(f"stream sample rate {fs:g} Hz: analysing at it")
-            p = dataclasses.replace(self.monitor.p, sample_rate_hz=fs)
-            self.monitor = Monitor(p, self.vehicle, self.catalogue, self.baselines, self.calibration)
+        self.identity = identity or self.identity
+        if fs != self.monitor.p.sample_rate_hz or setup.vehicle != self.setup.vehicle:
+            self.get_logger().info(
+                f"stream: {fs:g} Hz, car {setup.vehicle.car}, monitored {setup.vehicle.monitored}: analysing so"
+            )
+            self.setup = setup.with_params(self.monitor.p)
+            self.monitor = self.setup.monitor(fs)
+            self._subscribe_rotors()
         self._release()
 
     def _release(self) -> None:
@@ -162,7 +164,10 @@ class AnalysisNode(Node):
             return None
         t = info.block_start_s(seq)
         tol = STREAM_TIME_TOLERANCE_S + 2 * n / info.sample_rate_hz
-        return t if abs(t + n / info.sample_rate_hz - now) <= tol else None  # a replay shifts time: arrival then
+        trusted = abs(t + n / info.sample_rate_hz - now) <= tol  # a replay without /clock shifts time: arrival then
+        if self.stream_time is None:
+            self.stream_time = trusted
+        return t if trusted else None
 
     def _feed(self, ch: str, data: Any, now: float, seq: int | None, declared: int | None) -> None:
         t_first = self._block_time(ch, seq, len(data), now)
@@ -209,10 +214,11 @@ class AnalysisNode(Node):
 
     def _on_rotor(self, item: str, data: bytes) -> None:
         try:
-            _, f_hz, _ = decode_rotor(data)
+            t_s, f_hz, _ = decode_rotor(data)
         except Exception:  # a malformed reference is ignored: the equipment sensor or the nominal frequency serve
             return
-        self.monitor.set_rotor_hz(item, f_hz, self._now())
+        # the reference is stamped in the stream's clock; when the blocks are timed by arrival, so is it
+        self.monitor.set_rotor_hz(item, f_hz, t_s if self.stream_time is not False else self._now())
 
     def _on_timer(self) -> None:
         if self.held and not self._waiting(self._now()):

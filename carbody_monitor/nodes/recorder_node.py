@@ -22,6 +22,7 @@ chunks already flushed stay readable, later messages are counted as dropped, and
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import signal
 import sys
@@ -35,16 +36,36 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.events import EventArchive, EventSettings
-from carbody_monitor.bag.messages import decode_diagnostics, decode_float64, decode_stream_info, diagnostics_cdr
+from carbody_monitor.bag.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
 from carbody_monitor.bag.node_params import RecorderParams
 from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
-from carbody_monitor.diagnostics import Status, StreamInfoError
-from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import vehicle_config_to_yaml
+from carbody_monitor.diagnostics import Status, StreamIdentity, identity_of
+from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.model.config import select_vehicle
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
+
+
+def stream_custom_data(p: RecorderParams, namespace: str, identity: StreamIdentity | None) -> dict[str, str]:
+    """The identity ``custom_data`` of a bag: what the stream declared, where the parameters leave it open.
+
+    The parameters set explicitly (``vehicle_config``, ``car``, ``monitored``, ``car_id``, ``train_id``) win;
+    else the stream's identity (``accel/stream_info``: the simulated or declared vehicle, verbatim); else the
+    vehicle configuration's defaults; the car's identity is the node's namespace when nothing names it.
+    """
+    explicit = bool(p.vehicle_config or p.car or p.monitored)
+    if identity is not None and identity.vehicle_config and not explicit:
+        ident = identity
+    else:
+        declared = identity.vehicle() if identity is not None else None
+        cfg = select_vehicle(p, declared, identity.vehicle_car if identity else None,
+                             identity.monitored if identity else None)
+        ident = identity_of(cfg)
+    car_id = p.car_id or (identity.car_id if identity is not None else "") or namespace
+    train_id = p.train_id or (identity.train_id if identity is not None else "")
+    return dataclasses.replace(ident, car_id=car_id, train_id=train_id).custom_data()
 
 
 def to_bag_qos(q: Any) -> Qos:
@@ -69,15 +90,12 @@ class RecorderNode(Node):
         p: RecorderParams = ParameterBinding(self, RecorderParams, RecorderParams()).value
         self.p = p
         out = p.output or f"rec_{self.get_clock().now().nanoseconds // 1_000_000_000}"
-        vehicle = load_vehicle_config(p.vehicle_config or None)
+        self.namespace = self.get_namespace().strip("/")
         custom = {
             CustomKey.SAMPLE_RATE_HZ: f"{p.sample_rate_hz:g}",
             CustomKey.RATE_SOURCE: "parameter",
-            CustomKey.VEHICLE_CONFIG: vehicle_config_to_yaml(vehicle),
             CustomKey.RECORDED_BY: "recorder_node",
-            CustomKey.CAR: p.car_id or self.get_namespace().strip("/") or vehicle.car,
-            CustomKey.TRAIN: p.train_id,
-            CustomKey.ITEMS: ",".join(e.name for e in vehicle.equipment),
+            **stream_custom_data(p, self.namespace, None),
             CustomKey.OPERATING_HOURS: f"{p.operating_hours:.4f}",
         }
         self.archive: EventArchive | None = None
@@ -131,6 +149,9 @@ class RecorderNode(Node):
             wanted = topic in self.wanted or topic.startswith(self.prefixes)
             if not wanted or topic in self.subs or not types:
                 continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:  # a topic seen only through subscriptions (or its publishers not yet known): later
+                continue
             msgtype = types[0]
             cls = message_class(msgtype)
             if cls is None:
@@ -138,7 +159,6 @@ class RecorderNode(Node):
                     self.get_logger().warning(f"cannot record {topic}: type {msgtype} is not installed")
                     self.skipped.add(topic)
                 continue
-            infos = self.get_publishers_info_by_topic(topic)
             offered = [to_bag_qos(i.qos_profile) for i in infos]
             reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
             latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
@@ -168,24 +188,31 @@ class RecorderNode(Node):
         else:
             self.writer.add_topic(topic, msgtype, offered, definition)
 
-    def _label_rate(self, data: bytes) -> None:
-        """Label the bag with the sample rate the stream describes."""
+    def _label_stream(self, data: bytes) -> None:
+        """Label the bag with what the stream says of itself: its rate, block size, format and identity."""
         try:
-            info = decode_stream_info(data)
-        except StreamInfoError as exc:  # a malformed description is logged; the bag keeps the parameter's label
-            self.get_logger().warning(f"{self.info_topic}: unreadable stream description ({exc})")
+            info, identity = decode_stream(data)
+            labels = stream_custom_data(self.p, self.namespace, identity) if identity is not None else {}
+        except CarbodyMonitorError as exc:  # a malformed description is logged; the bag keeps the parameters' labels
+            self.get_logger().warning(f"{self.info_topic}: unusable stream description ({exc})")
             return
-        if info and self.failure is None and self.writer is not None:
+        if info:
             s = next(iter(info.values()))
-            self._guard(self.writer.set_custom_data, CustomKey.SAMPLE_RATE_HZ, f"{s.sample_rate_hz:g}")
-            self._guard(self.writer.set_custom_data, CustomKey.BLOCK_SIZE, str(s.block_size))
-            self._guard(self.writer.set_custom_data, CustomKey.FORMAT, s.format)
-            self._guard(self.writer.set_custom_data, CustomKey.RATE_SOURCE, "stream_info")
+            labels.update({
+                CustomKey.SAMPLE_RATE_HZ: f"{s.sample_rate_hz:g}",
+                CustomKey.BLOCK_SIZE: str(s.block_size),
+                CustomKey.FORMAT: s.format,
+                CustomKey.RATE_SOURCE: "stream_info",
+            })
+        sink = self.archive if self.archive is not None else self.writer
+        if self.failure is None and sink is not None:
+            for key, value in labels.items():
+                self._guard(sink.set_custom_data, key, value)
 
     def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
         if topic == self.info_topic:
-            self._label_rate(data)
+            self._label_stream(data)
         if self.failure is not None:
             self.dropped += 1
             return

@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from carbody_monitor.analysis.catalogue import Catalogue
-from carbody_monitor.analysis.monitor import Monitor
+from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.contract import CENTER, CHANNELS, EQUIPMENT, FLOOR, KMH
@@ -158,7 +158,8 @@ def run_monitor(
     every_s: float = 8.0,
 ) -> list[Point]:
     """Feed ``blocks`` to a monitor configured with ``cfg`` and return the monitored item's timeline."""
-    mon = Monitor(dataclasses.replace(params, channels=CHANNELS), cfg, catalogue, calibration=calibration)
+    p = dataclasses.replace(params, channels=CHANNELS)
+    mon = setup_monitor(p, cfg, catalogue=catalogue, calibration=calibration).monitor()
     out: list[Point] = []
     next_t = every_s
     for seq, b in enumerate(blocks):

@@ -11,6 +11,7 @@ from carbody_monitor.model.scenarios import SCENARIOS
 from carbody_monitor.model.spectra import SPECTRA
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import live_fields, load_node_params, param
+from carbody_monitor.settings import IdentityParams
 from carbody_monitor.sim.car import DEFAULT_NOISE_DENSITY, DEFAULT_OFFSETS_MS2
 
 NODE = "sim_node"
@@ -18,8 +19,8 @@ SCENARIO_NAMES = ("", *SCENARIOS)
 
 
 @dataclasses.dataclass(frozen=True)
-class SimParams:
-    """Every simulator setting, with unit and range."""
+class SimParams(IdentityParams):
+    """Every simulator setting, with unit and range (``car_id``, ``train_id``: the stream's identity)."""
 
     vehicle_config: str = param("", doc="vehicle YAML ('' = packaged config/vehicle.yaml)")
     scenario: str = param("", choices=SCENARIO_NAMES, doc="named preset ('' = manual speed and unbalance)")
