@@ -105,7 +105,7 @@ def _cmd_fleet(args: argparse.Namespace) -> int:
     if args.fleet_command == "analyze":
         from carbody_monitor.fleet.analyze import analyze_fleet
 
-        run = analyze_fleet(args.archive, args.out, scheduler=args.scheduler, workers=args.workers)
+        run = analyze_fleet(args.archive, args.out, scheduler=args.scheduler, workers=args.workers, config=args.config)
         for e in run.errors:
             print(f"fleet analyze: {e['bag']}: {e['error']}", file=sys.stderr)
         doc = run.to_json()
@@ -151,15 +151,62 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _analyze_overrides(args: argparse.Namespace) -> dict[str, Any] | None:
+    ov: dict[str, Any] = {}
+    if args.calibration:
+        ov["calibration_file"] = str(args.calibration)
+    if args.car:
+        ov["car"] = args.car
+    if args.monitored:
+        ov["monitored"] = args.monitored
+    return ov or None
+
+
+def _t(v: float | None) -> str:
+    """A data time from the stream's start, for the text output."""
+    return "never" if v is None else f"t = {v:.1f} s"
+
+
+def _item_line(name: str, e: dict[str, Any]) -> str:
+    state = e["status"] + ("" if e["confirmed"] else " (unconfirmed)")
+    if e["unbalance_gm"] is not None:
+        est = f"unbalance {e['unbalance_gm']:.2f} ± {e['unbalance_std_gm']:.2f} g*m ({e['sensor']})"
+    elif e["unbalance_bound_gm"] is not None:
+        est = f"not detectable, unbalance < {e['unbalance_bound_gm']:.1f} g*m"
+    else:
+        est = "no estimate"
+    why = e["pending"] or e["why"] or e["message"]
+    return f"  {name}: {state}; {est}; first WARN {_t(e['first_warn_s'])}, first ERROR {_t(e['first_error_s'])}; {why}"
+
+
+def _analysis_text(r: dict[str, Any]) -> list[str]:
+    from carbody_monitor.analysis.report import peak_label
+
+    ident = r["identity"]
+    who = f"car {ident['vehicle_car']}" + (f" (id {ident['car_id']})" if ident["car_id"] else "")
+    lines = [
+        f"bag {r['bag']}: {r['duration_s']:.1f} s, {r['format']} at {r['sample_rate_hz']:g} Hz "
+        f"({r['sample_rate_source']}); {who}, monitored {r['monitored']}",
+        f"  times count from the stream's first sample, {r['stream_start_utc'] or 'unknown'}"
+        f" ({r['data_time_s']:.1f} s of data analysed)",
+        f"  {_lost_line(r['lost'])}",
+    ]
+    for topic, c in r["channels"].items():
+        peaks = ", ".join(
+            f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
+        )
+        lines.append(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms']:.4f} m/s2; peaks: {peaks or 'none'}")
+    lines += [_item_line(name, e) for name, e in r["equipment"].items()]
+    return lines
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from carbody_monitor.analysis.report import peak_label
     from carbody_monitor.analysis.trend import save_baselines
     from carbody_monitor.bag.analyze import analyze_safe, write_figures
 
-    ov = {"calibration_file": str(args.calibration)} if args.calibration else None
-    jobs = [(str(b), args.config, args.vehicle, ov, True) for b in args.bags]
+    jobs = [(str(b), args.config, args.vehicle, _analyze_overrides(args), True) for b in args.bags]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             results = list(pool.map(analyze_safe, jobs))
@@ -188,39 +235,31 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         for r in results
     ]
     if args.json:
-        print_json({"bags": public})  # one root shape whatever the number of bags
+        print_json({"bags": public, "failed": len(failed)})  # one root shape whatever the number of bags
     else:
         for r in public:
-            if "error" in r:
-                continue
-            print(f"bag {r['bag']}: {r['duration_s']:.1f} s, {r['format']} at {r['sample_rate_hz']:g} Hz")
-            print(f"  {_lost_line(r['lost'])}")
-            for topic, c in r["channels"].items():
-                peaks = ", ".join(
-                    f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
-                )
-                print(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms']:.4f} m/s2; peaks: {peaks}")
-            for name, e in r["equipment"].items():
-                if e["unbalance_gm"] is None and e["status"] == "OK":
-                    continue
-                est = f"{e['unbalance_gm']:.2f} g*m" if e["unbalance_gm"] is not None else "-"
-                print(
-                    f"  {name}: {e['status']}, unbalance {est}, first WARN {e['first_warn_s']}, "
-                    f"first ERROR {e['first_error_s']}"
-                )
-    return 2 if failed and len(failed) == len(results) else 0
+            if "error" not in r:
+                print("\n".join(_analysis_text(r)))
+    return 2 if failed else 0
 
 
 def _cmd_bag(args: argparse.Namespace) -> int:
     if args.bag_command == "info":
         from carbody_monitor.bag.info import bag_info, format_info
 
-        info = bag_info(args.bag)
+        infos: list[dict[str, Any]] = []
+        for b in args.bag:
+            try:
+                infos.append(bag_info(b))
+            except CarbodyMonitorError as exc:  # the others are still read; the exit status says one failed
+                print(f"carbody-monitor: error: {exc}", file=sys.stderr)
+                infos.append({"path": str(b), "error": str(exc)})
+        failed = sum(1 for i in infos if "error" in i)
         if args.json:
-            print_json(info)
+            print_json(infos[0] if len(infos) == 1 and not failed else {"bags": infos, "failed": failed})
         else:
-            print(format_info(info))
-        return 0
+            print("\n\n".join(format_info(i) for i in infos if "error" not in i))
+        return 2 if failed else 0
     if args.bag_command == "check":
         from carbody_monitor.bag.rosbag2_rules import check_bag
 
@@ -495,6 +534,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="write the learned 1x baselines (JSON) for analysis_node's baseline_file",
     )
     an.add_argument("--calibration", type=existing_file, default=None, help="calibration file from `calibrate`")
+    an.add_argument("--car", default=None, help="car of the vehicle config the bags come from (default: the bag's)")
+    an.add_argument("--monitored", default=None, metavar="ITEM",
+                    help="item carrying the equipment sensor (default: the bag's)")
     an.set_defaults(func=_cmd_analyze)
 
     ca = sub.add_parser("calibrate", help="learn an item's influence coefficients from bags of known states")
@@ -549,6 +591,7 @@ def build_parser() -> argparse.ArgumentParser:
     fa.add_argument("--scheduler", default="local",
                     help="local (an in-process Dask LocalCluster, default), tcp://HOST:8786, or serial")
     fa.add_argument("--workers", type=integer(1, 256), default=2, help="local cluster worker processes (2)")
+    fa.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
     fa.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     fr_ = fsub.add_parser("report", help="rankings, time to limit, outliers, maintenance list (DuckDB)")
     fr_.add_argument("store", type=existing_path, metavar="STORE", help="the store of fleet analyze")
@@ -563,7 +606,7 @@ def build_parser() -> argparse.ArgumentParser:
     bg = sub.add_parser("bag", help="bag tools: info, check, recover")
     bsub = bg.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
     bi = bsub.add_parser("info", help="topics, types, counts, duration, sample rate")
-    bi.add_argument("bag", metavar="BAG", help="rosbag2 bag folder or .mcap file")
+    bi.add_argument("bag", nargs="+", metavar="BAG", help="rosbag2 bag folder or .mcap file (several allowed)")
     bi.add_argument("--json", action="store_true")
     bc = bsub.add_parser("check", help="would ros2 bag info/play (rosbag2 jazzy) read it? lists every reason not")
     bc.add_argument("bag", metavar="BAG", help="rosbag2 bag folder")

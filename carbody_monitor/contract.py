@@ -112,6 +112,7 @@ CHANNEL_STATUS = "accel/"  #: + channel
 ITEM_STATUS = "equipment/"  #: + item
 MOUNT_STATUS = "/mount"  #: after ITEM_STATUS + item: the item's mount
 SPEED_STATUS = "vehicle/speed"
+MODEL_STATUS = "vehicle/model"  #: the vehicle model the data are judged with, and the stream's time base
 TRUTH_STATUS = "sim/truth/"  #: + item
 
 

@@ -228,3 +228,17 @@ def load_node_params(cls: type[T], path: str | Path, node: str, overrides: dict[
     data = ros_section(load_yaml(path), str(path), node)
     data.update(overrides or {})
     return build(cls, data, source=str(path), path=f"/**/{node}.ros__parameters")
+
+
+def node_params_yaml(node: str, params: Any) -> str:
+    """A ROS 2 parameter file (``/**/<node>: ros__parameters:``) holding every field of a parameter dataclass.
+
+    Read back by :func:`load_node_params` and by rcl (``--ros-args --params-file``) alike.
+    """
+    import yaml
+
+    values = {}
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        values[f.name] = list(v) if isinstance(v, tuple) else ("" if v is None else v)
+    return str(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}, sort_keys=False))

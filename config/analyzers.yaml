@@ -18,6 +18,6 @@ analyzers:
       timeout: 10.0
     speed:
       type: diagnostic_aggregator/GenericAnalyzer
-      path: Vehicle speed
+      path: Vehicle
       contains: ['analysis_node: vehicle/']
       timeout: 10.0

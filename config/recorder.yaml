@@ -3,7 +3,7 @@
 /**/recorder_node:
   ros__parameters:
     output: ""                  # bag folder to create ("" = rec_<node time>)
-    topics: [accel/floor, accel/center, accel/equipment, accel/stream_info, vehicle/speed, /diagnostics, sim/truth]
+    topics: [accel/floor, accel/center, accel/equipment, accel/stream_info, vehicle/speed, /diagnostics, sim/truth, rotor/*]
     compression: zstd           # none | zstd
     split_size_mb: 0.0          # MB, 0 = never split
     split_duration_s: 0.0       # s, 0 = never split

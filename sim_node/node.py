@@ -57,6 +57,7 @@ class SimNode(Node):
         )
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC, 10) if p.time_scale != 1.0 else None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.ended = False
         start_ns = self.get_clock().now().nanoseconds  # ROS time of simulated t = 0
         self.t_base = start_ns * 1e-9
         self.steady_start = self.steady.now().nanoseconds * 1e-9
@@ -84,10 +85,16 @@ class SimNode(Node):
     def _tick(self) -> None:
         target = self._sim_target()
         eng = self.engine
+        stop = eng.p.stop_after_s
+        if stop > 0:
+            target = min(target, stop)
         for _ in range(MAX_BLOCKS_PER_TICK):
-            if eng.time + eng.block_seconds > target:
+            if eng.time + eng.block_seconds > target + 1e-9:
                 break
             self._publish(eng.next_block())
+        if stop > 0 and eng.time + eng.block_seconds > stop + 1e-9 and not self.ended:
+            self.ended = True
+            self.get_logger().info(f"simulation ended at {eng.time:g} s (stop_after_s); publishing stopped")
 
     def _publish(self, blk: Block) -> None:
         p = self.engine.p

@@ -19,9 +19,11 @@ from rclpy.node import Node
 BIN = Path(sys.executable).parent
 
 
-def start(exe: str, *params: str, args: tuple[str, ...] = ()) -> subprocess.Popen[str]:
-    """Start ``exe`` with ``-p name:=value`` parameters; stdout/stderr captured."""
+def start(exe: str, *params: str, args: tuple[str, ...] = (), params_file: str | None = None) -> subprocess.Popen[str]:
+    """Start ``exe`` with ``-p name:=value`` parameters (and a parameter file); stdout/stderr captured."""
     cmd = [str(BIN / exe), *args, "--ros-args"]
+    if params_file is not None:
+        cmd += ["--params-file", str(params_file)]
     for p in params:
         cmd += ["-p", p]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))

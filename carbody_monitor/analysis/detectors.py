@@ -42,6 +42,7 @@ class Observation:
     amplitude: dict[str, float]  # sensor → latest 1× amplitude (m/s² 0-pk) on full PSDs
     speed_kmh: float | None
     estimate: UnbalanceEstimate | None
+    learn_from: float | None = None  # data time the baselines' learning window starts (s); None: the first update
 
 
 class Hold:
@@ -92,7 +93,7 @@ class GrowthDetector:
     def update(self, obs: Observation) -> Verdict:
         for s, amp in obs.amplitude.items():
             if s in self.trends:
-                self.trends[s].update(obs.t, amp, obs.speed_kmh)
+                self.trends[s].update(obs.t, amp, obs.speed_kmh, obs.learn_from)
         tr = self.trends.get(obs.sensor)
         cusum = tr.cusum.s if tr else 0.0
         growing = self._on(cusum > self.p.cusum_h, obs.t)

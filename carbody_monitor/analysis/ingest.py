@@ -38,10 +38,14 @@ class DataClock:
     origin_s: float | None = None
 
     def anchor(self, t_first: float) -> float:
-        """The origin, set from the first sample of the first channel that delivers data."""
+        """The origin, set from the first sample of the first channel that delivers data (unless declared)."""
         if self.origin_s is None:
             self.origin_s = float(t_first)
         return self.origin_s
+
+    def declare(self, t_start: float) -> None:
+        """The stream's own start (its description says it), before any data: the origin of every path."""
+        self.origin_s = float(t_start)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +56,18 @@ class Snapshot:
     psd: Array
     segments: int
     t_end: float  # data time (s) of the end of its newest segment
+
+
+def analysis_step_samples(welch: WelchParams, p: AnalysisParams) -> int:
+    """Samples of the data clock between two analyses of a full averaged window (``analysis_interval_s``)."""
+    return max(1, round(p.analysis_interval_s * welch.fs / welch.hop)) * welch.hop
+
+
+def last_full_epoch_s(welch: WelchParams, p: AnalysisParams, t_s: float) -> float:
+    """Data time (s from the stream start) of the last analysis of a full window at or before ``t_s``."""
+    span, step = welch.span_samples, analysis_step_samples(welch, p)
+    n = math.floor((t_s * welch.fs - span) / step + 1e-9)
+    return (span + max(n, 0) * step) / welch.fs
 
 
 class ChannelInput:
@@ -80,7 +96,7 @@ class ChannelInput:
         self._seg0 = -1  # data-clock index where the current run of segments starts (-1: waiting for the grid)
         self.rate_ref: tuple[float, int] | None = None  # (arrival time, samples) at the start of the rate window
         self.pending: list[Snapshot] = []
-        self._every = max(1, round(p.analysis_interval_s * self.fs / welch.hop))
+        self._every = analysis_step_samples(welch, p) // welch.hop
 
     @property
     def started(self) -> bool:

@@ -127,9 +127,9 @@ class ItemWatch:
             self.sensor_used, self.why = (detected[0] if detected else ""), ""
         self.judged = detected[0] if detected else (sensors[0] if sensors else FLOOR)
 
-    def observe(self, t: float, speed_kmh: float | None) -> None:
-        """Judge the item on what :meth:`measure` found, at data time ``t``."""
-        self.judge.update(Observation(t, self.judged, self.amplitude, speed_kmh, self.estimate))
+    def observe(self, t: float, speed_kmh: float | None, learn_from: float | None = None) -> None:
+        """Judge the item on what :meth:`measure` found, at data time ``t`` (baselines learned from ``learn_from``)."""
+        self.judge.update(Observation(t, self.judged, self.amplitude, speed_kmh, self.estimate, learn_from))
 
     # ------------------------------------------------------------------ report
     def message(self, sensor: str, error_level: float) -> str:

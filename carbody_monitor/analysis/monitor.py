@@ -96,7 +96,7 @@ class Monitor:
         self.test = LineTester(self.f, params)
         self.estimator = UnbalanceEstimator(vehicle, calibration)
         self.mount: tuple[Transmissibility, MountWatch] | None = None
-        self._mount_fitted_at = -MOUNT_REFIT_SEGMENTS
+        self._mount_bucket: int | None = None  # the data-clock bucket of the last mount fit
         mon = vehicle.monitored_item
         if not mon.rigid and FLOOR in params.channels and EQUIPMENT in params.channels:
             tol = vehicle.tolerances
@@ -143,6 +143,12 @@ class Monitor:
     def stream_start_s(self) -> float | None:
         """Data time of the stream's first sample (s), None before any data."""
         return self.clock.origin_s
+
+    def set_stream_start(self, t_s: float) -> None:
+        """The stream's declared start (``accel/stream_info``): the origin of every time, however late this
+        monitor joined. Ignored once data arrived (the origin is then already that of the data)."""
+        if not any(ch.started for ch in self.inputs.values()) and math.isfinite(t_s):
+            self.clock.declare(t_s)
 
     # ------------------------------------------------------------------ input
     def _input(self, name: str) -> ChannelInput:
@@ -240,21 +246,27 @@ class Monitor:
             spectrum = self.lines.analyse(snap.psd, snap.segments, refs, moving)
             self.analysed[name] = _Analysed(spectrum, snap.psd, snap.segments)
         self.t_data = t_end
-        self._update_mount()
+        self._update_mount(next(iter(snaps.values())).epoch)
         full = {n: (a.psd, a.segments) for n, a in self.analysed.items() if a.psd is not None and self._full(n)}
         for it in self.items.values():
             sensors = self.sensors_of(it.name)
             it.measure(full, sensors, self.test, res, self.estimator, it.name == self.monitored)
-            it.observe(t_end, speed_kmh)
+            it.observe(t_end, speed_kmh, self._learn_from())
 
-    def _update_mount(self) -> None:
-        """Identify the monitored item's mount; a confident identification replaces the configured mount."""
+    def _update_mount(self, epoch: int) -> None:
+        """Identify the monitored item's mount; a confident identification replaces the configured mount.
+
+        Fitted every ``MOUNT_REFIT_SEGMENTS`` hops of the data clock (not of this monitor's own count), so every
+        path that holds the same segment pairs fits them at the same epochs.
+        """
         if self.mount is None or self.t_data is None:
             return
         tr, watch = self.mount
-        if tr.n < max(8, tr.capacity // 2) or tr.segments_total - self._mount_fitted_at < MOUNT_REFIT_SEGMENTS:
+        wp = self.welch_params
+        bucket = ((epoch - wp.span_samples) // wp.hop) // MOUNT_REFIT_SEGMENTS
+        if tr.n < max(8, tr.capacity // 2) or bucket == self._mount_bucket:
             return
-        self._mount_fitted_at = tr.segments_total
+        self._mount_bucket = bucket
         mon = self.vehicle.monitored_item
         lines = [h * w.f_nominal for w in self.watched for h in (1, 2, 3)]
         it = self.items.get(mon.name)
@@ -266,6 +278,12 @@ class Monitor:
         if fit is not None and fit.frequency_rel_std < 0.05:
             k = mon.mass_kg * (2 * math.pi * fit.frequency_hz) ** 2
             self.estimator.use_mount(mon.name, k, 2 * fit.frequency_rel_std)
+
+    def _learn_from(self) -> float | None:
+        """Data time baselines are learned from: the first full averaged window after the stream's start."""
+        if self.clock.origin_s is None:
+            return None
+        return self.clock.origin_s + self.welch_params.span_samples / self.welch_params.fs
 
     def _full(self, sensor: str) -> bool:
         a = self.analysed.get(sensor)
@@ -289,7 +307,7 @@ class Monitor:
         speed = self._speed_status(now)
         return Report(
             now, channels, items, speed, self.speed_mps, self.f,
-            self.p.sample_rate_hz, self.clock.origin_s, self.data_seconds(),
+            self.p.sample_rate_hz, self.clock.origin_s, self.data_seconds(), self.vehicle.car, self.monitored,
         )
 
     def _channel_report(self, name: str, ch: ChannelInput, now: float) -> ChannelReport:

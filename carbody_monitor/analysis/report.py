@@ -122,6 +122,8 @@ class Report:
     sample_rate_hz: float
     stream_start_s: float | None = None  # data time of the stream's first sample (s, the stream's clock)
     data_time_s: float = 0.0  # data analysed, s from the stream start
+    vehicle_car: str = ""  # the car of the vehicle configuration the data are judged with
+    monitored: str = ""
 
     @property
     def stream_start_ns(self) -> int | None:

@@ -100,6 +100,15 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
                     mvals,
                 )
             )
+    model = {
+        "vehicle_car": rep.vehicle_car,
+        "monitored": rep.monitored,
+        "stream_start_ns": fmt(rep.stream_start_ns),
+        "data_time_s": fmt(rep.data_time_s),
+        "sample_rate_hz": fmt(rep.sample_rate_hz),
+    }
+    text = f"car {rep.vehicle_car}, monitored {rep.monitored}; {rep.data_time_s:.1f} s of data from the stream start"
+    out.append(Status(prefix + contract.MODEL_STATUS, contract.OK, text, _hw(namespace, contract.MODEL_STATUS), model))
     msg = "ok" if rep.speed_status == contract.OK else "no vehicle/speed (floor baseline not judged)"
     out.append(
         Status(

@@ -109,11 +109,15 @@ class SensorTrend:
         self.baseline = baseline
         self.learning = False
 
-    def update(self, t: float, amplitude: float, speed_kmh: float | None) -> float:
-        """Feed one 1× amplitude (0-pk) at data time ``t`` (s); returns the CUSUM."""
+    def update(self, t: float, amplitude: float, speed_kmh: float | None, learn_from: float | None = None) -> float:
+        """Feed one 1× amplitude (0-pk) at data time ``t`` (s); returns the CUSUM.
+
+        The baseline is learned over ``baseline_s`` of data from ``learn_from`` (the stream's first full window:
+        the same window for every path, however late it joined the stream), else from the first amplitude.
+        """
         key = self.speed_key(speed_kmh)
         if self._t_start is None:
-            self._t_start = t
+            self._t_start = learn_from if learn_from is not None else t
         if amplitude > 0 and key is not None:
             log_a = math.log(amplitude)
             if self.learning:

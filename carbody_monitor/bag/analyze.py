@@ -178,6 +178,8 @@ def analyze_bag(
         params, declared, identity.vehicle_car if identity else None, identity.monitored if identity else None
     )
     monitor = setup.monitor()
+    if info:  # the stream's declared start: times count from it however late the recording began
+        monitor.set_stream_start(min(si.start_time_ns for si in info.values()) * 1e-9)
     vehicle = setup.vehicle
     by_topic = {t: c for c, t in topics.items()}
     speed_topic = _topic(bag, contract.SPEED_TOPIC, FLOAT64)

@@ -19,9 +19,11 @@ NODES = {
 class Proc:
     """A node process with its log file."""
 
-    def __init__(self, name: str, params: dict[str, Any], log_dir: Path) -> None:
+    def __init__(self, name: str, params: dict[str, Any], log_dir: Path, params_file: Path | None = None) -> None:
         self.name = name
         cmd = [sys.executable, "-m", NODES[name], "--ros-args"]
+        if params_file is not None:
+            cmd += ["--params-file", str(params_file)]
         for k, v in params.items():
             cmd += ["-p", f"{k}:={v}"]
         self.log = open(log_dir / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()

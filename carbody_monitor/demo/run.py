@@ -11,6 +11,8 @@ the alarm levels come from the scenario and the analysis configuration.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import json
 import math
 import os
@@ -22,18 +24,28 @@ from typing import Any
 
 import numpy as np
 
+from carbody_monitor.analysis.ingest import last_full_epoch_s
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
+from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.demo.launcher import Proc
 from carbody_monitor.demo.watcher import Watcher
 from carbody_monitor.model.scenarios import Scenario, scenario
+from carbody_monitor.schema import node_params_yaml
+
+DEMO_CAR = "car01"  #: the demo car's identity (the stream's car_id; the recorder writes it into the bag)
 
 
-def _first(series: list[dict[str, Any]], states: tuple[str, ...]) -> float | None:
-    return next((r["t"] for r in series if r["status"] in states), None)
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
 
 
-def _crossing(truth: list[tuple[float, float]], level: float) -> float | None:
-    return next((t for t, u in truth if u > level), None)
+def crossing(truth: list[tuple[float, float]], level: float) -> float | None:
+    """Data time (s) the true unbalance first exceeds ``level``, interpolated between truth records."""
+    pts = sorted(truth)
+    for (t0, u0), (t1, u1) in itertools.pairwise(pts):
+        if u0 <= level < u1:
+            return t0 + (level - u0) * (t1 - t0) / (u1 - u0)
+    return pts[0][0] if pts and pts[0][1] > level else None
 
 
 def run_demo(
@@ -56,17 +68,17 @@ def run_demo(
     sc = scenario(scenario_name).scaled(duration_s)
     ap = load_analysis_params()
     baseline_s = min(ap.baseline_s, 0.6 * sc.unbalance_points[1][0]) if sc.unbalance_points else ap.baseline_s
+    # the monitor's settings as a parameter file: the node reads it, and `analyze --config` gives the same answer
+    ap = dataclasses.replace(ap, baseline_s=baseline_s, car=sc.car, monitored=sc.monitored)
+    params_file = out / "analysis.yaml"
+    params_file.write_text(node_params_yaml("analysis_node", ap))
     watcher = Watcher(sc.monitored)
+    wp = WelchParams(ap.sample_rate_hz, ap.nperseg, ap.noverlap, ap.n_averages, ap.window)
+    watcher.last_epoch_s = last_full_epoch_s(wp, ap, duration_s)
     procs: list[Proc] = []
     report: dict[str, Any] = {}
     try:
-        procs.append(
-            Proc(
-                "analysis_node",
-                {"use_sim_time": "true", "car": sc.car, "monitored": sc.monitored, "baseline_s": baseline_s},
-                logs,
-            )
-        )
+        procs.append(Proc("analysis_node", {"use_sim_time": "true"}, logs, params_file))
         procs.append(Proc("recorder_node", {"use_sim_time": "true", "output": str(bag), "compression": "zstd"}, logs))
         time.sleep(2.0)  # let the monitor and the recorder subscribe before data flows
         procs.append(
@@ -75,6 +87,8 @@ def run_demo(
                 {
                     "scenario": scenario_name,
                     "scenario_duration_s": duration_s,
+                    "stop_after_s": duration_s,  # the stream ends where the demo does: the bag holds what was judged
+                    "car_id": DEMO_CAR,
                     "time_scale": time_scale,
                     "block_size": 1024,
                     "track_points": 1 << 20,
@@ -85,12 +99,12 @@ def run_demo(
         (logs / "pids.txt").write_text("".join(f"{p.name} {p.p.pid}\n" for p in procs))
         last_print = 0.0
         wall_limit = time.monotonic() + duration_s / time_scale * 3 + 60
-        while watcher.t < duration_s and time.monotonic() < wall_limit:
+        while not watcher.done(duration_s) and time.monotonic() < wall_limit:
             watcher.spin(0.5)
             for p in procs:
                 if p.p.poll() is not None:
                     raise RuntimeError(f"{p.name} exited early (code {p.p.returncode}); see {logs / (p.name + '.log')}")
-            if time.monotonic() - last_print >= 3.0 and watcher.t0 is not None:
+            if time.monotonic() - last_print >= 3.0 and watcher.started:
                 last_print = time.monotonic()
                 print(_progress_line(watcher), file=sys.stderr, flush=True)
         report = _report(watcher, sc, baseline_s, ap, out, bag)
@@ -133,8 +147,9 @@ def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out
 
     mon = sc.monitored
     warn_level, error_level = levels(sc, ap)
-    first_warn = _first(w.series, ("WARN", "ERROR"))
-    first_error = _first(w.series, ("ERROR",))
+    status = w.items.get(mon)
+    first_warn = _finite(status.first_warn_s) if status else None  # the monitor's own data times
+    first_error = _finite(status.first_error_s) if status else None
     growth_start = sc.unbalance_points[1][0] if len(sc.unbalance_points) > 1 else None
     item = w.items.get(mon)
     truth_end = w.truth[-1][1] if w.truth else math.nan
@@ -170,8 +185,8 @@ def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out
         "simulated_s": w.t,
         "baseline_s": baseline_s,
         "growth_starts_s": growth_start,
-        "true_crosses_warn_level_s": _crossing(w.truth, warn_level),
-        "true_crosses_error_level_s": _crossing(w.truth, error_level),
+        "true_crosses_warn_level_s": crossing(w.truth, warn_level),
+        "true_crosses_error_level_s": crossing(w.truth, error_level),
         "warn_level_gm": warn_level,
         "error_level_gm": error_level,
         "first_warn_s": first_warn,
@@ -181,18 +196,28 @@ def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out
         "true_gm": truth_end,
         "floor_weighted_rms_ms2": floor.weighted_rms_ms2 if floor else math.nan,
         "peaks": attributed,
+        "items": {
+            n: {"state": i.state, "confirmed": i.confirmed, "first_warn_s": _finite(i.first_warn_s),
+                "first_error_s": _finite(i.first_error_s), "unbalance_gm": _finite(i.unbalance_gm),
+                "frequency_hz": _finite(i.frequency_hz)}
+            for n, i in sorted(w.items.items())
+        },
+        "stream_start_ns": status.stream_start_ns if status else None,
+        "times": "data time, s from the stream's first sample",
         "bag": str(bag),
+        "analysis_config": str(out / "analysis.yaml"),
         "figures": figures,
     }
 
 
 def format_report(r: dict[str, Any]) -> str:
     def s(v: Any) -> str:
-        return "never" if v is None else f"{v:.0f} s"
+        return "never" if v is None else f"t = {v:.1f} s"
 
     speed = "/".join(f"{v:g}" for v in r["speed_kmh"])
     lines = [
-        f"demo {r['scenario']}: {r['simulated_s']:.0f} s simulated at {speed} km/h",
+        f"demo {r['scenario']}: {r['simulated_s']:.0f} s simulated at {speed} km/h "
+        "(times: data time from the stream's first sample)",
         "peaks found and attributed:",
     ]
     for ch, peaks in r["peaks"].items():
@@ -205,7 +230,7 @@ def format_report(r: dict[str, Any]) -> str:
         + ("  (ALARM BEFORE THE GROWTH)" if r["alarm_before_growth"] else ""),
         f"estimate at the end: {r['estimate_gm']:.2f} g*m, truth {r['true_gm']:.2f} g*m",
         f"floor ISO 2631-1 Wk-weighted RMS: {r['floor_weighted_rms_ms2']:.4f} m/s2",
-        f"bag: {r['bag']}",
+        f"bag: {r['bag']} (carbody-monitor analyze {r['bag']} --config {r['analysis_config']} gives the same answer)",
         "figures: " + ", ".join(r["figures"]),
     ]
     return "\n".join(lines)

@@ -1,4 +1,9 @@
-"""A probe node collecting the diagnostics, the truth, the clock and the floor PSD while the demo runs."""
+"""A probe node collecting the diagnostics, the truth, the clock and the floor PSD while the demo runs.
+
+Every time it keeps is data time from the stream's start: the monitor's own (``data_time_s``,
+``first_warn_s`` of its statuses) and the simulator's (``sim_time_s`` of ``sim/truth``). When a message
+arrives — which on a loaded machine can be seconds late — changes nothing it reports.
+"""
 
 from __future__ import annotations
 
@@ -34,8 +39,9 @@ class Watcher:
         self.node = Node("demo_watcher", context=self.context)
         self.exec = SingleThreadedExecutor(context=self.context)
         self.exec.add_node(self.node)
-        self.t0: float | None = None
-        self.t = 0.0
+        self.t = 0.0  # simulated time reached (s from the stream start), from sim/truth
+        self.last_epoch_s = 0.0  # data time of the last analysis the monitor must report (set by the demo)
+        self.started = False
         self.speed = math.nan
         self.items: dict[str, ItemStatus] = {}
         self.channels: dict[str, ChannelStatus] = {}
@@ -55,10 +61,7 @@ class Watcher:
         self.speed = contract.kmh(m.data)
 
     def _on_clock(self, m: Any) -> None:
-        t = m.clock.sec + m.clock.nanosec * 1e-9
-        if self.t0 is None:
-            self.t0 = t
-        self.t = t - self.t0
+        self.started = True
 
     def _on_diag(self, msg: Any) -> None:
         for s in statuses_from_msg(msg):
@@ -68,22 +71,35 @@ class Watcher:
             if chan is not None:
                 self.channels[chan.channel] = chan
         it = self.items.get(self.monitored)
-        if it is not None:
+        last_t = self.series[-1]["t"] if self.series else -math.inf
+        if it is not None and math.isfinite(it.data_time_s) and it.data_time_s > last_t:
             amp = it.amplitude.get(contract.EQUIPMENT, math.nan)
             est, std = it.unbalance_gm, it.unbalance_std_gm
-            self.series.append({"t": self.t, "status": it.state, "amplitude": amp, "estimate": est, "std": std})
+            self.series.append(
+                {"t": it.data_time_s, "status": it.state, "amplitude": amp, "estimate": est, "std": std}
+            )
 
     def _on_truth(self, msg: Any) -> None:
         truth = parse_truth(statuses_from_msg(msg)).get(self.monitored)
         if truth is not None:
-            self.truth.append((self.t, float(truth.get(contract.TruthKey.UNBALANCE_GM, "nan"))))
+            t = float(truth.get(contract.TruthKey.SIM_TIME_S, "nan"))
+            self.t = max(self.t, t)
+            self.truth.append((t, float(truth.get(contract.TruthKey.UNBALANCE_GM, "nan"))))
 
     def _on_psd(self, msg: Any) -> None:
         arr = np.asarray(msg.data, dtype=float)
-        if self.psd_first is None and self.t > 30:
+        it = self.items.get(self.monitored)
+        if self.psd_first is None and it is not None and it.data_time_s > 30:
             self.psd_first = arr
             self.peaks_first = self.peaks(contract.FLOOR)
         self.psd_last = arr
+
+    def done(self, duration_s: float) -> bool:
+        """The simulation reached ``duration_s`` and the monitor reported the last epoch before it."""
+        if self.t + 1e-6 < duration_s:
+            return False
+        it = self.items.get(self.monitored)
+        return it is not None and it.data_time_s >= self.last_epoch_s
 
     def peaks(self, channel: str, n: int = 6) -> list[tuple[float, str]]:
         c = self.channels.get(channel)

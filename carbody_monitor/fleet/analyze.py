@@ -30,9 +30,12 @@ from carbody_monitor.errors import CarbodyMonitorError
 SCHEMA: tuple[tuple[str, str], ...] = (
     ("bag", "string"),
     ("train", "string"),
-    ("car", "string"),
+    ("car", "string"),  # the car's identity (its fleet number or namespace)
+    ("vehicle_car", "string"),  # the car of the vehicle configuration the bag was judged with
     ("item", "string"),
     ("time_s", "float64"),  # bag start, s since the epoch
+    ("stream_start_ns", "int64"),  # the stream's first sample (ns since the epoch): the bag's times count from it
+    ("stream_start_utc", "string"),
     ("operating_hours", "float64"),
     ("speed_kmh", "float64"),  # median speed of the bag
     ("frequency_hz", "float64"),
@@ -44,6 +47,9 @@ SCHEMA: tuple[tuple[str, str], ...] = (
     ("unbalance_bound_gm", "float64"),  # not detectable: upper bound
     ("model_rel", "float64"),  # the estimate's relative model (tolerance) uncertainty
     ("status", "string"),
+    ("confirmed", "bool"),  # the state held long enough to be confirmed (a short bag may not)
+    ("first_warn_s", "float64"),  # data time from the stream start of the first confirmed WARN or ERROR
+    ("first_error_s", "float64"),
     ("mount_hz", "float64"),
     ("mount_configured_hz", "float64"),
     ("mount_status", "string"),
@@ -53,6 +59,9 @@ SCHEMA: tuple[tuple[str, str], ...] = (
     ("truth_gm", "float64"),  # the simulator's truth when the bag has one
     ("error", "string"),
 )
+
+
+EMPTY: dict[str, Any] = {"float64": math.nan, "int64": 0, "string": "", "bool": False}
 
 
 def _f(x: Any) -> float:
@@ -76,34 +85,18 @@ def find_bags(archive: str | Path) -> list[Path]:
     return folders + crashed + [p for p in loose if p.parent not in crashed]
 
 
-def _speed(bag: Any) -> tuple[float, float]:
-    """(median speed km/h, time of the first speed message s) of an open bag; nan without a speed topic."""
-    from carbody_monitor import contract
-    from carbody_monitor.bag.messages import decode_float64
-
-    bag.scan()
-    topic = next((t for t in bag.topics if t.endswith(contract.SPEED_TOPIC)), None)
-    if topic is None:
-        return math.nan, math.nan
-    msgs = [(m.log_time_ns, decode_float64(m.data)) for m in bag.messages([topic])]
-    if not msgs:
-        return math.nan, math.nan
-    v = sorted(x for _, x in msgs)
-    return v[len(v) // 2] * 3.6, min(t for t, _ in msgs) * 1e-9
-
-
-def analyze_one(path: str, root: str, overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+def analyze_one(
+    path: str, root: str, overrides: dict[str, Any] | None = None, config: str | None = None
+) -> list[dict[str, Any]]:
     """The rows of one bag (never raises for a bad bag: one row with its ``error``)."""
     from carbody_monitor.bag.analyze import analyze_bag
     from carbody_monitor.bag.reader import open_bag
 
     rel = str(Path(path).relative_to(root)) if Path(path).is_relative_to(root) else path
-    empty = {name: (math.nan if kind == "float64" else 0 if kind == "int64" else "") for name, kind in SCHEMA}
+    empty = {name: EMPTY[kind] for name, kind in SCHEMA}
     try:
-        bag = open_bag(path)  # custom_data and speed; analyze_bag reads the bag on its own
-        custom = bag.custom_data
-        res = analyze_bag(path, None, None, overrides)
-        speed, start_s = _speed(bag)
+        res = analyze_bag(path, config, None, overrides)
+        custom = open_bag(path).custom_data  # the operating hours: metadata.yaml, no second read of the data
     except CarbodyMonitorError as exc:
         return [dict(empty, bag=rel, status="ERROR", error=str(exc))]
     except Exception as exc:  # a bag nothing can read must not stop the fleet: listed with its error
@@ -114,10 +107,13 @@ def analyze_one(path: str, root: str, overrides: dict[str, Any] | None = None) -
         empty,
         bag=rel,
         train=custom.get(CustomKey.TRAIN, ""),
-        car=custom.get(CustomKey.CAR, "") or res.get("car") or "",
-        time_s=start_s,
+        car=res["identity"]["car_id"] or res.get("car") or "",
+        vehicle_car=res.get("car") or "",
+        time_s=(res["stream_start_ns"] or 0) * 1e-9,
+        stream_start_ns=int(res["stream_start_ns"] or 0),
+        stream_start_utc=res["stream_start_utc"] or "",
         operating_hours=_f(custom.get(CustomKey.OPERATING_HOURS)),
-        speed_kmh=speed,
+        speed_kmh=_f(res["speed_kmh_median"]),
         sensor_faults=faults,
         lost_messages=int((res.get("lost") or {}).get("messages") or 0),
         duration_s=_f(res.get("duration_s")),
@@ -140,6 +136,9 @@ def analyze_one(path: str, root: str, overrides: dict[str, Any] | None = None) -
                 unbalance_bound_gm=_f(e.get("unbalance_bound_gm")),
                 model_rel=_f((e.get("uncertainty") or {}).get("model_rel")),
                 status=e.get("status") or "",
+                confirmed=bool(e.get("confirmed", True)),
+                first_warn_s=_f(e.get("first_warn_s")),
+                first_error_s=_f(e.get("first_error_s")),
                 mount_hz=_f(mount.get("frequency_hz")),
                 mount_configured_hz=_f(mount.get("configured_hz")),
                 mount_status=mount.get("status") or "",
@@ -161,15 +160,15 @@ def same_rows(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
     )
 
 
-def analyze_many(paths: list[str], root: str) -> list[dict[str, Any]]:
+def analyze_many(paths: list[str], root: str, config: str | None = None) -> list[dict[str, Any]]:
     """:func:`analyze_one` of several bags (one Dask task)."""
-    return [row for p in paths for row in analyze_one(p, root)]
+    return [row for p in paths for row in analyze_one(p, root, None, config)]
 
 
 def _table(rows: list[dict[str, Any]]) -> Any:
     import pyarrow as pa
 
-    fields = [pa.field(n, getattr(pa, "string" if k == "string" else k)()) for n, k in SCHEMA]
+    fields = [pa.field(n, getattr(pa, "bool_" if k == "bool" else k)()) for n, k in SCHEMA]
     cols = {n: [r.get(n) for r in rows] for n, _ in SCHEMA}
     return pa.table(cols, schema=pa.schema(fields))
 
@@ -212,12 +211,13 @@ class FleetRun:
 
 
 def _run(
-    paths: list[str], root: str, scheduler: str, workers: int, progress: Callable[[int, int, str], None]
+    paths: list[str], root: str, scheduler: str, workers: int, progress: Callable[[int, int, str], None],
+    config: str | None = None,
 ) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     if scheduler == "serial":
         for i, p in enumerate(paths):
-            rows.extend(analyze_one(p, root))
+            rows.extend(analyze_one(p, root, None, config))
             progress(i + 1, len(paths), p)
         return rows
     import dask
@@ -240,7 +240,7 @@ def _run(
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers)
             size = max(1, math.ceil(len(paths) / (8 * n_workers)))
             chunks = [paths[i : i + size] for i in range(0, len(paths), size)]
-            futures = client.map(analyze_many, chunks, root=root, pure=False)
+            futures = client.map(analyze_many, chunks, root=root, config=config, pure=False)
             index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
             done = 0
             for fut in as_completed(futures):
@@ -260,8 +260,12 @@ def analyze_fleet(
     scheduler: str = "local",
     workers: int = 2,
     progress: Callable[[int, int, str], None] | None = None,
+    config: str | None = None,
 ) -> FleetRun:
-    """Analyse the bags of ``archive`` not yet in ``store`` and add their rows as one Parquet part."""
+    """Analyse the bags of ``archive`` not yet in ``store`` and add their rows as one Parquet part.
+
+    ``config`` is the analysis parameter file (as ``analyze --config``; default the packaged one).
+    """
     import pyarrow.parquet as pq
 
     t0 = time.perf_counter()
@@ -272,7 +276,7 @@ def analyze_fleet(
     done = stored_bags(out)
     todo = [str(b) for b in bags if str(b.relative_to(root)) not in done]
     say = progress or (lambda i, n, p: print(f"fleet analyze: {i}/{n} {p}", file=sys.stderr, flush=True))
-    rows = _run(todo, str(root), scheduler, workers, say) if todo else []
+    rows = _run(todo, str(root), scheduler, workers, say, config) if todo else []
     part = None
     if rows:
         rows.sort(key=lambda r: (r["bag"], r["item"]))

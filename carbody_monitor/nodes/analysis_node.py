@@ -16,12 +16,14 @@ uses a bag's: the monitor is built by :func:`carbody_monitor.analysis.factory.se
 from __future__ import annotations
 
 import array
+import dataclasses
 import functools
 import sys
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
@@ -40,11 +42,8 @@ from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.ros_io import rclpy_qos
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 
-#: A block's stream time may differ from its arrival by this much plus two blocks before it is not trusted (s).
-STREAM_TIME_TOLERANCE_S = 2.0
-
-
 RAW_BATCH = 64  #: raw IMU messages decoded at once (32 ms of one 2 kHz sensor)
+IDLE_REPORT_S = 0.5  #: steady-clock period of the watchdog that reports data a stopped ROS clock would not
 
 
 class AnalysisNode(Node):
@@ -59,7 +58,6 @@ class AnalysisNode(Node):
         self.identity: StreamIdentity | None = None
         self.binding.on_change(self.monitor_retune)
         self.stream: dict[str, StreamInfo] = {}
-        self.stream_time: bool | None = None  # do the blocks' stream times agree with their arrival?
         self.stream_problem = ""
         self.held: list[tuple[str, Any, float, int | None, int | None]] = []
         self.hold_since: float | None = None  # arrival of the first block held for the stream description
@@ -93,6 +91,12 @@ class AnalysisNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
         self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, contract.psd_topic(ch), 10) for ch in p.channels}
         self.create_timer(p.report_period_s, self._on_timer)
+        # a replay's /clock stops with its last message: a sim-time timer then never fires again and the last
+        # data would never be reported. This steady-clock watchdog reports when data came but ROS time stands
+        # still; it changes when a report is published, never what it says (that is data time only).
+        self._reported_at: int | None = None  # ROS time (ns) of the last report
+        self._data_since_report = False
+        self.create_timer(IDLE_REPORT_S, self._on_idle, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"monitoring {', '.join(p.channels)} ({p.format}), car {self.setup.vehicle.car}, monitored item "
             f"{self.setup.vehicle.monitored}; sample rate from accel/stream_info (else {p.sample_rate_hz:g} Hz "
@@ -142,15 +146,22 @@ class AnalysisNode(Node):
         fs = next(iter(rates))
         if len(rates) > 1:
             self.stream_problem = f"stream_info: channels at different rates ({sorted(rates)} Hz); using {fs:g} Hz"
+        # a restarted publisher: a new stream (new start, sequence numbers from 1), the baselines learned so far kept
+        restarted = any(c in self.stream and self.stream[c].start_time_ns != i.start_time_ns for c, i in info.items())
         self.stream.update(info)
         self.identity = identity or self.identity
-        if fs != self.monitor.p.sample_rate_hz or setup.vehicle != self.setup.vehicle:
+        if restarted or fs != self.monitor.p.sample_rate_hz or setup.vehicle != self.setup.vehicle:
             self.get_logger().info(
-                f"stream: {fs:g} Hz, car {setup.vehicle.car}, monitored {setup.vehicle.monitored}: analysing so"
+                f"stream: {fs:g} Hz, car {setup.vehicle.car}, monitored {setup.vehicle.monitored}"
+                + (" (a new stream: the publisher restarted)" if restarted else "") + ": analysing so"
             )
+            learned = {n: b for n, b in self.monitor.baselines().items() if b} if restarted else {}
             self.setup = setup.with_params(self.monitor.p)
+            if learned:
+                self.setup = dataclasses.replace(self.setup, baselines={**(self.setup.baselines or {}), **learned})
             self.monitor = self.setup.monitor(fs)
             self._subscribe_rotors()
+        self.monitor.set_stream_start(min(i.start_time_ns for i in info.values()) * 1e-9)
         self._release()
 
     def _release(self) -> None:
@@ -158,20 +169,21 @@ class AnalysisNode(Node):
         for ch, data, now, seq, declared in held:
             self._feed(ch, data, now, seq, declared)
 
-    def _block_time(self, channel: str, seq: int | None, n: int, now: float) -> float | None:
+    def _block_time(self, channel: str, seq: int | None) -> float | None:
+        """The stream time of a block's first sample: its description and its publication sequence number.
+
+        Always the stream's, never the arrival's: a replay (with or without /clock, at any rate) or a loaded
+        machine must not move the data times. A restarted publisher describes its new stream anew.
+        """
         info = self.stream.get(channel)
         if info is None or seq is None:
             return None
-        t = info.block_start_s(seq)
-        tol = STREAM_TIME_TOLERANCE_S + 2 * n / info.sample_rate_hz
-        trusted = abs(t + n / info.sample_rate_hz - now) <= tol  # a replay without /clock shifts time: arrival then
-        if self.stream_time is None:
-            self.stream_time = trusted
-        return t if trusted else None
+        return info.block_start_s(seq)
 
     def _feed(self, ch: str, data: Any, now: float, seq: int | None, declared: int | None) -> None:
-        t_first = self._block_time(ch, seq, len(data), now)
+        t_first = self._block_time(ch, seq)
         self.monitor.feed_block(ch, data, now, seq=seq, declared_size=declared, t_first=t_first)
+        self._data_since_report = True
 
     # ------------------------------------------------------------------ data
     def _on_block(self, channel: str, msg: Float32MultiArray, info: dict[str, Any]) -> None:
@@ -191,6 +203,7 @@ class AnalysisNode(Node):
         )
         if batch is not None:
             self.monitor.feed_imu(channel, *batch, self._now())
+            self._data_since_report = True
 
     def _on_imu_raw(self, channel: str, data: bytes) -> None:
         buf = self.raw_imu[channel]
@@ -208,6 +221,7 @@ class AnalysisNode(Node):
         self.monitor.report_malformed(channel, bad, now)
         if z.size:
             self.monitor.feed_imu(channel, stamps, z, now)
+            self._data_since_report = True
 
     def _on_speed(self, msg: Float64) -> None:
         self.monitor.set_speed(msg.data, self._now())
@@ -217,8 +231,11 @@ class AnalysisNode(Node):
             t_s, f_hz, _ = decode_rotor(data)
         except Exception:  # a malformed reference is ignored: the equipment sensor or the nominal frequency serve
             return
-        # the reference is stamped in the stream's clock; when the blocks are timed by arrival, so is it
-        self.monitor.set_rotor_hz(item, f_hz, t_s if self.stream_time is not False else self._now())
+        self.monitor.set_rotor_hz(item, f_hz, t_s)  # stamped in the stream's clock, as the blocks are
+
+    def _on_idle(self) -> None:
+        if self._data_since_report and self.get_clock().now().nanoseconds == self._reported_at:
+            self._on_timer()
 
     def _on_timer(self) -> None:
         if self.held and not self._waiting(self._now()):
@@ -228,6 +245,7 @@ class AnalysisNode(Node):
         for ch in self.raw_imu:
             self._feed_raw(ch)
         now = self.get_clock().now()
+        self._reported_at, self._data_since_report = now.nanoseconds, False
         rep = self.monitor.update(now.nanoseconds * 1e-9)
         statuses = report_statuses(rep, self.get_namespace())
         if self.stream_problem:

@@ -1,9 +1,16 @@
 """player_node: replays any rosbag2 MCAP bag at its recorded timing × ``rate``.
 
 Raw CDR bytes are published as recorded. Topics can be included/excluded and prefixed (replay
-as another car); ``/clock`` can be published with the bag time. Types that are not installed
-here are skipped with one warning listing them. Playback runs in its own thread, which waits
-on the steady clock until each message's due time; the executor thread only serves ROS.
+as another car); ``/clock`` can be published with the bag time.
+
+One message is restated: ``accel/stream_info`` gives the time of the block with a given *publication*
+sequence number, and a replay numbers its blocks from 1 again. When the bag's first block of a channel
+was not the stream's first (an event bag cut from a long recording), the description is rewritten for
+the player's own numbering — the same start time of the same sample — so the replay keeps the
+recording's data times (the monitor's alarms at the same data times live, replayed and offline).
+
+Types that are not installed here are skipped with one warning listing them. Playback runs in its own
+thread, which waits on the steady clock until each message's due time; the executor thread only serves ROS.
 """
 
 from __future__ import annotations
@@ -20,9 +27,13 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from carbody_monitor import contract
+from carbody_monitor.bag.messages import decode_diagnostics, diagnostics_cdr
 from carbody_monitor.bag.node_params import PlayerParams
 from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.reader import Bag, open_bag
+from carbody_monitor.contract import StreamKey
+from carbody_monitor.diagnostics import parse_stream_info
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.ros_io import message_class, rclpy_qos, stamp
 from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
@@ -33,6 +44,38 @@ def publisher_qos(bag: Bag, topic: str) -> QoSProfile:
     offered = bag.topics[topic].qos
     q = offered[0] if offered else Qos(depth=100)
     return rclpy_qos(dataclasses.replace(q, depth=max(q.depth if q.depth > 0 else 100, 10)))
+
+
+def first_block_sequences(bag: Bag, topics: list[str]) -> dict[str, int]:
+    """channel → recorded publication sequence number of its first block message in the bag."""
+    wanted = {t: ch for t in topics if (ch := contract.channel_of(t)) and bag.topics[t].msgtype == contract.BLOCK}
+    out: dict[str, int] = {}
+    for m in bag.messages(wanted):
+        out.setdefault(wanted[m.topic], m.sequence)
+        if len(out) == len(wanted):
+            break
+    return out
+
+
+def restate_stream_info(data: bytes, first_blocks: dict[str, int]) -> bytes:
+    """A stream_info whose block times hold for a publisher that numbers the replayed blocks from 1."""
+    try:
+        stamp, statuses = decode_diagnostics(data)
+        info = parse_stream_info(statuses)
+    except Exception:  # not ours to judge: the monitor reports an unusable description
+        return data
+    changed = []
+    for st in statuses:
+        ch = contract.channel_of(st.name)
+        si = info.get(ch) if ch else None
+        seq0 = first_blocks.get(ch or "")
+        if si is None or not seq0 or seq0 == si.first_sequence:
+            changed.append(st)
+            continue
+        start_ns = round(si.block_start_s(seq0) * 1e9)
+        values = {**st.values, StreamKey.START_TIME_NS: str(start_ns), StreamKey.FIRST_SEQUENCE: "1"}
+        changed.append(dataclasses.replace(st, values=values))
+    return diagnostics_cdr(stamp, changed) if changed != statuses else data
 
 
 class PlayerNode(Node):
@@ -62,6 +105,7 @@ class PlayerNode(Node):
         if skipped:
             self.get_logger().warning(f"skipping topics whose types are not installed: {', '.join(skipped)}")
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10) if self.p.clock else None
+        self.first_blocks = first_block_sequences(self.bag, list(self.pubs))
         self.errors: list[float] = []
         self.published = 0
         self.done = threading.Event()
@@ -87,7 +131,10 @@ class PlayerNode(Node):
                 self.errors.append(time.monotonic() - due)
                 if self.clock_pub is not None:
                     self.clock_pub.publish(ClockMsg(clock=stamp(m.log_time_ns * 1e-9)))
-                self.pubs[m.topic].publish(m.data)
+                data = m.data
+                if contract.channel_of(m.topic) is None and m.topic.endswith(contract.STREAM_INFO_TOPIC):
+                    data = restate_stream_info(m.data, self.first_blocks)
+                self.pubs[m.topic].publish(data)
                 self.published += 1
             if not self.p.loop:
                 break

@@ -129,6 +129,8 @@ class RecorderNode(Node):
         if self.archive is not None:  # the states that trigger events, also when /diagnostics is not recorded
             self.wanted.add(contract.DIAGNOSTICS_TOPIC)
         self.subs: dict[str, Any] = {}
+        self.types: dict[str, str] = {}
+        self.registered: set[str] = set()
         self.skipped: set[str] = set()
         self.count = 0
         self.held: list[tuple[str, bytes, int]] = []
@@ -145,12 +147,14 @@ class RecorderNode(Node):
         self._discover()
 
     def _discover(self) -> None:
+        """Subscribe every wanted topic the graph shows, as soon as its type is known (publishers or not).
+
+        The offered QoS is recorded at the topic's first message, when its publishers are known (a topic seen
+        before its publisher, e.g. through the monitor's subscription, is then recorded from its first message).
+        """
         for topic, types in self.get_topic_names_and_types():
             wanted = topic in self.wanted or topic.startswith(self.prefixes)
             if not wanted or topic in self.subs or not types:
-                continue
-            infos = self.get_publishers_info_by_topic(topic)
-            if not infos:  # a topic seen only through subscriptions (or its publishers not yet known): later
                 continue
             msgtype = types[0]
             cls = message_class(msgtype)
@@ -159,26 +163,47 @@ class RecorderNode(Node):
                     self.get_logger().warning(f"cannot record {topic}: type {msgtype} is not installed")
                     self.skipped.add(topic)
                 continue
-            offered = [to_bag_qos(i.qos_profile) for i in infos]
-            reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-            latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=1000,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-            )
-            try:
-                self._add_topic(topic, msgtype, offered, None, latched)
-            except BagError as exc:  # not in the Jazzy type store: record without a definition
-                self.get_logger().warning(f"{topic}: {exc}; recording without a message definition")
-                self._guard(self._add_topic, topic, msgtype, offered, ("", ""), latched)
-            except OSError as exc:
-                self._fail(exc)
+            qos = self._subscription_qos(topic, self.get_publishers_info_by_topic(topic))
+            self.types[topic] = msgtype
             self.subs[topic] = self.create_subscription(
                 cls, topic, functools.partial(self._on_msg, topic), qos, raw=True
             )
             self.get_logger().info(f"recording {topic} [{msgtype}]")
+
+    def _subscription_qos(self, topic: str, infos: list[Any]) -> QoSProfile:
+        """As ``ros2 bag record`` adapts to the offers: reliable, transient-local only when every publisher offers it.
+
+        Before any publisher is known: best effort and volatile (they match every publisher), except the
+        contract's latched stream description, which its publishers offer reliable and transient-local.
+        """
+        if infos:
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        else:
+            reliable = latched = topic == self.info_topic
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1000,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+
+    def _register(self, topic: str) -> None:
+        """Declare a topic in the bag at its first message, with the QoS its publishers offer."""
+        infos = self.get_publishers_info_by_topic(topic)
+        offered = [to_bag_qos(i.qos_profile) for i in infos]
+        latched = topic == self.info_topic or (
+            bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        )
+        msgtype = self.types[topic]
+        self.registered.add(topic)
+        try:
+            self._add_topic(topic, msgtype, offered, None, latched)
+        except BagError as exc:  # not in the Jazzy type store: record without a definition
+            self.get_logger().warning(f"{topic}: {exc}; recording without a message definition")
+            self._guard(self._add_topic, topic, msgtype, offered, ("", ""), latched)
+        except OSError as exc:
+            self._fail(exc)
 
     def _add_topic(
         self, topic: str, msgtype: str, offered: list[Qos], definition: tuple[str, str] | None, latched: bool
@@ -211,6 +236,8 @@ class RecorderNode(Node):
 
     def _on_msg(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         seq = info.get("publication_sequence_number") or 0 if isinstance(info, dict) else 0
+        if topic not in self.registered and self.failure is None:
+            self._register(topic)
         if topic == self.info_topic:
             self._label_stream(data)
         if self.failure is not None:
