@@ -179,3 +179,33 @@ def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
         except ProcessLookupError:
             continue
         raise AssertionError(f"process {pid} is still running")
+
+
+@pytest.mark.slow
+def test_three_demos_at_once_beside_a_busy_loop_answer_in_data_time(tmp_path):
+    """Under CPU load the same scenario gives the same data-time answer: nothing moves with the wall clock."""
+    import json
+
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        procs = []
+        for k in range(3):
+            env = dict(os.environ, ROS_DOMAIN_ID=str(180 + k + os.getpid() % 20 * 3))
+            cmd = [sys.executable, "-m", "carbody_monitor.cli", "demo", "--duration", "240", "--time-scale", "20",
+                   "--out", str(tmp_path / f"d{k}"), "--no-studies"]
+            procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+        for p in procs:
+            _, err = p.communicate(timeout=600)
+            assert p.returncode == 0, err[-2000:]
+    finally:
+        busy.kill()
+        busy.wait()
+    reports = [json.loads((tmp_path / f"d{k}" / "demo_report.json").read_text()) for k in range(3)]
+    for r in reports:
+        assert r["simulated_s"] >= 239.5
+        assert not r["alarm_before_growth"] and r["first_warn_s"] > r["growth_starts_s"]
+        assert r["first_error_s"] is not None and r["first_error_s"] >= r["true_crosses_error_level_s"]
+    block_s = 1024 / 2048
+    for key in ("true_crosses_warn_level_s", "true_crosses_error_level_s", "growth_starts_s"):
+        values = [r[key] for r in reports]
+        assert max(values) - min(values) <= block_s, (key, values)

@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 from scipy.stats import spearmanr
 
-from carbody_monitor.fleet.analyze import SCHEMA, _table, analyze_fleet, read_store, same_rows, same_value
+from carbody_monitor.fleet.analyze import SCHEMA, _table, analyze_fleet, empty_row, read_store, same_rows, same_value
 from carbody_monitor.fleet.report import report, time_to_limit
 from carbody_monitor.fleet.synthetic import write_fleet
 
@@ -109,8 +109,7 @@ def _crafted(tmp: Path) -> Path:
     for k in range(9):
         for day in range(3):
             u = 2.0 + 0.1 * rng.standard_normal() if k != 8 else 9.0  # car09: three times its peers
-            row = {n: (math.nan if t == "float64" else 0 if t == "int64" else "") for n, t in SCHEMA}
-            row.update(bag=f"T1/car{k + 1:02d}/s{day}", train="T1", car=f"car{k + 1:02d}", item="fan",
+            row = empty_row(bag=f"T1/car{k + 1:02d}/s{day}", train="T1", car=f"car{k + 1:02d}", item="fan",
                        operating_hours=1000.0 + 16 * day, unbalance_gm=u, unbalance_std_gm=0.1, model_rel=0.05,
                        status="OK", mount_hz=12.0 if k != 2 else 9.0, mount_configured_hz=12.0, mount_status="OK",
                        sensor_faults="equipment:ERROR" if k == 5 and day > 0 else "")

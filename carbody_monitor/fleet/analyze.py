@@ -64,6 +64,11 @@ SCHEMA: tuple[tuple[str, str], ...] = (
 EMPTY: dict[str, Any] = {"float64": math.nan, "int64": 0, "string": "", "bool": False}
 
 
+def empty_row(**values: Any) -> dict[str, Any]:
+    """A store row with every column at its empty value (nan, 0, "", False), updated with ``values``."""
+    return {name: EMPTY[kind] for name, kind in SCHEMA} | values
+
+
 def _f(x: Any) -> float:
     try:
         return float(x) if x is not None else math.nan
@@ -93,7 +98,7 @@ def analyze_one(
     from carbody_monitor.bag.reader import open_bag
 
     rel = str(Path(path).relative_to(root)) if Path(path).is_relative_to(root) else path
-    empty = {name: EMPTY[kind] for name, kind in SCHEMA}
+    empty = empty_row()
     try:
         res = analyze_bag(path, config, None, overrides)
         custom = open_bag(path).custom_data  # the operating hours: metadata.yaml, no second read of the data
