@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test test-noble bench lint venv clean
+.PHONY: demo test test-noble test-slow bench lint venv clean
 
 # The Ubuntu 24.04 (Noble) platform of ROS 2 Jazzy: its numpy and scipy, with the Jazzy rclpy wheels.
 NOBLE := .venv-noble
@@ -30,11 +30,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check carbody_monitor sim_node test bench
 	$(PY) -m mypy
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not slow"
 
 test-noble: $(NOBLE_STAMP)
 	$(NOBLE)/bin/python -c "import numpy, scipy; print('noble lane: numpy', numpy.__version__, 'scipy', scipy.__version__)"
-	$(NOBLE)/bin/python -m pytest -q -p no:cacheprovider
+	$(NOBLE)/bin/python -m pytest -q -p no:cacheprovider -m "not slow"
+
+# long runs (minutes; not in CI): three demos at once beside a busy loop, ...
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

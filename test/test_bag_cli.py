@@ -111,3 +111,56 @@ def test_bag_check_passes_our_bags_and_lists_what_rosbag2_would_refuse():
     old = cli("bag", "check", str(root / "test" / "data" / "previous-format" / "validation-initial"))
     assert old.returncode == 2 and "Traceback" not in old.stderr
     assert "offered_qos_profiles" in old.stderr and "rosbag2.serialized_metadata" in old.stderr
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "bags"
+
+
+@pytest.mark.parametrize("name", ["validation-initial", "validation-final", "speed-run", "parked-before-cleaning"])
+def test_a_20_s_bag_gives_the_state_its_evidence_supports_unconfirmed(name):
+    """20 s hold one full averaged spectrum: the 10-12 g*m items are above the limit, but not for 5 s of data."""
+    res = cli("analyze", str(SHIPPED / name), "--json")
+    assert res.returncode == 0, res.stderr
+    (doc,) = json.loads(res.stdout)["bags"]
+    item = doc["monitored"]
+    eq = doc["equipment"][item]
+    assert eq["confirmed"] is False and eq["confirmed_status"] == "OK" and eq["evidence_status"] == "ERROR"
+    assert eq["status"] == "WARN"  # never a silent OK: the evidence, unconfirmed
+    assert "5 s needed to confirm ERROR" in eq["pending"]
+    text = cli("analyze", str(SHIPPED / name)).stdout
+    assert f"{item}: WARN (unconfirmed)" in text and "5 s needed to confirm ERROR" in text
+
+
+def test_a_bag_shorter_than_one_spectrum_names_every_item_and_what_it_lacks(tmp_path):
+    bag = tmp_path / "imu10"
+    res = cli("dataset", "validation-initial", "--out", str(bag), "--duration", "10", "--format", "imu")
+    assert res.returncode == 0, res.stderr
+    text = cli("analyze", str(bag)).stdout
+    assert "ventilator_980: OK (unconfirmed); no estimate" in text
+    assert "no full spectrum yet: 10.0 s of data, 18.0 s needed" in text
+
+
+def test_car_and_monitored_choose_the_model_of_a_bag_made_by_others(tmp_path):
+    res = cli("analyze", str(SHIPPED / "validation-initial"), "--car", "in_service", "--json")
+    (doc,) = json.loads(res.stdout)["bags"]
+    assert doc["car"] == "in_service" and set(doc["equipment"]) == {
+        "ventilator_980", "transformer_fan", "motor_fan", "air_conditioner"}
+    res = cli("analyze", str(SHIPPED / "parked-before-cleaning"), "--monitored", "ventilator", "--json")
+    (doc,) = json.loads(res.stdout)["bags"]
+    assert doc["monitored"] == "ventilator" and doc["car"] == "field_test_1"
+    assert "equipment" in doc["equipment"]["ventilator"]["detection"]  # the equipment sensor is taken as its own
+    assert "equipment" not in doc["equipment"]["transformer_fan"]["detection"]
+    bad = cli("analyze", str(SHIPPED / "validation-initial"), "--car", "no_such_car")
+    assert bad.returncode == 2 and "no_such_car" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_missing_input_beside_a_good_one_exits_2_after_analysing_the_good_one(tmp_path):
+    res = cli("analyze", str(SHIPPED / "validation-final"), str(tmp_path / "missing"), "--json")
+    assert res.returncode == 2
+    doc = json.loads(res.stdout)
+    assert doc["failed"] == 1 and len(doc["bags"]) == 2
+    assert "equipment" in doc["bags"][0] and "no such file" in doc["bags"][1]["error"]
+    res = cli("analyze", str(SHIPPED / "validation-final"), str(SHIPPED / "README.md"))
+    assert res.returncode == 2 and "ventilator_980" in res.stdout and "not a bag" in res.stderr
+    res = cli("bag", "info", str(SHIPPED / "validation-final"), str(tmp_path / "missing"), "--json")
+    assert res.returncode == 2 and json.loads(res.stdout)["failed"] == 1

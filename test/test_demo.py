@@ -99,7 +99,8 @@ def test_live_offline_replayed_and_fleet_give_one_answer(demo):
     # the same car: what the simulator ran, what the bag says, what the replayed node and the fleet row use
     assert offline["car"] == "in_service" and offline["identity"]["car_id"] == "car01"
     assert played["vehicle/model"]["vehicle_car"] == "in_service"
-    assert {r["vehicle_car"] for r in rows.values()} == {"in_service"} and {r["car"] for r in rows.values()} == {"car01"}
+    assert {r["vehicle_car"] for r in rows.values()} == {"in_service"}
+    assert {r["car"] for r in rows.values()} == {"car01"}
     assert set(offline["equipment"]) == set(ITEMS) == set(rows) == set(demo["items"]) - {"ventilator_980/mount"}
     # the same data analysed to the same end
     assert float(played["vehicle/model"]["data_time_s"]) == pytest.approx(offline["data_time_s"])

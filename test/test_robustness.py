@@ -17,7 +17,8 @@ import pytest
 from carbody_monitor.analysis import calibration as cal
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.sim.mismatch import Mismatch, Profile, coverage, run_monitor, synthesise
+from carbody_monitor.sim.mismatch import Mismatch, Profile, synthesise
+from carbody_monitor.validation.robustness import coverage, run_monitor
 
 ERROR_LEVEL = 4.8
 

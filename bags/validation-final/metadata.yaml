@@ -178,7 +178,12 @@ rosbag2_bagfile_information:
     carbody_monitor.block_size: '256'
     carbody_monitor.scenario: validation-final
     carbody_monitor.seed: '1'
+    carbody_monitor.car: ''
+    carbody_monitor.train: ''
+    carbody_monitor.vehicle_car: validation
     carbody_monitor.monitored: ventilator_980
+    carbody_monitor.items: ventilator_980
+    carbody_monitor.vehicle_digest: 35e57484c491770a
     carbody_monitor.vehicle_config: "vehicle:\n  m_c: 44000.0\n  J_c: 2700000.0\n\
       \  L: 24.275\n  f_1: 10.0\n  EI: null\n  zeta_bend: 0.02\n  n_modes: 3\n  m_b:\
       \ 2400.0\n  J_b: 2200.0\n  k1: 1400000.0\n  c1: 80000.0\n  k2: 600000.0\n  c2:\

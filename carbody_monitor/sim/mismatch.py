@@ -3,24 +3,18 @@
 A real car is known only within tolerances. :class:`Mismatch` says how the "true" car differs from the
 configured one (first bending, the monitored item's mount stiffness and mass, sensor gains, sensor noise and
 offsets, missing sensors); :class:`Profile` says what happens over time (speed, unbalance steps and ramps,
-rotor drift, a mount stiffness change). :func:`synthesise` streams that car's sensor blocks, and
-:func:`run_monitor` feeds them to a :class:`~carbody_monitor.analysis.monitor.Monitor` configured with the
-*nominal* car and returns the monitored item's timeline against the truth. Tests and
-``bench/bench_robustness.py`` are built on it.
+rotor drift, a mount stiffness change). :func:`synthesise` streams that car's sensor blocks;
+:mod:`carbody_monitor.validation.robustness` feeds them to a monitor configured with the *nominal* car and
+judges it against the truth.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from carbody_monitor.analysis.catalogue import Catalogue
-from carbody_monitor.analysis.factory import setup_monitor
-from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.contract import CENTER, CHANNELS, EQUIPMENT, FLOOR, KMH
 from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.sim.car import DEFAULT_OFFSETS_MS2, CarSimulation, SensorNoise
@@ -130,69 +124,3 @@ def synthesise(
         t += block / fs
         samples = {c: y[c] * (1 + gains[c]) for c in m.channels}
         yield Block(t, samples, profile.speed_kmh(t) * KMH, profile.unbalance_gm(t), f_rot)
-
-
-@dataclasses.dataclass(frozen=True)
-class Point:
-    """The monitored item at one report, with the truth."""
-
-    t: float
-    status: str
-    estimate_gm: float | None
-    std_gm: float | None
-    bound_gm: float | None
-    truth_gm: float
-    frequency_hz: float
-    rotor_hz: float
-    evidence: str
-    mount_status: str
-    mount_hz: float | None
-
-
-def run_monitor(
-    cfg: VehicleConfig,
-    params: AnalysisParams,
-    catalogue: Catalogue,
-    blocks: Iterator[Block],
-    calibration: dict[tuple[str, str], Influence] | None = None,
-    every_s: float = 8.0,
-) -> list[Point]:
-    """Feed ``blocks`` to a monitor configured with ``cfg`` and return the monitored item's timeline."""
-    p = dataclasses.replace(params, channels=CHANNELS)
-    mon = setup_monitor(p, cfg, catalogue=catalogue, calibration=calibration).monitor()
-    out: list[Point] = []
-    next_t = every_s
-    for seq, b in enumerate(blocks):
-        for c, x in b.samples.items():
-            mon.feed_block(c, x, b.t_end, seq=seq)
-        mon.set_speed(b.speed_mps, b.t_end)
-        rep = mon.update(b.t_end)
-        if b.t_end + 1e-9 >= next_t:
-            next_t += every_s
-            it = rep.items[cfg.monitored]
-            est = it.estimate
-            out.append(
-                Point(
-                    b.t_end,
-                    it.status,
-                    est.unbalance_gm if est else None,
-                    est.std_gm if est else None,
-                    it.bound_gm,
-                    b.unbalance_gm,
-                    it.frequency_hz,
-                    b.rotor_hz,
-                    it.evidence,
-                    str(it.mount.get("status", "")),
-                    it.mount.get("frequency_hz") if it.mount else None,
-                )
-            )
-    return out
-
-
-def coverage(points: list[Point], k: float = 2.0) -> float:
-    """Share of the points with an estimate whose ``±k·u`` interval holds the truth."""
-    with_est = [p for p in points if p.estimate_gm is not None and p.std_gm is not None]
-    if not with_est:
-        return math.nan
-    inside = sum(1 for p in with_est if abs(float(p.estimate_gm or 0) - p.truth_gm) <= k * float(p.std_gm or 0))
-    return inside / len(with_est)
