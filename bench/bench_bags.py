@@ -22,13 +22,13 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from carbody_monitor.bag.analyze import analyze_bag
-from carbody_monitor.bag.dataset import write_dataset
-from carbody_monitor.bag.messages import block_cdr, float64_cdr
 from carbody_monitor.bag.reader import Bag
-from carbody_monitor.bag.types import msgdef
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import BLOCK, FLOAT64
+from carbody_monitor.offline.analyze import analyze_bag
+from carbody_monitor.offline.dataset import write_dataset
+from carbody_monitor.wire.messages import block_cdr, float64_cdr
+from carbody_monitor.wire.types import msgdef
 
 
 def messages(seconds: float) -> list[tuple[str, int, bytes]]:

@@ -26,7 +26,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from carbody_monitor.fleet.analyze import analyze_fleet, read_store, same_rows  # noqa: E402
+from carbody_monitor.fleet.store import analyze_fleet, read_store, same_rows  # noqa: E402
 from carbody_monitor.fleet.synthetic import write_fleet  # noqa: E402
 
 

@@ -40,7 +40,7 @@ def publish(seconds: float) -> None:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu
 
-    from carbody_monitor.bag.messages import imu_cdr
+    from carbody_monitor.wire.messages import imu_cdr
 
     rclpy.init()
     node = rclpy.create_node("imu_drivers")

@@ -61,9 +61,9 @@ def print_json(doc: Any) -> None:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from carbody_monitor.figures import study_figures
     from carbody_monitor.model.config import load_vehicle_config
-    from carbody_monitor.model.studies import STUDIES, run_study
+    from carbody_monitor.plots.figures import study_figures
+    from carbody_monitor.studies.parameter_studies import STUDIES, run_study
 
     cfg = load_vehicle_config(args.config)
     names = list(STUDIES) if args.name == "all" else [args.name]
@@ -83,9 +83,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from carbody_monitor.figures import reproduction_figures
-    from carbody_monitor.model import reproduction as rp
     from carbody_monitor.model.config import load_vehicle_config
+    from carbody_monitor.plots.figures import reproduction_figures
+    from carbody_monitor.studies import reproduction as rp
 
     cfg = load_vehicle_config(args.config)
     print("reproduce: unbalance study, validation sensitivity" + ("" if args.no_advisor else ", advisor"),
@@ -103,7 +103,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_fleet(args: argparse.Namespace) -> int:
     if args.fleet_command == "analyze":
-        from carbody_monitor.fleet.analyze import analyze_fleet
+        from carbody_monitor.fleet.store import analyze_fleet
 
         run = analyze_fleet(args.archive, args.out, scheduler=args.scheduler, workers=args.workers, config=args.config)
         for e in run.errors:
@@ -115,7 +115,7 @@ def _cmd_fleet(args: argparse.Namespace) -> int:
             print(f"fleet analyze: {run.bags_found} bags, {run.bags_new} new, {run.rows} rows, {len(run.errors)} "
                   f"unreadable, {run.seconds:.1f} s ({run.scheduler}) -> {run.part or 'nothing new'}")
         return 0
-    from carbody_monitor.fleet import report as fr
+    from carbody_monitor.fleet import maintenance as fr
 
     rep = fr.report(args.store, limit_gm=args.limit_gm, horizon_h=args.horizon_h)
     if args.out:
@@ -130,8 +130,8 @@ def _cmd_fleet(args: argparse.Namespace) -> int:
 
 
 def _cmd_dataset(args: argparse.Namespace) -> int:
-    from carbody_monitor.bag.dataset import write_dataset
     from carbody_monitor.model.config import load_vehicle_config
+    from carbody_monitor.offline.dataset import write_dataset
     from carbody_monitor.schema import build
     from carbody_monitor.sim.params import SimParams
 
@@ -204,7 +204,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from carbody_monitor.analysis.trend import save_baselines
-    from carbody_monitor.bag.analyze import analyze_safe, write_figures
+    from carbody_monitor.offline.analyze import analyze_safe, write_figures
 
     jobs = [(str(b), args.config, args.vehicle, _analyze_overrides(args), True) for b in args.bags]
     if args.jobs > 1 and len(jobs) > 1:
@@ -291,7 +291,7 @@ def _cmd_bag(args: argparse.Namespace) -> int:
 def _runs(bag: Path, item: str, vehicle: str | None) -> tuple[str, dict[str, Any]]:
     """(car, sensor → Run) of an item at the end of a bag (detected lines only)."""
     from carbody_monitor.analysis.calibration import Run
-    from carbody_monitor.bag.analyze import analyze_bag
+    from carbody_monitor.offline.analyze import analyze_bag
 
     r = analyze_bag(str(bag), None, vehicle)
     eq = r["equipment"].get(item)
@@ -332,7 +332,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         for s in sorted(sensors):
             try:
                 if args.trial_run:
-                    from carbody_monitor.bag.synchronous import synchronous_vector
+                    from carbody_monitor.offline.synchronous import synchronous_vector
 
                     v0, v1 = (synchronous_vector(str(b), args.item, s) for b in bags)
                     results[s] = cal.with_phase(
@@ -395,8 +395,8 @@ def _floats(text: str) -> tuple[float, ...]:
 
 
 def _cmd_advise(args: argparse.Namespace) -> int:
-    from carbody_monitor.model.advisor import Advisor, AdvisorSettings
     from carbody_monitor.model.config import load_vehicle_config
+    from carbody_monitor.studies.advisor import Advisor, AdvisorSettings
 
     cfg = load_vehicle_config(args.config)
     if args.car:
@@ -422,7 +422,7 @@ def _cmd_advise(args: argparse.Namespace) -> int:
     adv = Advisor(cfg, item.name, settings, args.unbalance_gm).advise()
     doc = adv.to_json()
     if args.out:
-        from carbody_monitor.figures import advice_map
+        from carbody_monitor.plots.figures import advice_map
 
         fig = advice_map(
             adv.grid,
@@ -501,8 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     rp.set_defaults(func=_cmd_reproduce)
 
-    from carbody_monitor.model.advisor import OBJECTIVES
     from carbody_monitor.model.scenarios import SCENARIOS
+    from carbody_monitor.studies.advisor import OBJECTIVES
 
     ds = sub.add_parser("dataset", help="write a field-style bag straight from the model")
     ds.add_argument("scenario", choices=[*sorted(SCENARIOS), "fleet"], metavar="SCENARIO",

@@ -25,14 +25,14 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, Float64MultiArray, MultiArrayDimension
 
 from carbody_monitor import contract
-from carbody_monitor.bag.messages import diagnostics_cdr, rotor_cdr
-from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 from carbody_monitor.contract import CHANNELS
-from carbody_monitor.diagnostics import Status, stream_statuses, truth_statuses
+from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.ros_io import rclpy_qos, stamp
-from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
 from carbody_monitor.sim.engine import Block, SimEngine
 from carbody_monitor.sim.params import SimParams, load_sim_params
+from carbody_monitor.wire.diagnostics import Status, stream_statuses, truth_statuses
+from carbody_monitor.wire.messages import diagnostics_cdr, rotor_cdr
+from carbody_monitor.wire.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 
 MAX_BLOCKS_PER_TICK = 400
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from carbody_monitor.errors import StudyError
-from carbody_monitor.model.advisor import Advisor, AdvisorSettings, optimise
+from carbody_monitor.studies.advisor import Advisor, AdvisorSettings, optimise
 
 
 @pytest.mark.parametrize("mu", [0.05, 0.1])

@@ -10,8 +10,8 @@ from rosutil import Probe, start, stop
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float32MultiArray, Float64, MultiArrayDimension
 
-from carbody_monitor.analysis.report_status import task_of
 from carbody_monitor.sim.car import CarSimulation
+from carbody_monitor.wire.report_status import task_of
 
 SMALL = (
     "nperseg:=2048",

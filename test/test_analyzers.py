@@ -16,8 +16,8 @@ import yaml
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.analysis.report_status import report_statuses, stream_problem_status
 from carbody_monitor.sim.car import CarSimulation
+from carbody_monitor.wire.report_status import report_statuses, stream_problem_status
 
 FILE = Path(__file__).resolve().parents[1] / "config" / "analyzers.yaml"
 MATCHERS = ("regex", "expected", "name", "startswith", "contains", "find_and_remove_prefix")

@@ -7,8 +7,8 @@ import pytest
 
 from carbody_monitor.errors import ModelError
 from carbody_monitor.model.assembly import assemble, carbody, uncoupled_frequencies
-from carbody_monitor.model.parameters import Equipment, VehicleParams
 from carbody_monitor.model.statespace import natural_frequencies
+from carbody_monitor.model.vehicle import Equipment, VehicleParams
 
 
 def test_uncoupled_frequencies_match_source_table():

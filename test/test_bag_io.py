@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
-from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import block_cdr, decode_block, float64_cdr
-from carbody_monitor.bag.qos import Qos, dump_profiles, parse_profiles
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import BLOCK, FLOAT64
+from carbody_monitor.offline.dataset import write_dataset
+from carbody_monitor.wire.messages import block_cdr, decode_block, float64_cdr
+from carbody_monitor.wire.qos import Qos, dump_profiles, parse_profiles
 
 ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
 
@@ -180,7 +180,7 @@ def test_scan_from_summaries_matches_a_full_read_and_keeps_custom_data(dataset):
 def test_bags_of_the_previous_format_still_read_and_analyse():
     """A bag of version 0.1 before accel/stream_info (rate in custom_data, items embedded in full; QoS as a string,
     the MCAP rosbag2 record wrapped): test/data/previous-format/validation-initial, the old bags/ copy."""
-    from carbody_monitor.bag.analyze import analyze_bag
+    from carbody_monitor.offline.analyze import analyze_bag
 
     bag = Path(__file__).resolve().parent / "data" / "previous-format" / "validation-initial"
     r = analyze_bag(str(bag))

@@ -21,12 +21,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosutil import Probe, start, stop
 
 from carbody_monitor.analysis.params import load_analysis_params
-from carbody_monitor.analysis.report_status import task_of
-from carbody_monitor.bag.analyze import analyze_bag
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.demo.run import format_report, run_demo
-from carbody_monitor.fleet.analyze import analyze_one
+from carbody_monitor.fleet.store import analyze_one
+from carbody_monitor.offline.analyze import analyze_bag
+from carbody_monitor.wire.report_status import task_of
 
 INTERVAL_S = load_analysis_params().analysis_interval_s
 ITEMS = ("ventilator_980", "transformer_fan", "motor_fan", "air_conditioner")

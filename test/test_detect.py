@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from carbody_monitor.analysis.detect import DetectionParams, bin_fraction, detect_line, welch_dof
+from carbody_monitor.analysis.line_test import DetectionParams, bin_fraction, detect_line, welch_dof
 
 FS, N, K = 2048.0, 8192, 8
 SPAN = (K - 1) * N // 2 + N

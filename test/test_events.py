@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from carbody_monitor.bag.events import ALARM, SNAPSHOT, EventArchive, EventSettings, _size
-from carbody_monitor.bag.messages import block_cdr, float64_cdr
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.contract import CustomKey
+from carbody_monitor.onboard.events import ALARM, SNAPSHOT, EventArchive, EventSettings, _size
+from carbody_monitor.wire.messages import block_cdr, float64_cdr
 
 NS = 1_000_000_000
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,8 +149,8 @@ FEEDER = textwrap.dedent(
     """
     import sys, time, numpy as np
     sys.path.insert(0, {root!r})
-    from carbody_monitor.bag.events import EventArchive, EventSettings
-    from carbody_monitor.bag.messages import block_cdr
+    from carbody_monitor.onboard.events import EventArchive, EventSettings
+    from carbody_monitor.wire.messages import block_cdr
     a = EventArchive({arch!r}, EventSettings(pre_s=2.0, post_s=1000.0, snapshot_every_s=0, compression="none",
                                              flush_period_s=0.25))
     a.add_topic("/accel/floor", "std_msgs/msg/Float32MultiArray")

@@ -16,8 +16,8 @@ import pyarrow.parquet as pq
 import pytest
 from scipy.stats import spearmanr
 
-from carbody_monitor.fleet.analyze import SCHEMA, _table, analyze_fleet, empty_row, read_store, same_rows, same_value
-from carbody_monitor.fleet.report import report, time_to_limit
+from carbody_monitor.fleet.maintenance import report, time_to_limit
+from carbody_monitor.fleet.store import SCHEMA, _table, analyze_fleet, empty_row, read_store, same_rows, same_value
 from carbody_monitor.fleet.synthetic import write_fleet
 
 CARS, DAYS = 6, 4

@@ -7,7 +7,7 @@ import pytest
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, rms_response, track_frf, unbalance_lines
-from carbody_monitor.model.parameters import Equipment, TrackParams, VehicleParams
+from carbody_monitor.model.vehicle import Equipment, TrackParams, VehicleParams
 
 
 def transmissibility(r, xi):

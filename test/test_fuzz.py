@@ -18,8 +18,8 @@ import pytest
 import yaml
 
 from carbody_monitor import cli
-from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.mcap_scan import read_summary
+from carbody_monitor.offline.dataset import write_dataset
 
 SEED = 20261214
 PER_RUN_S = 10.0
@@ -308,7 +308,7 @@ def test_a_chunk_whose_crc_matches_a_half_written_record_is_a_counted_loss(tmp_p
     from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex, Schema
 
     from carbody_monitor.bag.mcap_scan import MAGIC
-    from carbody_monitor.bag.messages import float64_cdr
+    from carbody_monitor.wire.messages import float64_cdr
 
     inner = RecordBuilder()
     Schema(id=1, name="std_msgs/msg/Float64", encoding="ros2msg", data=b"float64 data").write(inner)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from carbody_monitor.bag.imu_cdr import decode_batch, layout
-from carbody_monitor.bag.messages import decode_imu, imu_cdr
+from carbody_monitor.wire.imu_cdr import decode_batch, layout
+from carbody_monitor.wire.messages import decode_imu, imu_cdr
 
 
 @pytest.mark.parametrize("frame_id", ["", "a", "car05/floor", "x" * 7, "x" * 8, "accelerometer_equipment_12"])

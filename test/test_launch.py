@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.bag.node_params import PlayerParams, RecorderParams
+from carbody_monitor.nodes.params import PlayerParams, RecorderParams
 from carbody_monitor.sim.params import SimParams
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,7 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CORE = (
     "carbody_monitor.contract",
-    "carbody_monitor.diagnostics",
+    "carbody_monitor.wire.diagnostics",
     "carbody_monitor.model",
     "carbody_monitor.analysis",
     "carbody_monitor.sim",
@@ -68,9 +68,9 @@ def test_no_import_cycle():
 def test_core_and_bag_import_without_rclpy():
     code = (
         "import sys\n"
-        "import carbody_monitor.model.studies, carbody_monitor.model.synthesis, carbody_monitor.cli\n"
-        "import carbody_monitor.analysis.monitor, carbody_monitor.bag.analyze, carbody_monitor.bag.dataset\n"
-        "import carbody_monitor.sim.engine, carbody_monitor.contract, carbody_monitor.diagnostics\n"
+        "import carbody_monitor.studies.parameter_studies, carbody_monitor.model.synthesis, carbody_monitor.cli\n"
+        "import carbody_monitor.analysis.monitor, carbody_monitor.offline.analyze, carbody_monitor.offline.dataset\n"
+        "import carbody_monitor.sim.engine, carbody_monitor.contract, carbody_monitor.wire.diagnostics\n"
         "bad = [m for m in sys.modules if m.startswith(('rclpy', 'rosidl'))]\n"
         "assert not bad, bad\n"
     )

@@ -36,7 +36,7 @@ def test_the_demo_cars_unknown_peaks_are_its_modes(demo_car):
 
 
 def test_a_moving_car_labels_modes_and_a_parked_line_stays_unknown():
-    from carbody_monitor.bag.analyze import analyze_bag
+    from carbody_monitor.offline.analyze import analyze_bag
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1] / "bags"
     moving = analyze_bag(str(root / "unbalance-growth"))

@@ -6,7 +6,7 @@ import pytest
 
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleParams
+from carbody_monitor.model.vehicle import VehicleParams
 
 
 def write(tmp_path, text):

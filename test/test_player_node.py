@@ -13,10 +13,10 @@ from rosutil import Probe, start, stop
 from std_msgs.msg import Float32MultiArray, Float64, String
 from test_bag_io import ROSBAG2_BAGS
 
-from carbody_monitor.analysis.report_status import task_of
-from carbody_monitor.bag.analyze import analyze_bag
-from carbody_monitor.bag.dataset import write_dataset
 from carbody_monitor.bag.reader import open_bag
+from carbody_monitor.offline.analyze import analyze_bag
+from carbody_monitor.offline.dataset import write_dataset
+from carbody_monitor.wire.report_status import task_of
 
 
 @pytest.fixture(scope="module")

@@ -218,7 +218,7 @@ def _diag(node, name: str, level: int):
 
 
 def test_event_mode_keeps_the_window_around_a_state_change_and_survives_kill_9(tmp_path):
-    from carbody_monitor.bag.events import ALARM
+    from carbody_monitor.onboard.events import ALARM
 
     arch = tmp_path / "archive"
     params = (f"archive:={arch}", "mode:=event", "pre_trigger_s:=2.0", "post_trigger_s:=2.0",

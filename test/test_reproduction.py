@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from carbody_monitor.model import reproduction as rp
 from carbody_monitor.model.assembly import assemble, carbody
 from carbody_monitor.model.frf import rms_response
-from carbody_monitor.model.studies import study_item, validation_study
+from carbody_monitor.studies import reproduction as rp
+from carbody_monitor.studies.parameter_studies import study_item, validation_study
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,7 +72,7 @@ def test_band_reduction_tends_to_the_line_isolation_as_the_track_leaves_the_band
     un = {r.value: r for r in rows if r.parameter.startswith("unbalance")}
     assert un["20"].line_initial == pytest.approx(4 * un["5"].line_initial, rel=1e-9)
     # one row by hand: both mounts' band RMS, track and line added in power
-    from carbody_monitor.model.studies import KMH, validation_items
+    from carbody_monitor.studies.parameter_studies import KMH, validation_items
 
     total = []
     for item in validation_items(cfg):

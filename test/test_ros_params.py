@@ -9,7 +9,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from carbody_monitor.analysis.params import LIVE, AnalysisParams, load_analysis_params
-from carbody_monitor.nodes.ros_params import ParameterBinding
+from carbody_monitor.nodes.binding import ParameterBinding
 
 
 def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing():

@@ -16,14 +16,14 @@ import yaml
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from carbody_monitor.bag.dataset import write_dataset
-from carbody_monitor.bag.messages import block_cdr, float64_cdr
-from carbody_monitor.bag.qos import BLOCK_QOS, IMU_QOS, STREAM_INFO_QOS
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.recover import recover
 from carbody_monitor.bag.rosbag2_rules import check_bag, check_mcap
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import BLOCK, FLOAT64
+from carbody_monitor.offline.dataset import write_dataset
+from carbody_monitor.wire.messages import block_cdr, float64_cdr
+from carbody_monitor.wire.qos import BLOCK_QOS, IMU_QOS, STREAM_INFO_QOS
 
 ROOT = Path(__file__).resolve().parents[1]
 ROSBAG2_BAGS = ROOT / "test" / "data" / "rosbag2-test-bags"

@@ -7,9 +7,9 @@ from scipy.signal import butter, sosfiltfilt
 from carbody_monitor.errors import StudyError
 from carbody_monitor.model.assembly import assemble, carbody
 from carbody_monitor.model.frf import rms_response
-from carbody_monitor.model.studies import KMH, run_study, study_item, validation_items
 from carbody_monitor.model.synthesis import Synthesizer
 from carbody_monitor.model.track import realise
+from carbody_monitor.studies.parameter_studies import KMH, run_study, study_item, validation_items
 
 
 def test_unbalance_study_setup_and_monotonic(cfg):

@@ -8,9 +8,9 @@ from synthutil import steady_line_amplitudes
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, track_frf
-from carbody_monitor.model.parameters import Equipment, TrackParams, VehicleParams
 from carbody_monitor.model.synthesis import Synthesizer
 from carbody_monitor.model.track import realise, temporal_psd
+from carbody_monitor.model.vehicle import Equipment, TrackParams, VehicleParams
 
 ITEM = Equipment(name="fan", mass_kg=980, x_m=1.0, f_mount_hz=7.1, xi_mount=0.1, rotor_hz=37.5, unbalance_gm=10.0)
 OUTS = [carbody(0.0), carbody(1.0), equipment("fan")]

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import trapezoid
 
-from carbody_monitor.model.parameters import TrackParams
 from carbody_monitor.model.spectra import tbt3352_psd
 from carbody_monitor.model.track import band_rms, realise, spatial_psd, temporal_psd
+from carbody_monitor.model.vehicle import TrackParams
 
 
 def test_tbt3352_rms_over_2_to_200_m():

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from carbody_monitor.analysis.peaks import Peak
 from carbody_monitor.errors import ConfigError
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml, param
 

@@ -22,7 +22,7 @@ from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.trend import Baseline, load_baselines
 from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.model.config import select_vehicle
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 
 
 @dataclasses.dataclass(frozen=True)

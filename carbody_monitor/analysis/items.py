@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.detect import DetectionParams, LineTest, detect_line, welch_dof
 from carbody_monitor.analysis.detectors import ItemJudge, Observation
+from carbody_monitor.analysis.line_test import DetectionParams, LineTest, detect_line, welch_dof
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.report import ItemReport
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate, UnbalanceEstimator

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed, Watched, attribute
 from carbody_monitor.analysis.comfort import band_weights, velocity_gain2, wk_weighting
-from carbody_monitor.analysis.detect import edge_share
+from carbody_monitor.analysis.line_test import edge_share
 from carbody_monitor.analysis.modes import Mode, label
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.peaks import PeakParams, ToneFinder

@@ -17,7 +17,7 @@ import numpy as np
 import scipy.linalg
 
 from carbody_monitor.model.assembly import assemble
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 
 ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth")
 

@@ -43,7 +43,7 @@ from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.analysis.trend import Baseline
 from carbody_monitor.analysis.unbalance import Influence, UnbalanceEstimator
 from carbody_monitor.contract import EQUIPMENT, FLOOR, ITEM_SENSORS, OK, STALE, kmh
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 
 Array = NDArray[np.float64]
 MOVING_KMH = 5.0  #: above this speed the track excites the car's modes

@@ -1,7 +1,7 @@
 """What the monitor reports: one :class:`Report` per update, consumed by the node, ``analyze`` and the demo.
 
 The report is plain data with its own JSON (:meth:`Report.to_json`) and its own diagnostics
-encoding (:mod:`carbody_monitor.analysis.report_status`); nothing else serialises it.
+encoding (:mod:`carbody_monitor.wire.report_status`); nothing else serialises it.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed
-from carbody_monitor.analysis.detect import LineTest
+from carbody_monitor.analysis.line_test import LineTest
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate
 from carbody_monitor.contract import ERROR, SEVERITY, WARN, worst
 

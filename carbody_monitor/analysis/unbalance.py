@@ -7,7 +7,7 @@ acceleration. Hence ``U = A / (|H(Ω)|·Ω²)``; reported in g·m.
 The standard uncertainty combines, in quadrature of relative terms:
 
 * the PSD statistics of the measured amplitude;
-* the car's tolerances (:class:`~carbody_monitor.model.parameters.Tolerances`) propagated through ``|H|``:
+* the car's tolerances (:class:`~carbody_monitor.model.vehicle.Tolerances`) propagated through ``|H|``:
   each uncertain parameter is moved by ±1σ (the item's mass, mount stiffness, mount damping, location;
   the car's first bending frequency) and the model re-assembled, ``u_i = (ln|H⁺| − ln|H⁻|)/2`` — a
   first-order propagation evaluated with finite steps, which also captures the asymmetry near a mount or
@@ -28,7 +28,7 @@ import numpy as np
 
 from carbody_monitor.model.assembly import Output, StructuralModel, assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf
-from carbody_monitor.model.parameters import Equipment, VehicleConfig
+from carbody_monitor.model.vehicle import Equipment, VehicleConfig
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,10 +23,10 @@ from mcap.records import Channel, Message, Metadata, Schema
 from carbody_monitor import yaml_input
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.mcap_scan import Loss, NotMcapError, scan
-from carbody_monitor.bag.qos import Qos, parse_profiles
 from carbody_monitor.bag.writer import META_RECORD
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.wire.qos import Qos, parse_profiles
 
 
 @dataclasses.dataclass

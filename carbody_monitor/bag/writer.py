@@ -26,9 +26,9 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.qos import Qos, dump_profiles
-from carbody_monitor.bag.types import msgdef
 from carbody_monitor.contract import CustomKey
+from carbody_monitor.wire.qos import Qos, dump_profiles
+from carbody_monitor.wire.types import msgdef
 
 ROS_DISTRO = "jazzy"
 META_RECORD = "carbody_monitor"  # MCAP metadata record name holding custom_data and topics

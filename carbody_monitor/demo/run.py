@@ -113,9 +113,9 @@ def run_demo(
             p.stop()
         watcher.close()
     if studies:
-        from carbody_monitor.figures import study_figures
         from carbody_monitor.model.config import load_vehicle_config
-        from carbody_monitor.model.studies import STUDIES, run_study
+        from carbody_monitor.plots.figures import study_figures
+        from carbody_monitor.studies.parameter_studies import STUDIES, run_study
 
         cfg = load_vehicle_config()
         report["figures"] += [str(f) for f in study_figures(cfg, [run_study(n, cfg) for n in STUDIES], out)]
@@ -143,7 +143,7 @@ def levels(sc: Scenario, ap: AnalysisParams) -> tuple[float, float]:
 
 
 def _report(w: Watcher, sc: Scenario, baseline_s: float, ap: AnalysisParams, out: Path, bag: Path) -> dict[str, Any]:
-    from carbody_monitor.figures import psd_figure, trend_figure
+    from carbody_monitor.plots.figures import psd_figure, trend_figure
 
     mon = sc.monitored
     warn_level, error_level = levels(sc, ap)

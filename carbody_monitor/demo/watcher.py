@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor import contract
-from carbody_monitor.analysis.report_status import ChannelStatus, ItemStatus, read_channel, read_item
-from carbody_monitor.diagnostics import parse_truth
 from carbody_monitor.nodes.ros_io import statuses_from_msg
+from carbody_monitor.wire.diagnostics import parse_truth
+from carbody_monitor.wire.report_status import ChannelStatus, ItemStatus, read_channel, read_item
 
 
 class Watcher:

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from carbody_monitor.bag.dataset import START_NS, write_dataset
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
+from carbody_monitor.offline.dataset import START_NS, write_dataset
 from carbody_monitor.sim.mismatch import Mismatch, true_car
 from carbody_monitor.sim.params import SimParams
 

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.errors import ModelError
 from carbody_monitor.model.beam import bending_frequencies, mode_shapes
-from carbody_monitor.model.parameters import Equipment, VehicleParams
+from carbody_monitor.model.vehicle import Equipment, VehicleParams
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]

@@ -1,6 +1,6 @@
 """Loading a vehicle configuration: the file (or a bag's embedded copy), validated value by value and as a set.
 
-Separate from :mod:`carbody_monitor.model.parameters` because the check of the set assembles the model
+Separate from :mod:`carbody_monitor.model.vehicle` because the check of the set assembles the model
 (:mod:`carbody_monitor.model.assembly` depends on the parameters, not the other way round).
 """
 
@@ -15,8 +15,8 @@ import scipy.linalg
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.assembly import assemble
-from carbody_monitor.model.parameters import VehicleConfig, resolve_cars
 from carbody_monitor.model.statespace import natural_frequencies
+from carbody_monitor.model.vehicle import VehicleConfig, resolve_cars
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml
 from carbody_monitor.settings import VehicleSelection

@@ -17,8 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
 from carbody_monitor.model.assembly import Output, StructuralModel
-from carbody_monitor.model.parameters import TrackParams
 from carbody_monitor.model.track import temporal_psd
+from carbody_monitor.model.vehicle import TrackParams
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor.errors import ConfigError
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 
 
 def _interp(points: tuple[tuple[float, float], ...], t: float) -> float:

@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
-from carbody_monitor.model.parameters import TrackParams
 from carbody_monitor.model.spectra import SPECTRA
+from carbody_monitor.model.vehicle import TrackParams
 
 Array = NDArray[np.float64]
 

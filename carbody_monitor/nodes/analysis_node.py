@@ -33,14 +33,14 @@ from carbody_monitor import contract
 from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
-from carbody_monitor.analysis.report_status import report_statuses, stream_problem_status
-from carbody_monitor.bag.imu_cdr import decode_batch
-from carbody_monitor.bag.messages import decode_rotor, decode_stream, diagnostics_cdr
-from carbody_monitor.bag.qos import STREAM_INFO_QOS
-from carbody_monitor.diagnostics import StreamIdentity, StreamInfo
 from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.ros_io import rclpy_qos
-from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
+from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo
+from carbody_monitor.wire.imu_cdr import decode_batch
+from carbody_monitor.wire.messages import decode_rotor, decode_stream, diagnostics_cdr
+from carbody_monitor.wire.qos import STREAM_INFO_QOS
+from carbody_monitor.wire.report_status import report_statuses, stream_problem_status
 
 RAW_BATCH = 64  #: raw IMU messages decoded at once (32 ms of one 2 kHz sensor)
 IDLE_REPORT_S = 0.5  #: steady-clock period of the watchdog that reports data a stopped ROS clock would not
@@ -263,7 +263,7 @@ class AnalysisNode(Node):
 
 
 def _executor(node: Any) -> Any:
-    from carbody_monitor.nodes.ros_params import events_executor
+    from carbody_monitor.nodes.binding import events_executor
 
     # imu only: the block callbacks take the message info (publication sequence numbers), which the events
     # executor does not pass; at 8 blocks/s per channel the default executor costs nothing worth saving

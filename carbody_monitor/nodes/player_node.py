@@ -28,15 +28,15 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from carbody_monitor import contract
-from carbody_monitor.bag.messages import decode_diagnostics, diagnostics_cdr
-from carbody_monitor.bag.node_params import PlayerParams
-from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.contract import StreamKey
-from carbody_monitor.diagnostics import parse_stream_info
 from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.nodes.binding import ParameterBinding, run_node
+from carbody_monitor.nodes.params import PlayerParams
 from carbody_monitor.nodes.ros_io import message_class, rclpy_qos, stamp
-from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
+from carbody_monitor.wire.diagnostics import parse_stream_info
+from carbody_monitor.wire.messages import decode_diagnostics, diagnostics_cdr
+from carbody_monitor.wire.qos import Qos
 
 
 def publisher_qos(bag: Bag, topic: str) -> QoSProfile:

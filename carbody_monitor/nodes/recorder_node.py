@@ -9,7 +9,7 @@ after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
 ``carbody-monitor bag recover``.
 
 With ``mode: event`` (a car in service) nothing is recorded continuously: an
-:class:`~carbody_monitor.bag.events.EventArchive` in ``archive`` keeps ``pre_trigger_s`` before and
+:class:`~carbody_monitor.onboard.events.EventArchive` in ``archive`` keeps ``pre_trigger_s`` before and
 ``post_trigger_s`` after each change of level of a watched ``/diagnostics`` status, a routine
 snapshot per ``snapshot_period_s`` in the ``snapshot_speed_kmh`` band, all under ``quota_mb`` (oldest
 snapshots deleted first, alarm bags last); an interrupted bag is rebuilt at the next start. Every bag
@@ -35,17 +35,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.events import EventArchive, EventSettings
-from carbody_monitor.bag.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
-from carbody_monitor.bag.node_params import RecorderParams
-from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
-from carbody_monitor.diagnostics import Status, StreamIdentity, identity_of
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.config import select_vehicle
+from carbody_monitor.nodes.binding import ParameterBinding, run_node
+from carbody_monitor.nodes.params import RecorderParams
 from carbody_monitor.nodes.ros_io import message_class
-from carbody_monitor.nodes.ros_params import ParameterBinding, run_node
+from carbody_monitor.onboard.events import EventArchive, EventSettings
+from carbody_monitor.wire.diagnostics import Status, StreamIdentity, identity_of
+from carbody_monitor.wire.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
+from carbody_monitor.wire.qos import Qos
 
 
 def stream_custom_data(p: RecorderParams, namespace: str, identity: StreamIdentity | None) -> dict[str, str]:

@@ -8,9 +8,9 @@ from typing import Any
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from carbody_monitor.bag.qos import Qos
 from carbody_monitor.contract import LEVEL_NAMES, split_time
-from carbody_monitor.diagnostics import Status
+from carbody_monitor.wire.diagnostics import Status
+from carbody_monitor.wire.qos import Qos
 
 
 def stamp(t_s: float) -> Time:

@@ -16,9 +16,9 @@ from numpy.typing import NDArray
 
 from carbody_monitor.contract import CENTER, CHANNELS, EQUIPMENT, FLOOR, GM_TO_KGM, KMH, kmh
 from carbody_monitor.model.assembly import Output, assemble, carbody, equipment
-from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.model.synthesis import Synthesizer
 from carbody_monitor.model.track import realise
+from carbody_monitor.model.vehicle import VehicleConfig
 
 Array = NDArray[np.float64]
 

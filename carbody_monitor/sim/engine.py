@@ -21,12 +21,12 @@ from numpy.typing import NDArray
 
 from carbody_monitor import contract
 from carbody_monitor.contract import CHANNELS, StreamKey
-from carbody_monitor.diagnostics import StreamIdentity, identity_of
 from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.model.scenarios import Scenario, scenario
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.car import CarSimulation, SensorNoise
 from carbody_monitor.sim.params import SimParams
+from carbody_monitor.wire.diagnostics import StreamIdentity, identity_of
 
 Array = NDArray[np.float64]
 

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from carbody_monitor.contract import CENTER, CHANNELS, EQUIPMENT, FLOOR, KMH
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.car import DEFAULT_OFFSETS_MS2, CarSimulation, SensorNoise
 
 Array = np.ndarray

@@ -19,8 +19,8 @@ from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.params import load_analysis_params
 from carbody_monitor.analysis.report import Report
 from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleConfig
 from carbody_monitor.model.scenarios import scenario
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.car import CarSimulation
 
 FS = 2048.0

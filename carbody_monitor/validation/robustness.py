@@ -21,7 +21,7 @@ from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.contract import CHANNELS
 from carbody_monitor.model.config import load_vehicle_config
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.mismatch import Block, Mismatch, Profile, synthesise
 
 HOUR = 3600.0

@@ -94,8 +94,8 @@ def analyze_one(
     path: str, root: str, overrides: dict[str, Any] | None = None, config: str | None = None
 ) -> list[dict[str, Any]]:
     """The rows of one bag (never raises for a bad bag: one row with its ``error``)."""
-    from carbody_monitor.bag.analyze import analyze_bag
     from carbody_monitor.bag.reader import open_bag
+    from carbody_monitor.offline.analyze import analyze_bag
 
     rel = str(Path(path).relative_to(root)) if Path(path).is_relative_to(root) else path
     empty = empty_row()

@@ -1,6 +1,6 @@
 """``carbody-monitor fleet report STORE``: rankings, time-to-limit, fleet outliers and a maintenance list.
 
-The store (Parquet, :mod:`carbody_monitor.fleet.analyze`) is queried with DuckDB: the bags in error,
+The store (Parquet, :mod:`carbody_monitor.fleet.store`) is queried with DuckDB: the bags in error,
 each item's latest row and its series of estimates against operating hours. For each item:
 
 - **growth**: the Theil–Sen slope of unbalance against operating hours (``scipy.stats.theilslopes``: a
@@ -36,7 +36,7 @@ MOUNT_OFF = 0.15
 
 
 @dataclasses.dataclass(frozen=True)
-class ItemReport:
+class FleetItem:
     train: str
     car: str
     item: str
@@ -126,12 +126,12 @@ def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -
             """
         ).fetchall()
     )
-    items: list[ItemReport] = []
+    items: list[FleetItem] = []
     for train, car, item, h, u, std, mrel, mhz, mcfg, mstat, status, truth, n in series:
         hours, est = np.asarray(h, float), np.asarray(u, float)
         slope, s_ci, t, t_ci, _ = time_to_limit(hours, est, limit_gm, float(mrel or 0.0))
         items.append(
-            ItemReport(
+            FleetItem(
                 train, car, item, int(n), float(hours.max()), float(est[-1]), float(std or math.nan),
                 1000 * slope, (1000 * s_ci[0], 1000 * s_ci[1]), t, t_ci, float(mhz if mhz is not None else math.nan),
                 float(mcfg if mcfg is not None else math.nan), str(mstat or ""), faults.get((train, car, item)) or "",
@@ -181,7 +181,7 @@ def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -
     }
 
 
-def _why(action: str, r: ItemReport, limit: float, horizon: float) -> str:
+def _why(action: str, r: FleetItem, limit: float, horizon: float) -> str:
     if action == "clean or balance":
         return (f"{r.unbalance_gm:.2f} ± {r.unbalance_std_gm:.2f} g*m, limit {limit:g} g*m in "
                 f"{r.hours_to_limit:.0f} h ({r.hours_to_limit_interval[0]:.0f}-{r.hours_to_limit_interval[1]:.0f} h)")
@@ -190,7 +190,7 @@ def _why(action: str, r: ItemReport, limit: float, horizon: float) -> str:
     return f"faulty channels in the last bags: {r.sensor_faults}"
 
 
-def _doc(r: ItemReport) -> dict[str, Any]:
+def _doc(r: FleetItem) -> dict[str, Any]:
     d = dataclasses.asdict(r)
     for k, v in d.items():
         if isinstance(v, float) and not math.isfinite(v):
@@ -226,7 +226,7 @@ def figures(doc: dict[str, Any], store: str | Path, out: Path, top: int = 6) -> 
     """The ranking with ±2σ against the limit, and the trends of the fastest growers with their projection."""
     import duckdb
 
-    from carbody_monitor.figures import _pyplot, _save
+    from carbody_monitor.plots.figures import _pyplot, _save
 
     plt = _pyplot()
     items = sorted(doc["items"], key=lambda r: -r["unbalance_gm"])[:30]

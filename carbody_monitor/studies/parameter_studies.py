@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from carbody_monitor.errors import StudyError
 from carbody_monitor.model.assembly import assemble, carbody
 from carbody_monitor.model.frf import line_amplitudes, rms_response, unbalance_lines
-from carbody_monitor.model.parameters import Equipment, VehicleConfig
+from carbody_monitor.model.vehicle import Equipment, VehicleConfig
 
 Array = NDArray[np.float64]
 

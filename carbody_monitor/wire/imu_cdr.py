@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.bag.messages import decode_imu
+from carbody_monitor.wire.messages import decode_imu
 
 CDR_LE = b"\x00\x01\x00\x00"
 

@@ -23,7 +23,13 @@ from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report import Report, peak_label
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.messages import (
+from carbody_monitor.bag.reader import Bag, open_bag
+from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
+from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.model.config import vehicle_config_from_yaml
+from carbody_monitor.model.vehicle import VehicleConfig
+from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo, StreamInfoError, parse_truth
+from carbody_monitor.wire.messages import (
     decode_block,
     decode_diagnostics,
     decode_float64,
@@ -31,12 +37,6 @@ from carbody_monitor.bag.messages import (
     decode_rotor,
     decode_stream,
 )
-from carbody_monitor.bag.reader import Bag, open_bag
-from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, CustomKey
-from carbody_monitor.diagnostics import StreamIdentity, StreamInfo, StreamInfoError, parse_truth
-from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.model.config import vehicle_config_from_yaml
-from carbody_monitor.model.parameters import VehicleConfig
 
 
 @dataclasses.dataclass
@@ -324,7 +324,7 @@ def analyze_safe(args: tuple[str, str | None, str | None, dict[str, Any] | None,
 
 def write_figures(result: dict[str, Any], out: Path) -> list[Path]:
     """PSDs with labelled peaks and the 1× trends with alarm states of one analysed bag."""
-    from carbody_monitor.figures import psd_figure, trend_figure
+    from carbody_monitor.plots.figures import psd_figure, trend_figure
 
     stem = Path(result["bag"]).name
     f = np.asarray(result["frequency_hz"])

@@ -47,8 +47,8 @@ from carbody_monitor.analysis.comfort import wk_weighting
 from carbody_monitor.errors import StudyError
 from carbody_monitor.model.assembly import assemble, carbody, equipment
 from carbody_monitor.model.frf import force_frf, frequency_grid, rms_response, track_frf, unbalance_lines
-from carbody_monitor.model.parameters import Equipment, VehicleConfig
 from carbody_monitor.model.track import temporal_psd
+from carbody_monitor.model.vehicle import Equipment, VehicleConfig
 
 Array = NDArray[np.float64]
 G = 9.80665

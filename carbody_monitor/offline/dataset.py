@@ -14,14 +14,14 @@ import sys
 from pathlib import Path
 
 from carbody_monitor import contract
-from carbody_monitor.bag.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr, rotor_cdr
-from carbody_monitor.bag.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CHANNELS, CustomKey
-from carbody_monitor.diagnostics import stream_statuses, truth_statuses
-from carbody_monitor.model.parameters import VehicleConfig
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.engine import SimEngine
 from carbody_monitor.sim.params import SimParams
+from carbody_monitor.wire.diagnostics import stream_statuses, truth_statuses
+from carbody_monitor.wire.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr, rotor_cdr
+from carbody_monitor.wire.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 
 START_NS = 1_700_000_000_000_000_000  # a fixed epoch: the same seed gives the same bag, byte for byte
 

@@ -16,7 +16,7 @@ import math
 
 from carbody_monitor import contract
 from carbody_monitor.analysis.report import Report
-from carbody_monitor.diagnostics import Status, fmt
+from carbody_monitor.wire.diagnostics import Status, fmt
 
 
 def status_prefix(namespace: str, node: str = "analysis_node") -> str:

@@ -28,8 +28,8 @@ import numpy as np
 
 from carbody_monitor.model.assembly import assemble, carbody
 from carbody_monitor.model.frf import force_frf, rms_response
-from carbody_monitor.model.parameters import Equipment, VehicleConfig
-from carbody_monitor.model.studies import KMH, study_item, validation_items
+from carbody_monitor.model.vehicle import Equipment, VehicleConfig
+from carbody_monitor.studies.parameter_studies import KMH, study_item, validation_items
 
 #: The source's unbalance study (issue 14): centre RMS (m/s²) at 300 km/h per unbalance (g·m).
 PUBLISHED_UNBALANCE_300 = {0.0: 0.045, 5.0: 0.052, 10.0: 0.067, 15.0: 0.087}
@@ -206,7 +206,7 @@ class AdvisorRow:
 
 def advisor_comparison(cfg: VehicleConfig, item: str | None = None) -> list[AdvisorRow]:
     """The advisor's recommendations under every objective, without and with the fidelity defaults."""
-    from carbody_monitor.model.advisor import OBJECTIVES, Advisor, AdvisorSettings
+    from carbody_monitor.studies.advisor import OBJECTIVES, Advisor, AdvisorSettings
 
     name = item or cfg.studies.item
     rows = []
@@ -305,7 +305,7 @@ class Reproduction:
 
 def reproduction(cfg: VehicleConfig, advisor: bool = True) -> Reproduction:
     """Compute every table of ``docs/reproduction.md`` (the advisor part takes most of the ~20 s)."""
-    from carbody_monitor.model.studies import validation_study
+    from carbody_monitor.studies.parameter_studies import validation_study
 
     off = fidelity_off(cfg)
     return Reproduction(

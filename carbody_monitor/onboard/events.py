@@ -38,10 +38,10 @@ import yaml
 
 from carbody_monitor import yaml_input
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.qos import Qos
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import KMH, CustomKey
 from carbody_monitor.schema import param
+from carbody_monitor.wire.qos import Qos
 
 ALARM, SNAPSHOT = "alarm", "snapshot"
 STATE_FILE = "archive_state.yaml"

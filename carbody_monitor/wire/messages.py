@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.bag.types import deserialize, serialize, typestore
 from carbody_monitor.contract import (
     BLOCK,
     DIAG,
@@ -23,7 +22,7 @@ from carbody_monitor.contract import (
     SAMPLES_LABEL,
     split_time,
 )
-from carbody_monitor.diagnostics import (
+from carbody_monitor.wire.diagnostics import (
     Status,
     StreamIdentity,
     StreamInfo,
@@ -31,6 +30,7 @@ from carbody_monitor.diagnostics import (
     parse_identity,
     parse_stream_info,
 )
+from carbody_monitor.wire.types import deserialize, serialize, typestore
 
 
 def _t(name: str) -> Any:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from carbody_monitor.model.studies import StudyResult
+from carbody_monitor.studies.parameter_studies import StudyResult
 
 
 def _pyplot() -> Any:
@@ -154,7 +154,7 @@ def advice_map(
 
 def study_figures(cfg: Any, results: list[StudyResult], out: Path) -> list[Path]:
     """One figure per study result (the validation study with its time history), in ``out``."""
-    from carbody_monitor.model.studies import validation_time_history
+    from carbody_monitor.studies.parameter_studies import validation_time_history
 
     return [
         study_figure(r, out / f"study_{r.study}.png", validation_time_history(cfg) if r.study == "validation" else None)
@@ -166,9 +166,9 @@ def reproduction_figures(cfg: Any, rep: Any, out: Path) -> list[Path]:
     """The figures of ``docs/reproduction.md``: the unbalance study and the band sensitivity."""
     from carbody_monitor.model.assembly import assemble, carbody
     from carbody_monitor.model.frf import track_frf
-    from carbody_monitor.model.reproduction import fidelity_off, line_per_gm_curves
-    from carbody_monitor.model.studies import KMH, validation_items
     from carbody_monitor.model.track import temporal_psd
+    from carbody_monitor.studies.parameter_studies import KMH, validation_items
+    from carbody_monitor.studies.reproduction import fidelity_off, line_per_gm_curves
 
     plt = _pyplot()
     paths = []

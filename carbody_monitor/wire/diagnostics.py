@@ -4,7 +4,7 @@ Three topics carry ``diagnostic_msgs/DiagnosticArray``: ``sim/truth`` (the simul
 one status per item), ``accel/stream_info`` (what the accelerometer stream says of itself, one
 status per channel) and ``/diagnostics`` (the monitor's report, see
 :mod:`carbody_monitor.analysis.report`). A :class:`Status` is one ``DiagnosticStatus`` as plain
-data; :mod:`carbody_monitor.bag.messages` turns a list of them into CDR bytes and back, which the
+data; :mod:`carbody_monitor.wire.messages` turns a list of them into CDR bytes and back, which the
 nodes publish as they are, so every encoder and decoder of these topics is here.
 """
 
@@ -18,7 +18,7 @@ from carbody_monitor import contract
 from carbody_monitor.contract import IdentityKey, StreamKey, TruthKey
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.config import vehicle_config_from_yaml, vehicle_digest
-from carbody_monitor.model.parameters import VehicleConfig, vehicle_config_to_yaml
+from carbody_monitor.model.vehicle import VehicleConfig, vehicle_config_to_yaml
 
 
 @dataclasses.dataclass(frozen=True)
