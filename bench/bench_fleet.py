@@ -26,7 +26,8 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from carbody_monitor.fleet.store import analyze_fleet, read_store, same_rows  # noqa: E402
+from carbody_monitor.fleet.run import analyze_fleet  # noqa: E402
+from carbody_monitor.fleet.store import read_store, same_rows  # noqa: E402
 from carbody_monitor.fleet.synthetic import write_fleet  # noqa: E402
 
 

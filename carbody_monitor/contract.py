@@ -155,6 +155,34 @@ class IdentityKey:
     VEHICLE_CONFIG = "vehicle_config"  #: the vehicle configuration itself (YAML)
 
 
+class ItemKey:
+    """Values of an item's state: the same names on ``/diagnostics``, in ``analyze``'s JSON and the fleet store."""
+
+    STATUS = "status"  #: the state (OK, WARN, ERROR, STALE)
+    CONFIRMED = "confirmed"  #: the state is what the evidence supports, held long enough
+    EVIDENCE = "evidence_status"  #: the state the latest evidence supports
+    PENDING = "pending"  #: what is still needed to confirm it
+    FREQUENCY_HZ = "frequency_hz"
+    SENSOR = "sensor"  #: the sensor the item is judged on
+    UNBALANCE_GM = "unbalance_gm"
+    UNBALANCE_STD_GM = "unbalance_std_gm"
+    UNBALANCE_BOUND_GM = "unbalance_bound_gm"  #: upper bound when no sensor detects the line
+    FIRST_WARN_S = "first_warn_s"  #: data time from the stream start
+    FIRST_ERROR_S = "first_error_s"
+    DATA_TIME_S = "data_time_s"
+    STREAM_START_NS = "stream_start_ns"
+
+
+class ChannelKey:
+    """Values of an accelerometer channel's state, the same on ``/diagnostics`` and in the JSON."""
+
+    STATUS = "status"
+    WEIGHTED_RMS = "weighted_rms_ms2"  #: ISO 2631-1 Wk-weighted RMS
+    VELOCITY_RMS = "velocity_rms_mm_s"  #: 10-1000 Hz
+    ZONE = "iso10816_zone"
+    SEGMENTS = "segments"
+
+
 class CustomKey:
     """Keys of a bag's ``custom_data`` (metadata.yaml and the MCAP metadata record)."""
 

@@ -30,7 +30,7 @@ from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.ros_io import rclpy_qos, stamp
 from carbody_monitor.sim.engine import Block, SimEngine
 from carbody_monitor.sim.params import SimParams, load_sim_params
-from carbody_monitor.wire.diagnostics import Status, stream_statuses, truth_statuses
+from carbody_monitor.wire.diagnostics import Status, identity_of, stream_statuses, truth_statuses
 from carbody_monitor.wire.messages import diagnostics_cdr, rotor_cdr
 from carbody_monitor.wire.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 
@@ -63,7 +63,7 @@ class SimNode(Node):
         self.steady_start = self.steady.now().nanoseconds * 1e-9
         self.frames = {c: contract.frame_id(c, p.frame_prefix) for c in CHANNELS}
         # whose stream: the car's identity (its namespace unless car_id says another) and the simulated vehicle
-        identity = self.engine.identity(p.car_id or self.get_namespace().strip("/"), p.train_id)
+        identity = identity_of(self.engine.vehicle, p.car_id or self.get_namespace().strip("/"), p.train_id)
         info = [*stream_statuses(self.engine.stream_info(start_ns)), identity.status()]
         self._publish_statuses(self.info_pub, self.t_base, info)
         # one tick per block period of the steady clock; a late tick publishes every block it owes

@@ -184,6 +184,6 @@ def test_bags_of_the_previous_format_still_read_and_analyse():
 
     bag = Path(__file__).resolve().parent / "data" / "previous-format" / "validation-initial"
     r = analyze_bag(str(bag))
-    assert r["sample_rate_source"] == "custom_data" and r["sample_rate_hz"] == 2048.0
-    eq = r["equipment"]["ventilator_980"]
-    assert abs(eq["frequency_hz"] - 37.5) < 0.25 and eq["unbalance_gm"] is not None
+    assert r.sample_rate_source == "custom_data" and r.params.sample_rate_hz == 2048.0
+    it = r.report.items["ventilator_980"]
+    assert abs(it.frequency_hz - 37.5) < 0.25 and it.estimate is not None

@@ -83,11 +83,12 @@ def test_a_closed_stdout_ends_quietly(tmp_path):
 
 def test_an_internal_error_is_one_line_and_debug_shows_the_traceback(monkeypatch, capsys):
     from carbody_monitor import cli
+    from carbody_monitor.cli import bag
 
     def broken(args):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(cli, "_cmd_bag", broken)
+    monkeypatch.setattr(bag, "info", broken)
     assert cli.main(["bag", "info", "x"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "internal error (a bug" in err[0] and "ZeroDivisionError" in err[0]

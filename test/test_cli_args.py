@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from carbody_monitor.cli_args import integer, new_folder, number, output_dir, output_file
+from carbody_monitor.cli.args import integer, new_folder, number, output_dir, output_file
 
 
 @pytest.mark.parametrize(

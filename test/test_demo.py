@@ -24,7 +24,7 @@ from carbody_monitor.analysis.params import load_analysis_params
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.demo.run import format_report, run_demo
-from carbody_monitor.fleet.store import analyze_one
+from carbody_monitor.fleet.rows import analyze_one
 from carbody_monitor.offline.analyze import analyze_bag
 from carbody_monitor.wire.report_status import task_of
 
@@ -57,7 +57,7 @@ def replay(bag: str, config: str) -> dict[str, dict[str, str]]:
             finally:
                 stop(player)
             # the node's report of the bag's last analysis (data time, not a wall-clock wait)
-            end = analyze_bag(bag, config)["data_time_s"]
+            end = analyze_bag(bag, config).report.data_time_s
             probe.spin_until(lambda: float(last.get("vehicle/model", {}).get("data_time_s", "0")) >= end, 30.0)
         finally:
             code, _, err = stop(node)
@@ -92,7 +92,7 @@ def _num(v: str) -> float | None:
 
 def test_live_offline_replayed_and_fleet_give_one_answer(demo):
     bag, config = demo["bag"], demo["analysis_config"]
-    offline = analyze_bag(bag, config)
+    offline = analyze_bag(bag, config).to_json()
     played = replay(bag, config)
     rows = {r["item"]: r for r in analyze_one(bag, str(Path(bag).parent), None, config)}
 
@@ -117,7 +117,7 @@ def test_live_offline_replayed_and_fleet_give_one_answer(demo):
     for item in ITEMS:
         live, off, row = demo["items"][item], offline["equipment"][item], rows[item]
         rep = played[f"equipment/{item}"]
-        assert live["state"] == off["confirmed_status"] == rep["state"] == row["status"], item
+        assert live["state"] == off["confirmed_status"] == rep["status"] == row["status"], item
         for key in ("first_warn_s", "first_error_s"):
             assert _close_time(live[key], off[key]) and _close_time(_num(rep[key]), off[key]), (item, key)
             assert _close_time(off[key], None if math.isnan(row[key]) else row[key]), (item, key)

@@ -17,7 +17,8 @@ import pytest
 from scipy.stats import spearmanr
 
 from carbody_monitor.fleet.maintenance import report, time_to_limit
-from carbody_monitor.fleet.store import SCHEMA, _table, analyze_fleet, empty_row, read_store, same_rows, same_value
+from carbody_monitor.fleet.run import analyze_fleet
+from carbody_monitor.fleet.store import SCHEMA, empty_row, read_store, same_rows, same_value, table
 from carbody_monitor.fleet.synthetic import write_fleet
 
 CARS, DAYS = 6, 4
@@ -116,7 +117,7 @@ def _crafted(tmp: Path) -> Path:
             rows.append(row)
     store = tmp / "store"
     store.mkdir()
-    pq.write_table(_table(rows), store / "part-0.parquet")
+    pq.write_table(table(rows), store / "part-0.parquet")
     return store
 
 

@@ -39,11 +39,11 @@ def test_a_moving_car_labels_modes_and_a_parked_line_stays_unknown():
     from carbody_monitor.offline.analyze import analyze_bag
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1] / "bags"
-    moving = analyze_bag(str(root / "unbalance-growth"))
-    floor = {p["source"]: p["frequency_hz"] for p in moving["channels"]["/accel/floor"]["peaks"]}
+    moving = analyze_bag(str(root / "unbalance-growth")).report
+    floor = {a.source: a.peak.frequency_hz for a in moving.channels["floor"].peaks}
     # the loaded car's bendings (the bare body's 10 and 27.6 Hz, lowered by the 980 kg item and the dampers)
     assert 8.5 < floor["mode: first bending"] < 10.5 and 25.0 < floor["mode: second bending"] < 28.5
-    parked = analyze_bag(str(root / "parked-before-cleaning"))
-    srcs = {round(p["frequency_hz"], 1): p["source"] for p in parked["channels"]["/accel/floor"]["peaks"]}
+    parked = analyze_bag(str(root / "parked-before-cleaning")).report
+    srcs = {round(a.peak.frequency_hz, 1): a.source for a in parked.channels["floor"].peaks}
     assert srcs[28.7] == "unknown"  # the field test's unidentified line, inside the second bending's band
     assert np.isfinite(list(srcs)).all()

@@ -69,7 +69,7 @@ def test_rosbag2_split_bag_replays_and_unknown_types_are_skipped():
 
 
 def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
-    offline = analyze_bag(str(short_bag))
+    offline = analyze_bag(str(short_bag)).to_json()
     with Probe() as probe:
         last: dict[str, dict[str, str]] = {}
 
@@ -93,8 +93,8 @@ def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
     off = offline["equipment"]["ventilator_980"]
     assert float(online["unbalance_gm"]) == pytest.approx(off["unbalance_gm"], rel=1e-3)
     assert float(online["frequency_hz"]) == pytest.approx(off["frequency_hz"], abs=1e-3)
-    assert online["state"] == off["confirmed_status"]  # the confirmed state, the same on both paths
-    assert online["evidence_state"] == off["evidence_status"] and online["confirmed"] == str(off["confirmed"]).lower()
+    assert online["status"] == off["confirmed_status"]  # the confirmed state, the same on both paths
+    assert online["evidence_status"] == off["evidence_status"] and online["confirmed"] == str(off["confirmed"]).lower()
     on_peaks = [float(last["accel/equipment"][f"peak{i}_hz"]) for i in range(3)]
     off_peaks = [p["frequency_hz"] for p in offline["channels"]["/accel/equipment"]["peaks"][:3]]
     np.testing.assert_allclose(on_peaks, off_peaks, atol=1e-3)

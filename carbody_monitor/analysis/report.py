@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from carbody_monitor.analysis.catalogue import UNKNOWN, Attributed
 from carbody_monitor.analysis.line_test import LineTest
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate
-from carbody_monitor.contract import ERROR, SEVERITY, WARN, worst
+from carbody_monitor.contract import ERROR, SEVERITY, WARN, ChannelKey, ItemKey, worst
 
 Array = NDArray[np.float64]
 
@@ -171,14 +171,14 @@ def peak_json(a: Attributed) -> dict[str, Any]:
 
 def channel_json(c: ChannelReport) -> dict[str, Any]:
     return {
-        "status": c.status,
+        ChannelKey.STATUS: c.status,
         "message": c.message,
         "peaks": [peak_json(a) for a in c.peaks],
-        "weighted_rms": c.weighted_rms,
-        "velocity_rms_mm_s": c.velocity_rms_mm_s,
-        "zone": c.zone,
+        ChannelKey.WEIGHTED_RMS: c.weighted_rms,
+        ChannelKey.VELOCITY_RMS: c.velocity_rms_mm_s,
+        ChannelKey.ZONE: c.zone,
         "counts": c.counts,
-        "segments": c.segments,
+        ChannelKey.SEGMENTS: c.segments,
     }
 
 
@@ -201,27 +201,27 @@ def line_test_json(t: LineTest) -> dict[str, Any]:
 
 def item_json(i: ItemReport) -> dict[str, Any]:
     return {
-        "status": i.supported_status,
-        "confirmed": i.confirmed,
+        ItemKey.STATUS: i.supported_status,
+        ItemKey.CONFIRMED: i.confirmed,
         "confirmed_status": i.status,
-        "evidence_status": i.evidence_status or i.status,
-        "pending": i.pending,
+        ItemKey.EVIDENCE: i.evidence_status or i.status,
+        ItemKey.PENDING: i.pending,
         "message": i.message,
-        "frequency_hz": i.frequency_hz,
-        "sensor": i.sensor,
+        ItemKey.FREQUENCY_HZ: i.frequency_hz,
+        ItemKey.SENSOR: i.sensor,
         "amplitude": i.amplitude,
         "ratio": i.ratio,
-        "unbalance_gm": i.estimate.unbalance_gm if i.estimate else None,
-        "unbalance_std_gm": i.estimate.std_gm if i.estimate else None,
+        ItemKey.UNBALANCE_GM: i.estimate.unbalance_gm if i.estimate else None,
+        ItemKey.UNBALANCE_STD_GM: i.estimate.std_gm if i.estimate else None,
         "unbalance_interval_gm": list(i.estimate.interval()) if i.estimate else None,
         "uncertainty": _uncertainty_json(i.estimate),
-        "unbalance_bound_gm": i.bound_gm,
+        ItemKey.UNBALANCE_BOUND_GM: i.bound_gm,
         "frequency_evidence": i.evidence,
         "why": i.why,
         "detection": {s: line_test_json(t) for s, t in i.detection.items()},
         "mount": i.mount,
-        "first_warn_s": i.first_warn_s,
-        "first_error_s": i.first_error_s,
+        ItemKey.FIRST_WARN_S: i.first_warn_s,
+        ItemKey.FIRST_ERROR_S: i.first_error_s,
         "detectors": {
             n: {"level": v.level, "reason": v.reason, "confirmed": v.confirmed, "evidence": v.supported,
                 "pending": v.pending, **v.values}

@@ -30,7 +30,7 @@ def bag_info(path: str | Path) -> dict[str, Any]:
             for t in sorted(bag.topics.values(), key=lambda t: t.name)
         ],
         "custom_data": {k: v for k, v in bag.custom_data.items() if k != "carbody_monitor.vehicle_config"},
-        "lost": bag.loss_report(),
+        "lost": bag.loss_report().to_json(),
         "warnings": bag.warnings,
     }
 

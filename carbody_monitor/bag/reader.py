@@ -78,6 +78,40 @@ class FileLoss:
         return dataclasses.asdict(self) | {"messages": self.total if self.counted else None}
 
 
+@dataclasses.dataclass(frozen=True)
+class LossReport:
+    """What could not be read of a bag.
+
+    ``messages`` counts the messages known lost (per topic in ``by_topic``); ``uncounted_regions`` the
+    damaged regions whose message count no index gives (a killed writer's open chunk, a damaged file
+    without summary); ``regions`` lists every one with file, byte range and reason; ``undecodable`` the
+    messages read whole that did not decode (per topic, filled by the analysis that decoded them).
+    """
+
+    messages: int = 0
+    by_topic: dict[str, int] = dataclasses.field(default_factory=dict)
+    uncounted_regions: int = 0
+    regions: tuple[FileLoss, ...] = ()
+    undecodable: dict[str, int] = dataclasses.field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "messages": self.messages,
+            "by_topic": dict(self.by_topic),
+            "uncounted_regions": self.uncounted_regions,
+            "regions": [r.to_json() for r in self.regions],
+            "undecodable": dict(self.undecodable),
+        }
+
+    def line(self) -> str:
+        """One line for the text outputs: ``lost: nothing (every CRC checked)`` or what and where."""
+        if not self.regions:
+            return "lost: nothing (every CRC checked)"
+        topics = ", ".join(f"{t} {n}" for t, n in sorted(self.by_topic.items()))
+        unknown = f"; {self.uncounted_regions} damaged region(s) of unknown content" if self.uncounted_regions else ""
+        return f"lost: {self.messages} messages ({topics or 'none counted'}){unknown}"
+
+
 def _natural_key(p: Path) -> list[Any]:
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", p.name)]
 
@@ -183,20 +217,15 @@ class Bag:
                 out[t] = out.get(t, 0) + n
         return out
 
-    def loss_report(self) -> dict[str, Any]:
-        """What could not be read, for the JSON of ``info``, ``analyze`` and ``recover``.
-
-        ``messages`` counts the messages known lost (per topic in ``by_topic``); ``uncounted_regions`` the
-        damaged regions whose message count no index gives (a killed writer's open chunk, a damaged file
-        without summary); ``regions`` lists every one with file, byte range and reason.
-        """
+    def loss_report(self) -> LossReport:
+        """What could not be read so far (see :class:`LossReport`)."""
         regions = self.losses
-        return {
-            "messages": sum(r.total for r in regions if r.counted),
-            "by_topic": self.lost_by_topic(),
-            "uncounted_regions": sum(1 for r in regions if not r.counted),
-            "regions": [r.to_json() for r in regions],
-        }
+        return LossReport(
+            sum(r.total for r in regions if r.counted),
+            self.lost_by_topic(),
+            sum(1 for r in regions if not r.counted),
+            tuple(regions),
+        )
 
     def _loss(self, f: Path, loss: Loss) -> None:
         key = (f.name, loss.offset)

@@ -31,6 +31,7 @@ def recover(src: str | Path, dst: str | Path, compression: str = "zstd") -> dict
     return {
         "messages": n,
         "topics": {t: i.count for t, i in w.topics.items()},
-        "lost": bag.loss_report(),
+        "lost": bag.loss_report().to_json(),
+        "lost_line": bag.loss_report().line(),
         "warnings": bag.warnings,
     }

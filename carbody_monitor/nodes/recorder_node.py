@@ -44,6 +44,7 @@ from carbody_monitor.nodes.params import RecorderParams
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.onboard.events import EventArchive, EventSettings
 from carbody_monitor.wire.diagnostics import Status, StreamIdentity, identity_of
+from carbody_monitor.wire.errors import UnknownTypeError
 from carbody_monitor.wire.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
 from carbody_monitor.wire.qos import Qos
 
@@ -199,7 +200,7 @@ class RecorderNode(Node):
         self.registered.add(topic)
         try:
             self._add_topic(topic, msgtype, offered, None, latched)
-        except BagError as exc:  # not in the Jazzy type store: record without a definition
+        except UnknownTypeError as exc:  # not in the Jazzy type store: record without a definition
             self.get_logger().warning(f"{topic}: {exc}; recording without a message definition")
             self._guard(self._add_topic, topic, msgtype, offered, ("", ""), latched)
         except OSError as exc:

@@ -19,7 +19,7 @@ from carbody_monitor.contract import CHANNELS, CustomKey
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.engine import SimEngine
 from carbody_monitor.sim.params import SimParams
-from carbody_monitor.wire.diagnostics import stream_statuses, truth_statuses
+from carbody_monitor.wire.diagnostics import identity_of, stream_statuses, truth_statuses
 from carbody_monitor.wire.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr, rotor_cdr
 from carbody_monitor.wire.qos import SPEED_QOS, STREAM_INFO_QOS, TRUTH_QOS, accel_qos
 
@@ -60,7 +60,7 @@ def write_dataset(
     cfg = eng.vehicle
     dur = eng.scenario.duration_s
     extra = dict(custom_extra or {})
-    identity = eng.identity(extra.get(CustomKey.CAR, ""), extra.get(CustomKey.TRAIN, ""), declared)
+    identity = identity_of(declared or cfg, extra.get(CustomKey.CAR, "") or p.car_id, extra.get(CustomKey.TRAIN, ""))
     custom = {
         CustomKey.SAMPLE_RATE_HZ: f"{p.sample_rate_hz:g}",
         CustomKey.FORMAT: p.format,

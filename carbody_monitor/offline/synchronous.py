@@ -17,7 +17,7 @@ import numpy as np
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.reader import open_bag
-from carbody_monitor.offline.analyze import stream_info
+from carbody_monitor.offline.bag_stream import stream_info
 from carbody_monitor.wire.messages import decode_block, decode_rotor
 
 

@@ -26,7 +26,6 @@ from carbody_monitor.model.scenarios import Scenario, scenario
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.sim.car import CarSimulation, SensorNoise
 from carbody_monitor.sim.params import SimParams
-from carbody_monitor.wire.diagnostics import StreamIdentity, identity_of
 
 Array = NDArray[np.float64]
 
@@ -169,11 +168,6 @@ class SimEngine:
         """Blocks until ``duration_s`` of simulated time is covered (the last one may run past it)."""
         while self.time < duration_s - 1e-12:
             yield self.next_block()
-
-    def identity(self, car_id: str = "", train_id: str = "", declared: VehicleConfig | None = None) -> StreamIdentity:
-        """Whose stream this is: the car's identity and the vehicle configuration (``declared``: the one the
-        stream declares when it is not the simulated one, a real car known only nominally)."""
-        return identity_of(declared or self.vehicle, car_id or self.p.car_id, train_id or self.p.train_id)
 
     def stream_info(self, start_time_ns: int, first_sequence: int = 1) -> dict[str, dict[str, str]]:
         """What the stream says of itself, per channel (the ``accel/stream_info`` key–values).

@@ -16,9 +16,9 @@ from typing import Any
 
 from carbody_monitor import contract
 from carbody_monitor.contract import IdentityKey, StreamKey, TruthKey
-from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.model.config import vehicle_config_from_yaml, vehicle_digest
 from carbody_monitor.model.vehicle import VehicleConfig, vehicle_config_to_yaml
+from carbody_monitor.wire.errors import DecodeError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,7 +94,7 @@ class StreamInfo:
         return self.start_time_ns * 1e-9 + (sequence - self.first_sequence) * self.block_size / self.sample_rate_hz
 
 
-class StreamInfoError(CarbodyMonitorError, ValueError):
+class StreamInfoError(DecodeError):
     """A stream_info status that does not describe a usable stream."""
 
 

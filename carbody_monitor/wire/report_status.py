@@ -16,6 +16,7 @@ import math
 
 from carbody_monitor import contract
 from carbody_monitor.analysis.report import Report
+from carbody_monitor.contract import ChannelKey, ItemKey
 from carbody_monitor.wire.diagnostics import Status, fmt
 
 
@@ -36,10 +37,10 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
     out = []
     for name, ch in rep.channels.items():
         vals = {
-            "segments": fmt(ch.segments),
-            "weighted_rms_ms2": fmt(ch.weighted_rms),
-            "velocity_rms_mm_s": fmt(ch.velocity_rms_mm_s),
-            "iso10816_zone": ch.zone,
+            ChannelKey.SEGMENTS: fmt(ch.segments),
+            ChannelKey.WEIGHTED_RMS: fmt(ch.weighted_rms),
+            ChannelKey.VELOCITY_RMS: fmt(ch.velocity_rms_mm_s),
+            ChannelKey.ZONE: ch.zone,
             "sample_rate_hz": fmt(rep.sample_rate_hz),
         }
         vals.update({f"count_{k}": fmt(v) for k, v in ch.counts.items()})
@@ -56,16 +57,16 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
         out.append(Status(prefix + contract.CHANNEL_STATUS + name, ch.status, ch.message, _hw(namespace, topic), vals))
     for name, it in rep.items.items():
         vals = {
-            "frequency_hz": fmt(it.frequency_hz),
-            "state": it.status,
-            "confirmed": fmt(it.confirmed),
-            "evidence_state": it.evidence_status or it.status,
-            "pending": it.pending,
-            "sensor": it.sensor,
-            "first_warn_s": fmt(it.first_warn_s),
-            "first_error_s": fmt(it.first_error_s),
-            "data_time_s": fmt(rep.data_time_s),
-            "stream_start_ns": fmt(rep.stream_start_ns),
+            ItemKey.FREQUENCY_HZ: fmt(it.frequency_hz),
+            ItemKey.STATUS: it.status,
+            ItemKey.CONFIRMED: fmt(it.confirmed),
+            ItemKey.EVIDENCE: it.evidence_status or it.status,
+            ItemKey.PENDING: it.pending,
+            ItemKey.SENSOR: it.sensor,
+            ItemKey.FIRST_WARN_S: fmt(it.first_warn_s),
+            ItemKey.FIRST_ERROR_S: fmt(it.first_error_s),
+            ItemKey.DATA_TIME_S: fmt(rep.data_time_s),
+            ItemKey.STREAM_START_NS: fmt(rep.stream_start_ns),
         }
         for det, v in it.verdicts.items():
             vals[f"{det}_level"] = v.level
@@ -74,14 +75,14 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
         if it.estimate is not None:
             vals.update(
                 {
-                    "unbalance_gm": fmt(it.estimate.unbalance_gm),
-                    "unbalance_std_gm": fmt(it.estimate.std_gm),
+                    ItemKey.UNBALANCE_GM: fmt(it.estimate.unbalance_gm),
+                    ItemKey.UNBALANCE_STD_GM: fmt(it.estimate.std_gm),
                     "estimate_sensor": it.estimate.sensor,
                     "calibrated": str(it.estimate.calibrated).lower(),
                 }
             )
         if it.bound_gm is not None:
-            vals["unbalance_bound_gm"] = fmt(it.bound_gm)
+            vals[ItemKey.UNBALANCE_BOUND_GM] = fmt(it.bound_gm)
         vals["frequency_evidence"] = it.evidence
         vals["why"] = it.why
         for s, d in it.detection.items():
@@ -103,8 +104,8 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
     model = {
         "vehicle_car": rep.vehicle_car,
         "monitored": rep.monitored,
-        "stream_start_ns": fmt(rep.stream_start_ns),
-        "data_time_s": fmt(rep.data_time_s),
+        ItemKey.STREAM_START_NS: fmt(rep.stream_start_ns),
+        ItemKey.DATA_TIME_S: fmt(rep.data_time_s),
         "sample_rate_hz": fmt(rep.sample_rate_hz),
     }
     text = f"car {rep.vehicle_car}, monitored {rep.monitored}; {rep.data_time_s:.1f} s of data from the stream start"
@@ -175,17 +176,17 @@ def read_item(s: Status) -> ItemStatus | None:
         task[len(contract.ITEM_STATUS) :],
         s.level,
         s.message,
-        s.values.get("state", s.level),
-        s.number("frequency_hz"),
-        s.number("unbalance_gm"),
-        s.number("unbalance_std_gm"),
+        s.values.get(ItemKey.STATUS, s.values.get("state", s.level)),  # "state": bags of earlier versions
+        s.number(ItemKey.FREQUENCY_HZ),
+        s.number(ItemKey.UNBALANCE_GM),
+        s.number(ItemKey.UNBALANCE_STD_GM),
         amps,
-        s.number("first_warn_s"),
-        s.number("first_error_s"),
-        s.number("data_time_s"),
-        int(s.values["stream_start_ns"]) if s.values.get("stream_start_ns", "").isdigit() else None,
-        s.values.get("confirmed", "true") == "true",
-        s.values.get("evidence_state", ""),
+        s.number(ItemKey.FIRST_WARN_S),
+        s.number(ItemKey.FIRST_ERROR_S),
+        s.number(ItemKey.DATA_TIME_S),
+        int(start) if (start := s.values.get(ItemKey.STREAM_START_NS, "")).isdigit() else None,
+        s.values.get(ItemKey.CONFIRMED, "true") == "true",
+        s.values.get(ItemKey.EVIDENCE, ""),
     )
 
 
@@ -204,5 +205,5 @@ def read_channel(s: Status) -> ChannelStatus | None:
         i += 1
     counts = {k[len("count_") :]: int(s.number(k)) for k in s.values if k.startswith("count_")}
     return ChannelStatus(
-        task[len(contract.CHANNEL_STATUS) :], s.level, s.message, peaks, s.number("weighted_rms_ms2"), counts
+        task[len(contract.CHANNEL_STATUS) :], s.level, s.message, peaks, s.number(ChannelKey.WEIGHTED_RMS), counts
     )

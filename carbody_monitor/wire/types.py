@@ -7,7 +7,7 @@ from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from carbody_monitor.bag.errors import BagError
+from carbody_monitor.wire.errors import UnknownTypeError
 
 
 @functools.lru_cache(maxsize=1)
@@ -20,7 +20,7 @@ def msgdef(msgtype: str) -> tuple[str, str]:
     """(ros2msg definition text with its dependencies, RIHS01 type hash) of a known type."""
     ts = typestore()
     if msgtype not in ts.fielddefs:
-        raise BagError(f"message type {msgtype} is not known (not in the ROS 2 Jazzy type store)")
+        raise UnknownTypeError(f"message type {msgtype} is not known (not in the ROS 2 Jazzy type store)")
     text, _ = ts.generate_msgdef(msgtype, ros_version=2)
     try:
         digest = ts.hash_rihs01(msgtype)

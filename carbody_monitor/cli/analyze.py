@@ -1,0 +1,115 @@
+"""``analyze``: bags analysed offline, the same monitor as ``analysis_node``; text, JSON, figures, baselines."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from carbody_monitor.cli.args import existing_file, integer, output_dir, output_file
+from carbody_monitor.cli.common import MAX_JOBS, error, print_json, warn
+from carbody_monitor.offline.results import BagAnalysis, BagFailure
+
+
+def add(sub: Any) -> None:
+    an = sub.add_parser("analyze", help="analyse bags offline (no ROS needed)")
+    an.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag folder or .mcap file (several allowed)")
+    an.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
+    an.add_argument("--vehicle", default=None, help="vehicle YAML (default: the one stored in the bag)")
+    an.add_argument("--out", type=output_dir, default=None, help="folder for PSD and trend figures")
+    an.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    an.add_argument("--jobs", type=integer(1, MAX_JOBS), default=1, help=f"worker processes, 1 to {MAX_JOBS}")
+    an.add_argument("--save-baseline", type=output_file, default=None, metavar="FILE",
+                    help="write the learned 1x baselines (JSON) for analysis_node's baseline_file")
+    an.add_argument("--calibration", type=existing_file, default=None, help="calibration file from `calibrate`")
+    an.add_argument("--car", default=None, help="car of the vehicle config the bags come from (default: the bag's)")
+    an.add_argument("--monitored", default=None, metavar="ITEM",
+                    help="item carrying the equipment sensor (default: the bag's)")
+    an.set_defaults(func=analyze)
+
+
+def overrides(args: argparse.Namespace) -> dict[str, Any] | None:
+    ov: dict[str, Any] = {}
+    if args.calibration:
+        ov["calibration_file"] = str(args.calibration)
+    if args.car:
+        ov["car"] = args.car
+    if args.monitored:
+        ov["monitored"] = args.monitored
+    return ov or None
+
+
+def _t(v: float | None) -> str:
+    """A data time from the stream's start, for the text output."""
+    return "never" if v is None else f"t = {v:.1f} s"
+
+
+def item_line(name: str, e: dict[str, Any]) -> str:
+    state = e["status"] + ("" if e["confirmed"] else " (unconfirmed)")
+    if e["unbalance_gm"] is not None:
+        est = f"unbalance {e['unbalance_gm']:.2f} ± {e['unbalance_std_gm']:.2f} g*m ({e['sensor']})"
+    elif e["unbalance_bound_gm"] is not None:
+        est = f"not detectable, unbalance < {e['unbalance_bound_gm']:.1f} g*m"
+    else:
+        est = "no estimate"
+    why = e["pending"] or e["why"] or e["message"]
+    return f"  {name}: {state}; {est}; first WARN {_t(e['first_warn_s'])}, first ERROR {_t(e['first_error_s'])}; {why}"
+
+
+def analysis_text(ba: BagAnalysis) -> list[str]:
+    from carbody_monitor.analysis.report import peak_label
+
+    r = ba.to_json()
+    who = f"car {ba.car}" + (f" (id {ba.identity.car_id})" if ba.identity.car_id else "")
+    lines = [
+        f"bag {ba.bag}: {ba.duration_s:.1f} s, {ba.params.format} at {ba.params.sample_rate_hz:g} Hz "
+        f"({ba.sample_rate_source}); {who}, monitored {ba.monitored}",
+        f"  times count from the stream's first sample, {r['stream_start_utc'] or 'unknown'}"
+        f" ({ba.report.data_time_s:.1f} s of data analysed)",
+        f"  {ba.losses.line()}",
+    ]
+    for topic, c in r["channels"].items():
+        peaks = ", ".join(
+            f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
+        )
+        lines.append(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms_ms2']:.4f} m/s2; peaks: {peaks or 'none'}")
+    lines += [item_line(name, e) for name, e in r["equipment"].items()]
+    return lines
+
+
+def analyze(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from carbody_monitor.analysis.trend import save_baselines
+    from carbody_monitor.offline.analyze import analyze_safe, write_figures
+
+    jobs = [(str(b), args.config, args.vehicle, overrides(args), True) for b in args.bags]
+    if args.jobs > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            results = list(pool.map(analyze_safe, jobs))
+    else:
+        results = [analyze_safe(j) for j in jobs]
+    done = [r for r in results if isinstance(r, BagAnalysis)]
+    failed = [r for r in results if isinstance(r, BagFailure)]
+    for f in failed:
+        error(f.error)
+    for r in done:
+        for w in r.warnings:
+            warn(f"{r.bag}: {w}")
+    if args.out:
+        for r in done:
+            for fig in write_figures(r, Path(args.out)):
+                print(f"figure: {fig}", file=sys.stderr)
+    if args.save_baseline:
+        if len(done) != 1:
+            error("--save-baseline needs exactly one analysable bag")
+            return 2
+        save_baselines(args.save_baseline, done[0].baselines)
+        print(f"baseline: {args.save_baseline}", file=sys.stderr)
+    if args.json:  # one root shape whatever the number of bags
+        print_json({"bags": [r.to_json() for r in results], "failed": len(failed)})
+    else:
+        for r in done:
+            print("\n".join(analysis_text(r)))
+    return 2 if failed else 0

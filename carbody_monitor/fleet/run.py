@@ -1,0 +1,124 @@
+"""``carbody-monitor fleet analyze ARCHIVE --out STORE``: every bag of an archive analysed on Dask, into Parquet.
+
+The unit of work is one bag (:func:`analyze_one`: the offline analysis of ``carbody-monitor analyze``,
+one row per monitored item, or one row naming the error of a bag that cannot be read). Dask's
+distributed scheduler runs them: an in-process ``LocalCluster`` by default (worker *processes*: the
+analysis is numpy/scipy and Python, so threads would share the GIL), or a running cluster given by
+``--scheduler tcp://HOST:8786`` whose workers have carbody_monitor installed and see the archive at
+the same path. ``--scheduler serial`` runs the same function in this process (the reference the
+tests compare with).
+
+The rows go to the store (:mod:`carbody_monitor.fleet.store`), one Parquet part per run, new bags only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.fleet.rows import analyze_many, analyze_one
+from carbody_monitor.fleet.store import stored_bags, write_part
+
+
+def find_bags(archive: str | Path) -> list[Path]:
+    """Every rosbag2 bag folder (``metadata.yaml``) and loose ``.mcap`` file under ``archive``, sorted."""
+    root = Path(archive)
+    if not root.is_dir():
+        raise CarbodyMonitorError(f"{root}: not an archive folder")
+    folders = sorted(p.parent for p in root.rglob("metadata.yaml"))
+    inside = set(folders)
+    loose = sorted(p for p in root.rglob("*.mcap") if p.parent not in inside and not any(
+        q in inside for q in p.parents))
+    # a folder of .mcap files without metadata.yaml (a crashed recording) is one bag too
+    crashed = sorted({p.parent for p in loose if len(list(p.parent.glob("*.mcap"))) > 1})
+    return folders + crashed + [p for p in loose if p.parent not in crashed]
+
+
+@dataclasses.dataclass(frozen=True)
+class FleetRun:
+    bags_found: int
+    bags_new: int
+    rows: int
+    errors: list[dict[str, str]]
+    part: str | None
+    seconds: float
+    scheduler: str
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _run(
+    paths: list[str], root: str, scheduler: str, workers: int, progress: Callable[[int, int, str], None],
+    config: str | None = None,
+) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    if scheduler == "serial":
+        for i, p in enumerate(paths):
+            rows.extend(analyze_one(p, root, None, config))
+            progress(i + 1, len(paths), p)
+        return rows
+    import dask
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    # a task per few bags (about 8 per worker): the scheduler's round trip per task is then negligible;
+    # the workers' statistical profiler (a thread sampling every 10 ms) is off: it holds the GIL of a
+    # Python-heavy task for nothing here
+    settings = {"distributed.worker.profile.enabled": False}
+    with dask.config.set(settings):
+        cluster = None
+        if scheduler == "local":
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+            )
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=30)
+        try:
+            n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers)
+            size = max(1, math.ceil(len(paths) / (8 * n_workers)))
+            chunks = [paths[i : i + size] for i in range(0, len(paths), size)]
+            futures = client.map(analyze_many, chunks, root=root, config=config, pure=False)
+            index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
+            done = 0
+            for fut in as_completed(futures):
+                rows.extend(fut.result())
+                done += len(index[fut.key])
+                progress(done, len(paths), index[fut.key][-1])
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return rows
+
+
+def analyze_fleet(
+    archive: str | Path,
+    store: str | Path,
+    scheduler: str = "local",
+    workers: int = 2,
+    progress: Callable[[int, int, str], None] | None = None,
+    config: str | None = None,
+) -> FleetRun:
+    """Analyse the bags of ``archive`` not yet in ``store`` and add their rows as one Parquet part.
+
+    ``config`` is the analysis parameter file (as ``analyze --config``; default the packaged one).
+    """
+    t0 = time.perf_counter()
+    root = Path(archive).resolve()
+    out = Path(store)
+    out.mkdir(parents=True, exist_ok=True)
+    bags = find_bags(root)
+    done = stored_bags(out)
+    todo = [str(b) for b in bags if str(b.relative_to(root)) not in done]
+    say = progress or (lambda i, n, p: print(f"fleet analyze: {i}/{n} {p}", file=sys.stderr, flush=True))
+    rows = _run(todo, str(root), scheduler, workers, say, config) if todo else []
+    part = write_part(out, rows) if rows else None
+    errors = [{"bag": r["bag"], "error": r["error"]} for r in rows if r["status"] == "ERROR"]
+    return FleetRun(len(bags), len(todo), len(rows), errors, part, time.perf_counter() - t0, scheduler)
