@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test test-noble test-slow bench lint venv clean
+.PHONY: demo test test-noble test-slow bench params lint venv clean
 
 # The Ubuntu 24.04 (Noble) platform of ROS 2 Jazzy: its numpy and scipy, with the Jazzy rclpy wheels.
 NOBLE := .venv-noble
@@ -39,6 +39,10 @@ test-noble: $(NOBLE_STAMP)
 # long runs (minutes; not in CI): three demos at once beside a busy loop, ...
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+
+# config/<node>.yaml and the README's parameter tables, made from the parameter declarations
+params: $(STAMP)
+	$(PY) -m carbody_monitor.nodes.param_files
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

@@ -122,6 +122,10 @@ def main() -> int:
             ("fleet: Dask 2 workers vs 1", f"{f['dask2_bags_per_s']:.2f}", "Dask 1 worker", f"{f['scaling']:.2f}",
              ">= 1.7x"),
         ]
+    pl = run("bench_player.py")
+    if pl:
+        rows.append(("player: publish-time error, median", f"{pl['median_error_ms']:.3f} ms", "recorded timing", "",
+                     "< 1 ms"))
     k = run("soak.py")
     if k:
         rows.append(

@@ -61,10 +61,11 @@ def range_text(meta: typing.Mapping[str, Any]) -> str:
     """Human-readable allowed range of a field, e.g. ``>= 0 and < 1``."""
     parts = []
     for key, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
-        if meta.get(key) is not None:
-            parts.append(f"{sym} {meta[key]:g}")
+        v = meta.get(key)
+        if v is not None:
+            parts.append(f"{sym} {v}" if isinstance(v, int) else f"{sym} {v:g}")
     if meta.get("choices"):
-        parts.append("one of " + ", ".join(meta["choices"]))
+        parts.append("one of " + ", ".join(c or '""' for c in meta["choices"]))
     return " and ".join(parts) if parts else "any"
 
 

@@ -1,50 +1,51 @@
-# Parameters of the analysis node (also read by `carbody-monitor analyze`).
-# A ROS 2 parameter file: `--ros-args --params-file config/analysis.yaml`; "/**/analysis_node" matches
-# the node in any namespace (a car is a namespace: -r __ns:=/car05).
+# Parameters of the analysis node (also read by `carbody-monitor analyze`): `--ros-args --params-file config/analysis.yaml`.
+# "/**/analysis_node" matches the node in any namespace (a car is a namespace: -r __ns:=/car05).
+# Made from the parameter declarations (carbody_monitor.nodes.param_files, `make params`): edit those.
 /**/analysis_node:
   ros__parameters:
-    sample_rate_hz: 2048.0      # Hz, used only for streams that publish no accel/stream_info
-    stream_info_timeout_s: 2.0  # s, data waits this long for accel/stream_info
-    format: block               # block | imu
-    executor: events            # events (rclpy's C++ EventsExecutor, when present) | single
-    imu_decode: raw             # imu: raw CDR decoded in numpy batches (raw) | one message object each (typed)
-    channels: [floor, center, equipment]   # subscribes accel/<channel>
-    expected_block_size: 0      # samples per block message, 0 = any
-    nperseg: 8192               # Welch segment (0.25 Hz resolution at 2048 Hz)
-    noverlap: 4096
-    n_averages: 8               # segments averaged: an 18 s window
-    window: hann
-    f_min_hz: 5.0               # peak search band
-    f_max_hz: 200.0
-    prominence_db: 10.0         # dB over the local floor
-    wlen_hz: 8.0
-    max_peaks: 12
-    analysis_interval_s: 8.0    # s of data between analyses of the averaged PSD (0 = every segment)
-    baseline_s: 120.0           # s of data to learn the 1x baselines
-    growth_ratio: 1.15          # growth the CUSUM is tuned to
-    sigma_floor: 0.03
-    cusum_h: 5.0
-    min_duration_s: 5.0         # s a condition must hold before a state changes
-    limit_gm: 4.0               # g*m, unbalance limit of new equipment
-    error_margin: 0.2           # ERROR above limit*(1+margin), back below limit
-    error_confidence: 0.95      # ERROR only when the lower bound at this confidence is above that level
-    false_detection: 0.0001     # probability of calling noise a rotor line, per search window
-    drift_fraction: 0.03        # rotor drift searched around the nominal frequency
-    calibration_file: ""        # influence coefficients from `carbody-monitor calibrate` ("" = the model)
-    mount_averages: 64          # floor/equipment segment pairs averaged (about 2 min at 2048 Hz)
-    mount_baseline_s: 300.0     # s of data to learn each mount's frequency
-    mount_change: 0.05          # mount frequency change that is a WARN (hardening or softening)
-    mount_broken: 0.30          # mount frequency change that is an ERROR (a broken mount)
-    speed_bin_kmh: 25.0         # floor baseline speed bins
-    flat_threshold: 1.0e-6      # m/s^2
-    stale_timeout_s: 3.0
-    speed_timeout_s: 5.0
-    problem_hold_s: 10.0
-    machine_class: "I"          # ISO 10816-1
-    vehicle_config: ""          # "" = packaged config/vehicle.yaml
-    car: ""
-    monitored: ""
-    catalogue: ""               # "" = packaged config/catalogue.yaml
-    baseline_file: ""           # "" = learn the baseline
-    report_period_s: 1.0
-    publish_psd: true
+    vehicle_config: ""                  # vehicle YAML ('' = the stream's, else packaged config/vehicle.yaml)
+    car: ""                             # car of the vehicle config ('' = the stream's, else the config's)
+    monitored: ""                       # item carrying the equipment sensor ('' = the stream's, else the config's)
+    sample_rate_hz: 2048.0              # accelerometer sample rate when the stream publishes no accel/stream_info [Hz] (allowed: > 0 and <= 100000)
+    format: block                       # accelerometer message format (allowed: one of block, imu)
+    imu_decode: raw                     # imu format: raw CDR decoded in numpy batches (raw), or one rclpy message each (typed, the old path) (allowed: one of raw, typed)
+    executor: events                    # node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor (allowed: one of events, single)
+    # accel/<channel>
+    channels: [floor, center, equipment]
+    stream_info_timeout_s: 2.0          # hold data this long for accel/stream_info before using sample_rate_hz [s] (allowed: >= 0 and <= 60)
+    expected_block_size: 0              # samples per block message (0: any) (allowed: >= 0 and <= 1048576)
+    nperseg: 8192                       # Welch segment length (samples) (allowed: >= 64 and <= 1048576)
+    noverlap: 4096                      # Welch overlap (samples) (allowed: >= 0 and <= 1048576)
+    n_averages: 8                       # segments averaged (allowed: >= 1 and <= 1000)
+    window: hann                        # Welch window (allowed: one of hann, hamming, blackman, flattop, boxcar)
+    f_min_hz: 5.0                       # lower edge of the peak search [Hz] (allowed: >= 0)
+    f_max_hz: 200.0                     # upper edge of the peak search [Hz] (allowed: > 0)
+    prominence_db: 10.0                 # peak prominence over the local floor [dB] (allowed: > 0 and <= 100), live
+    wlen_hz: 8.0                        # neighbourhood for prominence and floor [Hz] (allowed: > 0 and <= 100)
+    max_peaks: 12                       # peaks reported per channel (allowed: >= 1 and <= 100)
+    analysis_interval_s: 8.0            # data time between analyses of the averaged PSD (0 = every segment) [s] (allowed: >= 0 and <= 3600)
+    baseline_s: 120.0                   # data seconds to learn the baseline [s] (allowed: >= 0 and <= 1e+06)
+    growth_ratio: 1.15                  # amplitude growth the detector is tuned to (allowed: > 1 and <= 10), live
+    sigma_floor: 0.03                   # floor of the baseline scatter of ln(A) (allowed: > 0 and <= 1)
+    cusum_h: 5.0                        # CUSUM alarm threshold (allowed: > 0 and <= 1000), live
+    min_duration_s: 5.0                 # time a condition must hold to change state [s] (allowed: >= 0 and <= 3600), live
+    limit_gm: 4.0                       # unbalance limit (new equipment: 4 g*m) [g*m] (allowed: > 0 and <= 1000), live
+    error_margin: 0.2                   # ERROR above limit*(1+margin) (allowed: >= 0 and <= 10), live
+    error_confidence: 0.95              # ERROR only when the lower bound at this confidence is above (allowed: >= 0.5 and < 1), live
+    false_detection: 0.0001             # probability of calling noise a rotor line (per search window) (allowed: > 0 and <= 0.1), live
+    drift_fraction: 0.03                # rotor frequency drift searched around the nominal (fraction) (allowed: >= 0 and <= 0.2)
+    calibration_file: ""                # influence coefficients from `carbody-monitor calibrate` ('' = model)
+    mount_averages: 64                  # floor/equipment Welch segment pairs averaged for the mount transmissibility (allowed: >= 4 and <= 10000)
+    mount_baseline_s: 300.0             # data seconds to learn the mount frequency [s] (allowed: >= 0 and <= 1e+06)
+    mount_change: 0.05                  # mount frequency change from its baseline that is a WARN (fraction) (allowed: > 0 and <= 1), live
+    mount_broken: 0.3                   # mount frequency change from its baseline that is an ERROR (allowed: > 0 and <= 1), live
+    speed_bin_kmh: 25.0                 # speed bin of the floor baseline [km/h] (allowed: > 0 and <= 500)
+    flat_threshold: 1.0e-06             # peak-to-peak range below which a block is flat (dead sensor) [m/s^2] (allowed: >= 0)
+    stale_timeout_s: 3.0                # no data for this long: STALE [s] (allowed: > 0 and <= 3600)
+    speed_timeout_s: 5.0                # no speed for this long: STALE [s] (allowed: > 0 and <= 3600)
+    problem_hold_s: 10.0                # a problem keeps WARN this long [s] (allowed: > 0 and <= 3600)
+    machine_class: I                    # ISO 10816-1 class of the equipment (allowed: one of I, II, III, IV)
+    catalogue: ""                       # catalogue YAML ('' = packaged config/catalogue.yaml)
+    baseline_file: ""                   # JSON baseline to load instead of learning ('' = learn)
+    report_period_s: 1.0                # diagnostics period [s] (allowed: > 0 and <= 3600)
+    publish_psd: true                   # publish psd/<channel>, live

@@ -1,28 +1,33 @@
-# Parameters of the simulator node: `ros2 run carbody_monitor sim_node --ros-args --params-file config/sim.yaml`.
-# scenario: "" (manual: speed_kmh and unbalance_gm), parked, constant-300, speed-run, unbalance-growth,
-#           parked-before-cleaning, parked-after-cleaning, validation-initial, validation-final
+# Parameters of the simulator node: `--ros-args --params-file config/sim.yaml`.
+# "/**/sim_node" matches the node in any namespace (a car is a namespace: -r __ns:=/car05).
+# Made from the parameter declarations (carbody_monitor.nodes.param_files, `make params`): edit those.
 /**/sim_node:
   ros__parameters:
-    vehicle_config: ""          # "" = packaged config/vehicle.yaml
-    scenario: ""
-    scenario_duration_s: 0.0   # s, stretch the scenario's profiles to this long (0 = its own)
-    car: ""
-    monitored: ""
-    format: block               # block | imu
-    sample_rate_hz: 2048.0      # Hz
-    block_size: 256             # samples per block message
-    seed: 1
-    track_spectrum: ""          # "" = the vehicle config's
-    track_points: 4194304
-    speed_kmh: 300.0            # km/h (manual mode; live)
-    unbalance_gm: -1.0          # g*m of the monitored item, -1 = config's (live)
-    growth_gm_per_h: 0.0        # g*m per simulated hour (live)
-    rotor_hz: 0.0               # Hz, 0 = config's (live)
-    harmonic2_ratio: -1.0       # -1 = config's
-    noise_density: 0.0002       # m/s^2/sqrt(Hz)
-    dc_offsets_ms2: [0.004, -0.003, 0.006]   # floor, center, equipment
-    gravity_ms2: 9.80665
-    frame_prefix: ""
-    time_scale: 1.0             # != 1 publishes /clock
-    speed_rate_hz: 10.0
-    truth_rate_hz: 1.0
+    car_id: ""                          # the car's identity in the stream and its bags ('' = the node's namespace)
+    train_id: ""                        # the train's identity in the stream and its bags
+    vehicle_config: ""                  # vehicle YAML ('' = packaged config/vehicle.yaml)
+    scenario: ""                        # named preset ('' = manual speed and unbalance) (allowed: one of "", parked-before-cleaning, parked-after-cleaning, validation-initial, validation-final, constant-300, unbalance-growth, demo-growth, speed-run, parked)
+    scenario_duration_s: 0.0            # stretch the scenario to this long (0 = its own) [s] (allowed: >= 0 and <= 1e+07)
+    car: ""                             # car of the vehicle config ('' = the scenario's or the config's)
+    monitored: ""                       # item carrying the equipment sensor ('' = the scenario's or the config's)
+    format: block                       # accelerometer message format (allowed: one of block, imu)
+    sample_rate_hz: 2048.0              # accelerometer sample rate [Hz] (allowed: >= 64 and <= 20000)
+    block_size: 256                     # samples per block message (allowed: >= 1 and <= 65536)
+    seed: 1                             # seed of track and sensor noise (allowed: >= 0 and <= 2147483647)
+    track_spectrum: ""                  # track spectrum ('' = the vehicle config's) (allowed: one of "", tbt3352, german_low, german_high)
+    track_points: 4194304               # points of the periodic track realisation (allowed: >= 4096 and <= 33554432)
+    speed_kmh: 300.0                    # train speed (manual mode) [km/h] (allowed: >= 0 and <= 500), live
+    unbalance_gm: -1.0                  # monitored item's unbalance (-1 = config's) [g*m] (allowed: >= -1 and <= 1000), live
+    growth_gm_per_h: 0.0                # unbalance growth per simulated hour [g*m/h] (allowed: >= -1000 and <= 1000), live
+    rotor_hz: 0.0                       # monitored rotor frequency (0 = config's) [Hz] (allowed: >= 0 and <= 1000), live
+    harmonic2_ratio: -1.0               # 2x force / 1x force (-1 = config's) (allowed: >= -1 and <= 10)
+    noise_density: 0.0002               # accelerometer noise density [m/s^2/sqrt(Hz)] (allowed: >= 0 and <= 1)
+    # DC offset of floor, center, equipment [m/s^2] (allowed: >= -1 and <= 1)
+    dc_offsets_ms2: [0.004, -0.003, 0.006]
+    gravity_ms2: 9.80665                # gravity added to imu z (as real sensors read) [m/s^2] (allowed: >= 0 and <= 20)
+    frame_prefix: ""                    # prefix of the sensor frame ids (e.g. car05/)
+    wait_for_subscribers: 0             # start the stream once this many subscribers matched every accelerometer topic (0 = now) (allowed: >= 0 and <= 100)
+    stop_after_s: 0.0                   # stop publishing after this much simulated time (0 = run until stopped) [s] (allowed: >= 0 and <= 1e+07)
+    time_scale: 1.0                     # simulated seconds per wall second (!= 1: publish /clock) (allowed: > 0 and <= 1000)
+    speed_rate_hz: 10.0                 # vehicle/speed rate [Hz] (allowed: > 0 and <= 1000)
+    truth_rate_hz: 1.0                  # sim/truth rate [Hz] (allowed: > 0 and <= 100)

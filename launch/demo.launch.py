@@ -44,6 +44,7 @@ def generate_launch_description() -> LaunchDescription:
                         "time_scale": time_scale,
                         "block_size": 1024,
                         "track_points": 1048576,
+                        "wait_for_subscribers": 2,
                     }
                 ],
             ),

@@ -58,22 +58,37 @@ class SimNode(Node):
         self.clock_pub = self.create_publisher(ClockMsg, contract.CLOCK_TOPIC, 10) if p.time_scale != 1.0 else None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.ended = False
+        self.started = False
+        self.t_base = 0.0
+        self.steady_start = 0.0
+        self.frames = {c: contract.frame_id(c, p.frame_prefix) for c in CHANNELS}
+        # one tick per block period of the steady clock; a late tick publishes every block it owes
+        period = max(self.engine.block_seconds / p.time_scale, 1e-3)
+        self.create_timer(period, self._tick, clock=self.steady)
+        waits = f"; waiting for {p.wait_for_subscribers} subscribers" if p.wait_for_subscribers else ""
+        self.get_logger().info(
+            f"simulating car {self.engine.vehicle.car} ({self.engine.vehicle.monitored} monitored), "
+            f"{p.format} {p.sample_rate_hz:g} Hz, time_scale {p.time_scale:g}"
+            + (f", scenario {p.scenario}" if p.scenario else "") + waits
+        )
+
+    def _ready(self) -> bool:
+        """``wait_for_subscribers`` matched on every accelerometer publisher (DDS matches a new publisher to
+        existing subscribers some time after it is made; what is published before is lost to them)."""
+        n = self.engine.p.wait_for_subscribers
+        return all(pub.get_subscription_count() >= n for pub in self.accel.values())
+
+    def _begin(self) -> None:
+        """Simulated t = 0 is now: the stream's start, described on accel/stream_info (latched)."""
+        p = self.engine.p
         start_ns = self.get_clock().now().nanoseconds  # ROS time of simulated t = 0
         self.t_base = start_ns * 1e-9
         self.steady_start = self.steady.now().nanoseconds * 1e-9
-        self.frames = {c: contract.frame_id(c, p.frame_prefix) for c in CHANNELS}
         # whose stream: the car's identity (its namespace unless car_id says another) and the simulated vehicle
         identity = identity_of(self.engine.vehicle, p.car_id or self.get_namespace().strip("/"), p.train_id)
         info = [*stream_statuses(self.engine.stream_info(start_ns)), identity.status()]
         self._publish_statuses(self.info_pub, self.t_base, info)
-        # one tick per block period of the steady clock; a late tick publishes every block it owes
-        period = max(self.engine.block_seconds / p.time_scale, 1e-3)
-        self.create_timer(period, self._tick, clock=self.steady)
-        self.get_logger().info(
-            f"simulating car {self.engine.vehicle.car} ({self.engine.vehicle.monitored} monitored), "
-            f"{p.format} {p.sample_rate_hz:g} Hz, time_scale {p.time_scale:g}"
-            + (f", scenario {p.scenario}" if p.scenario else "")
-        )
+        self.started = True
 
     def _publish_statuses(self, pub: object, t_s: float, statuses: list[Status]) -> None:
         pub.publish(diagnostics_cdr(t_s, statuses))  # type: ignore[attr-defined]  # raw CDR: one encoder
@@ -83,6 +98,10 @@ class SimNode(Node):
         return elapsed * self.engine.p.time_scale
 
     def _tick(self) -> None:
+        if not self.started:
+            if not self._ready():
+                return
+            self._begin()
         target = self._sim_target()
         eng = self.engine
         stop = eng.p.stop_after_s

@@ -35,7 +35,7 @@ from carbody_monitor.analysis.ingest import ChannelInput, DataClock, Snapshot
 from carbody_monitor.analysis.items import ItemWatch, LineTester
 from carbody_monitor.analysis.lines import LineAnalysis, Spectrum, item_sensors
 from carbody_monitor.analysis.modes import car_modes
-from carbody_monitor.analysis.mount import MountWatch, Transmissibility, fit_mount
+from carbody_monitor.analysis.mount import MountTracker
 from carbody_monitor.analysis.params import LIVE, AnalysisParams
 from carbody_monitor.analysis.references import TimedValues
 from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report, peak_label
@@ -95,20 +95,15 @@ class Monitor:
         self.lines = LineAnalysis(self.f, params, self.watched, catalogue.order_tolerance_hz, self.modes)
         self.test = LineTester(self.f, params)
         self.estimator = UnbalanceEstimator(vehicle, calibration)
-        self.mount: tuple[Transmissibility, MountWatch] | None = None
-        self._mount_bucket: int | None = None  # the data-clock bucket of the last mount fit
+        self.mount: MountTracker | None = None
         mon = vehicle.monitored_item
         if not mon.rigid and FLOOR in params.channels and EQUIPMENT in params.channels:
             tol = vehicle.tolerances
-            self.mount = (
-                Transmissibility(self.f, params.mount_averages, self.welch_params.hop),
-                MountWatch(
-                    mon.mount_frequency,
-                    0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel),
-                    params.mount_baseline_s,
-                    params.mount_change,
-                    params.mount_broken,
-                ),
+            wp = self.welch_params
+            self.mount = MountTracker(
+                self.f, params.mount_averages, wp.hop, wp.span_samples, mon.mount_frequency, mon.xi_mount,
+                0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel), params.mount_baseline_s,
+                params.mount_change, params.mount_broken, MOUNT_REFIT_SEGMENTS,
             )
         self.clock = DataClock()
         self.inputs: dict[str, ChannelInput] = {}
@@ -137,7 +132,7 @@ class Monitor:
         for it in self.items.values():
             it.judge.retune(self.p)
         if self.mount is not None:
-            self.mount[1].retune(self.p.mount_change, self.p.mount_broken)
+            self.mount.retune(self.p.mount_change, self.p.mount_broken)
 
     @property
     def stream_start_s(self) -> float | None:
@@ -173,7 +168,7 @@ class Monitor:
     def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:
         """The floor's and the equipment's Welch segments, paired for the mount transmissibility."""
         if self.mount is not None:
-            self.mount[0].add("base" if channel == FLOOR else "item", spectra, first_start)
+            self.mount.add("base" if channel == FLOOR else "item", spectra, first_start)
 
     def feed_imu(self, channel: str, stamps_s: Any, z: Any, now: float) -> None:
         """Stamped samples (s, m/s² including gravity) of ``channel``, received at ``now``."""
@@ -254,27 +249,15 @@ class Monitor:
             it.observe(t_end, speed_kmh, self._learn_from())
 
     def _update_mount(self, epoch: int) -> None:
-        """Identify the monitored item's mount; a confident identification replaces the configured mount.
-
-        Fitted every ``MOUNT_REFIT_SEGMENTS`` hops of the data clock (not of this monitor's own count), so every
-        path that holds the same segment pairs fits them at the same epochs.
-        """
+        """Identify the monitored item's mount; a confident identification replaces the configured mount."""
         if self.mount is None or self.t_data is None:
             return
-        tr, watch = self.mount
-        wp = self.welch_params
-        bucket = ((epoch - wp.span_samples) // wp.hop) // MOUNT_REFIT_SEGMENTS
-        if tr.n < max(8, tr.capacity // 2) or bucket == self._mount_bucket:
-            return
-        self._mount_bucket = bucket
         mon = self.vehicle.monitored_item
         lines = [h * w.f_nominal for w in self.watched for h in (1, 2, 3)]
         it = self.items.get(mon.name)
         if it is not None and math.isfinite(it.frequency_hz):
             lines += [h * it.frequency_hz for h in (1, 2, 3)]
-        f, h1, coh = tr.estimate()
-        fit = fit_mount(f, h1, coh, tr.n, mon.mount_frequency, mon.xi_mount, lines)
-        watch.update(self.t_data, fit)
+        fit = self.mount.update(epoch, self.t_data, lines)
         if fit is not None and fit.frequency_rel_std < 0.05:
             k = mon.mass_kg * (2 * math.pi * fit.frequency_hz) ** 2
             self.estimator.use_mount(mon.name, k, 2 * fit.frequency_rel_std)
@@ -347,7 +330,7 @@ class Monitor:
         status = it.judge.status
         if sensor not in channels or channels[sensor].status == STALE:
             status = STALE
-        mount = self.mount[1].to_json() if self.mount is not None and it.name == self.monitored else {}
+        mount = self.mount.to_json() if self.mount is not None and it.name == self.monitored else {}
         error_level = self.p.limit_gm * (1 + self.p.error_margin)
         short = self._short_of(it, sensors)
         return it.report(sensors, status, error_level, self.clock.origin_s or 0.0, mount, short)

@@ -223,3 +223,42 @@ class MountWatch:
             "baseline_hz": self.baseline_hz if self.baseline_hz is not None else math.nan,
             "configured_hz": self.f_nominal,
         }
+
+
+class MountTracker:
+    """The monitored item's mount inside the monitor: its segment pairs, its fits, its watch.
+
+    Fitted every ``refit_hops`` hops of the data clock (counted on the clock, not on this monitor's own
+    segments), so every path that holds the same segment pairs fits them at the same epochs.
+    """
+
+    def __init__(
+        self, f: Array, n_averages: int, hop: int, span: int, f_nominal: float, xi_nominal: float,
+        tolerance_rel: float, baseline_s: float, change: float, broken: float, refit_hops: int = 16,
+    ) -> None:
+        self.pairs = Transmissibility(f, n_averages, hop)
+        self.watch = MountWatch(f_nominal, tolerance_rel, baseline_s, change, broken)
+        self.f_nominal, self.xi_nominal = f_nominal, xi_nominal
+        self.hop, self.span, self.refit_hops = hop, span, refit_hops
+        self._bucket: int | None = None  # the data-clock bucket of the last fit
+
+    def retune(self, change: float, broken: float) -> None:
+        self.watch.retune(change, broken)
+
+    def add(self, role: str, spectra: CArray, first_start: int) -> None:
+        self.pairs.add(role, spectra, first_start)
+
+    def update(self, epoch: int, t: float, lines: list[float]) -> MountFit | None:
+        """Fit when the data clock entered a new refit bucket and enough pairs are averaged; the fit, or None."""
+        tr = self.pairs
+        bucket = ((epoch - self.span) // self.hop) // self.refit_hops
+        if tr.n < max(8, tr.capacity // 2) or bucket == self._bucket:
+            return None
+        self._bucket = bucket
+        f, h1, coh = tr.estimate()
+        fit = fit_mount(f, h1, coh, tr.n, self.f_nominal, self.xi_nominal, lines)
+        self.watch.update(t, fit)
+        return fit
+
+    def to_json(self) -> dict[str, object]:
+        return self.watch.to_json()

@@ -79,7 +79,7 @@ def study(args: argparse.Namespace) -> int:
 
 def reproduce(args: argparse.Namespace) -> int:
     from carbody_monitor.model.config import load_vehicle_config
-    from carbody_monitor.plots.figures import reproduction_figures
+    from carbody_monitor.plots.reproduction import reproduction_figures
     from carbody_monitor.studies import reproduction as rp
 
     cfg = load_vehicle_config(args.config)

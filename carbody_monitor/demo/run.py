@@ -80,7 +80,9 @@ def run_demo(
     try:
         procs.append(Proc("analysis_node", {"use_sim_time": "true"}, logs, params_file))
         procs.append(Proc("recorder_node", {"use_sim_time": "true", "output": str(bag), "compression": "zstd"}, logs))
-        time.sleep(2.0)  # let the monitor and the recorder subscribe before data flows
+        # data flows once the monitor and the recorder both listen (however long a loaded machine takes to start them)
+        if not watcher.wait_for_listeners(2, time.monotonic() + 120, procs):
+            raise RuntimeError(f"the monitor and the recorder did not subscribe; see {logs}")
         procs.append(
             Proc(
                 "sim_node",
@@ -88,6 +90,7 @@ def run_demo(
                     "scenario": scenario_name,
                     "scenario_duration_s": duration_s,
                     "stop_after_s": duration_s,  # the stream ends where the demo does: the bag holds what was judged
+                    "wait_for_subscribers": 2,  # the monitor and the recorder get the stream from its first block
                     "car_id": DEMO_CAR,
                     "time_scale": time_scale,
                     "block_size": 1024,

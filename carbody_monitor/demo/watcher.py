@@ -94,6 +94,18 @@ class Watcher:
             self.peaks_first = self.peaks(contract.FLOOR)
         self.psd_last = arr
 
+    def wait_for_listeners(self, n: int, deadline: float, procs: list[Any]) -> bool:
+        """Until ``n`` subscribers (besides none of ours) listen on every accelerometer topic and on the stream
+        description; False when a process ended first or ``deadline`` (monotonic, a guard) passed."""
+        topics = [f"/{contract.accel_topic(c)}" for c in contract.CHANNELS] + [f"/{contract.STREAM_INFO_TOPIC}"]
+        while time.monotonic() < deadline:
+            if all(self.node.count_subscribers(t) >= n for t in topics):
+                return True
+            if any(p.p.poll() is not None for p in procs):
+                return False
+            self.spin(0.2)
+        return False
+
     def done(self, duration_s: float) -> bool:
         """The simulation reached ``duration_s`` and the monitor reported the last epoch before it."""
         if self.t + 1e-6 < duration_s:

@@ -85,8 +85,33 @@ def time_to_limit(
     return float(slope), (float(lo), float(hi)), float(t), (max(0.0, min(cands)), max(cands)), now
 
 
-def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -> dict[str, Any]:
-    """The fleet report of ``store`` as one JSON-able document (see the module doc)."""
+SERIES_SQL = """
+    SELECT train, car, item,
+           list(operating_hours ORDER BY operating_hours) AS h,
+           list(unbalance_gm ORDER BY operating_hours) AS u,
+           arg_max(unbalance_std_gm, operating_hours) AS std_last,
+           median(model_rel) AS model_rel,
+           arg_max(mount_hz, operating_hours) AS mount_hz,
+           arg_max(mount_configured_hz, operating_hours) AS mount_cfg,
+           arg_max(mount_status, operating_hours) AS mount_status,
+           arg_max(status, operating_hours) AS status,
+           arg_max(truth_gm, operating_hours) AS truth,
+           count(*) AS bags
+    FROM rows
+    WHERE status <> 'ERROR' AND item <> '' AND NOT isnan(unbalance_gm) AND NOT isnan(operating_hours)
+    GROUP BY train, car, item
+    ORDER BY train, car, item
+"""
+FAULTS_SQL = """
+    SELECT train, car, item, string_agg(DISTINCT sensor_faults, ';') FILTER (WHERE sensor_faults <> '')
+    FROM (SELECT *, row_number() OVER (PARTITION BY train, car, item ORDER BY operating_hours DESC) AS k
+          FROM rows WHERE status <> 'ERROR')
+    WHERE k <= 3 GROUP BY train, car, item
+    HAVING count(*) FILTER (WHERE sensor_faults <> '') * 2 >= count(*)
+"""
+
+
+def _connect(store: str | Path) -> Any:
     import duckdb
 
     parts = sorted(Path(store).glob("part-*.parquet"))
@@ -94,51 +119,30 @@ def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -
         raise CarbodyMonitorError(f"{store}: no fleet store here (run carbody-monitor fleet analyze first)")
     con = duckdb.connect()
     con.execute(f"CREATE VIEW rows AS SELECT * FROM read_parquet({[str(p) for p in parts]!r})")
-    errors = [{"bag": b, "error": e} for b, e in con.execute(
-        "SELECT bag, error FROM rows WHERE status = 'ERROR' ORDER BY bag").fetchall()]
-    series = con.execute(
-        """
-        SELECT train, car, item,
-               list(operating_hours ORDER BY operating_hours) AS h,
-               list(unbalance_gm ORDER BY operating_hours) AS u,
-               arg_max(unbalance_std_gm, operating_hours) AS std_last,
-               median(model_rel) AS model_rel,
-               arg_max(mount_hz, operating_hours) AS mount_hz,
-               arg_max(mount_configured_hz, operating_hours) AS mount_cfg,
-               arg_max(mount_status, operating_hours) AS mount_status,
-               arg_max(status, operating_hours) AS status,
-               arg_max(truth_gm, operating_hours) AS truth,
-               count(*) AS bags
-        FROM rows
-        WHERE status <> 'ERROR' AND item <> '' AND NOT isnan(unbalance_gm) AND NOT isnan(operating_hours)
-        GROUP BY train, car, item
-        ORDER BY train, car, item
-        """
-    ).fetchall()
-    faults = dict(
-        ((t, c, i), f) for t, c, i, f in con.execute(
-            """
-            SELECT train, car, item, string_agg(DISTINCT sensor_faults, ';') FILTER (WHERE sensor_faults <> '')
-            FROM (SELECT *, row_number() OVER (PARTITION BY train, car, item ORDER BY operating_hours DESC) AS k
-                  FROM rows WHERE status <> 'ERROR')
-            WHERE k <= 3 GROUP BY train, car, item
-            HAVING count(*) FILTER (WHERE sensor_faults <> '') * 2 >= count(*)
-            """
-        ).fetchall()
-    )
-    items: list[FleetItem] = []
-    for train, car, item, h, u, std, mrel, mhz, mcfg, mstat, status, truth, n in series:
+    return con
+
+
+def _nan(x: Any) -> float:
+    return float(x) if x is not None else math.nan
+
+
+def _items(con: Any, limit_gm: float) -> list[FleetItem]:
+    """Each item's series of estimates against operating hours, its growth and time to the limit."""
+    faults = {(t, c, i): f for t, c, i, f in con.execute(FAULTS_SQL).fetchall()}
+    items = []
+    for train, car, item, h, u, std, mrel, mhz, mcfg, mstat, status, truth, n in con.execute(SERIES_SQL).fetchall():
         hours, est = np.asarray(h, float), np.asarray(u, float)
         slope, s_ci, t, t_ci, _ = time_to_limit(hours, est, limit_gm, float(mrel or 0.0))
-        items.append(
-            FleetItem(
-                train, car, item, int(n), float(hours.max()), float(est[-1]), float(std or math.nan),
-                1000 * slope, (1000 * s_ci[0], 1000 * s_ci[1]), t, t_ci, float(mhz if mhz is not None else math.nan),
-                float(mcfg if mcfg is not None else math.nan), str(mstat or ""), faults.get((train, car, item)) or "",
-                str(status),
-                float(truth if truth is not None else math.nan),
-            )
-        )
+        items.append(FleetItem(
+            train, car, item, int(n), float(hours.max()), float(est[-1]), _nan(std), 1000 * slope,
+            (1000 * s_ci[0], 1000 * s_ci[1]), t, t_ci, _nan(mhz), _nan(mcfg), str(mstat or ""),
+            faults.get((train, car, item)) or "", str(status), _nan(truth),
+        ))
+    return items
+
+
+def _outliers(items: list[FleetItem]) -> list[dict[str, Any]]:
+    """Items far from the same item on the other cars (robust z): their estimate, their significant growth."""
     outliers = []
     for item in sorted({r.item for r in items}):
         group = [r for r in items if r.item == item]
@@ -148,19 +152,28 @@ def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -
                 if zi > ROBUST_Z and (label == "unbalance" or r.growth_interval[0] > 0):  # growth: significant
                     outliers.append({"train": r.train, "car": r.car, "item": item, "measure": label,
                                      "value": getattr(r, key), "robust_z": float(zi)})
-    done = []
-    for r in items:
-        acts = []
-        growing = r.growth_interval[0] > 0  # the slope's interval excludes no growth
-        if r.unbalance_gm + 2 * r.unbalance_std_gm > limit_gm or (growing and r.hours_to_limit < horizon_h):
-            acts.append("clean or balance")
-        off = abs(r.mount_hz / r.mount_configured_hz - 1) if r.mount_configured_hz > 0 else math.nan
-        if (math.isfinite(off) and off > MOUNT_OFF) or r.mount_status in ("WARN", "ERROR"):
-            acts.append("inspect mount")
-        if r.sensor_faults:
-            acts.append("replace sensor")
-        done.append(dataclasses.replace(r, actions=tuple(acts)))
-    items = done
+    return outliers
+
+
+def _with_actions(r: FleetItem, limit_gm: float, horizon_h: float) -> FleetItem:
+    acts = []
+    growing = r.growth_interval[0] > 0  # the slope's interval excludes no growth
+    if r.unbalance_gm + 2 * r.unbalance_std_gm > limit_gm or (growing and r.hours_to_limit < horizon_h):
+        acts.append("clean or balance")
+    off = abs(r.mount_hz / r.mount_configured_hz - 1) if r.mount_configured_hz > 0 else math.nan
+    if (math.isfinite(off) and off > MOUNT_OFF) or r.mount_status in ("WARN", "ERROR"):
+        acts.append("inspect mount")
+    if r.sensor_faults:
+        acts.append("replace sensor")
+    return dataclasses.replace(r, actions=tuple(acts))
+
+
+def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -> dict[str, Any]:
+    """The fleet report of ``store`` as one JSON-able document (see the module doc)."""
+    con = _connect(store)
+    errors = [{"bag": b, "error": e} for b, e in con.execute(
+        "SELECT bag, error FROM rows WHERE status = 'ERROR' ORDER BY bag").fetchall()]
+    items = [_with_actions(r, limit_gm, horizon_h) for r in _items(con, limit_gm)]
     by_u = sorted(items, key=lambda r: -r.unbalance_gm)
     by_g = sorted(items, key=lambda r: -(r.growth_gm_per_1000h if math.isfinite(r.growth_gm_per_1000h) else -1e9))
     maintenance = [{"train": r.train, "car": r.car, "item": r.item, "action": a,
@@ -171,11 +184,11 @@ def report(store: str | Path, limit_gm: float = 4.8, horizon_h: float = 500.0) -
         "store": str(store),
         "limit_gm": limit_gm,
         "horizon_h": horizon_h,
-        "bags": int(con.execute("SELECT count(DISTINCT bag) FROM rows").fetchone()[0]),  # type: ignore[index]
+        "bags": int(con.execute("SELECT count(DISTINCT bag) FROM rows").fetchone()[0]),
         "items": [_doc(r) for r in items],
         "ranking_unbalance": [f"{r.train}/{r.car}/{r.item}" for r in by_u],
         "ranking_growth": [f"{r.train}/{r.car}/{r.item}" for r in by_g],
-        "outliers": outliers,
+        "outliers": _outliers(items),
         "maintenance": maintenance,
         "errors": errors,
     }

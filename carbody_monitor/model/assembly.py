@@ -188,20 +188,29 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
     StructuralModel
     """
     v = vehicle
-    n = v.n_modes
-    nb = 2 + n
+    nb = 2 + v.n_modes
     elastic = [e for e in items if not e.rigid]
     for e in items:
         if abs(e.x_m) >= v.L / 2:
             raise ModelError(f"{e.name}: x_m = {e.x_m:g} m (allowed: |x_m| < L/2 = {v.L / 2:g} m)")
     n_dof = nb + 4 + len(elastic)
     elastic_dof = {e.name: nb + 4 + j for j, e in enumerate(elastic)}
-    M = np.zeros((n_dof, n_dof))
-    C = np.zeros((n_dof, n_dof))
-    K = np.zeros((n_dof, n_dof))
+    M, C, K = (np.zeros((n_dof, n_dof)) for _ in range(3))
     maxwell: list[Maxwell] = []
+    f_bend = _carbody(v, M, C, K)
+    _bogies(v, n_dof, M, C, K, maxwell)
+    Kw, Cw = _primary(v, n_dof, C, K, maxwell)
+    Bu = _equipment(v, n_dof, items, elastic_dof, M, C, K)
+    offsets = np.array([0.0, 2 * v.l_w, 2 * v.l_b, 2 * v.l_b + 2 * v.l_w])
+    return StructuralModel(
+        vehicle=v, items=tuple(items), M=M, C=C, K=K, Kw=Kw, Cw=Cw, Bu=Bu, wheel_offsets_m=offsets,
+        bending_hz=f_bend, elastic_dof=elastic_dof, maxwell=tuple(maxwell),
+    )
 
-    # Car body: rigid bounce and pitch, flexible modes with modal mass m_c.
+
+def _carbody(v: VehicleParams, M: Array, C: Array, K: Array) -> Array:
+    """Car body: rigid bounce and pitch, flexible modes with modal mass m_c; returns the bending frequencies (Hz)."""
+    n = v.n_modes
     f_bend = bending_frequencies(n, v.L, v.bending_stiffness, v.rho_a)
     w_bend = 2 * math.pi * f_bend
     M[0, 0] = v.m_c
@@ -210,10 +219,13 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
         M[2 + k, 2 + k] = v.m_c
         C[2 + k, 2 + k] = 2 * v.zeta_bend * w_bend[k] * v.m_c
         K[2 + k, 2 + k] = v.m_c * w_bend[k] ** 2
+    return f_bend
 
-    # Bogies and secondary suspension.
-    x_bogie = (v.l_b, -v.l_b)
-    for i, xb in enumerate(x_bogie):
+
+def _bogies(v: VehicleParams, n_dof: int, M: Array, C: Array, K: Array, maxwell: list[Maxwell]) -> None:
+    """Bogie frames and the secondary suspension between them and the car body."""
+    nb = 2 + v.n_modes
+    for i, xb in enumerate((v.l_b, -v.l_b)):
         iz, ith = nb + 2 * i, nb + 2 * i + 1
         M[iz, iz] = v.m_b
         M[ith, ith] = v.J_b
@@ -225,7 +237,11 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
         elif v.c2 > 0:
             maxwell.append(Maxwell(g, np.zeros(4), v.c2, v.k2_series))
 
-    # Primary suspension: axle a on bogie i, relative displacement z_wa − u_a.
+
+def _primary(v: VehicleParams, n_dof: int, C: Array, K: Array, maxwell: list[Maxwell]) -> tuple[Array, Array]:
+    """Primary suspension: axle a on bogie i, relative displacement z_wa − u_a; returns (Kw, Cw)."""
+    nb = 2 + v.n_modes
+    x_bogie = (v.l_b, -v.l_b)
     x_axle = (v.l_b + v.l_w, v.l_b - v.l_w, -v.l_b + v.l_w, -v.l_b - v.l_w)
     Kw = np.zeros((n_dof, 4))
     Cw = np.zeros((n_dof, 4))
@@ -241,8 +257,14 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
             Cw[:, a] = v.c1 * h
         elif v.c1 > 0:
             maxwell.append(Maxwell(h, np.eye(4)[a], v.c1, v.k1_series))
+    return Kw, Cw
 
-    # Equipment.
+
+def _equipment(
+    v: VehicleParams, n_dof: int, items: Sequence[Equipment], elastic_dof: dict[str, int], M: Array, C: Array,
+    K: Array,
+) -> Array:
+    """Equipment: rigid items as point masses on the body, elastic ones on their mounts; returns Bu."""
     Bu = np.zeros((n_dof, len(items)))
     for j, e in enumerate(items):
         b = _body_row(v, n_dof, e.x_m)
@@ -257,22 +279,7 @@ def assemble(vehicle: VehicleParams, items: Sequence[Equipment] = ()) -> Structu
             _spring(K, e.stiffness, g)
             _spring(C, e.damping, g)
             Bu[ie, j] = 1.0
-
-    offsets = np.array([0.0, 2 * v.l_w, 2 * v.l_b, 2 * v.l_b + 2 * v.l_w])
-    return StructuralModel(
-        vehicle=v,
-        items=tuple(items),
-        M=M,
-        C=C,
-        K=K,
-        Kw=Kw,
-        Cw=Cw,
-        Bu=Bu,
-        wheel_offsets_m=offsets,
-        bending_hz=f_bend,
-        elastic_dof=elastic_dof,
-        maxwell=tuple(maxwell),
-    )
+    return Bu
 
 
 @dataclasses.dataclass(frozen=True)

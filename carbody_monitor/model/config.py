@@ -6,8 +6,10 @@ Separate from :mod:`carbody_monitor.model.vehicle` because the check of the set 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -16,7 +18,7 @@ from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.assembly import assemble
 from carbody_monitor.model.statespace import natural_frequencies
-from carbody_monitor.model.vehicle import VehicleConfig, resolve_cars
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml
 from carbody_monitor.settings import VehicleSelection
@@ -109,3 +111,66 @@ def select_vehicle(
             chosen_item = cfg.monitored
         cfg = cfg.with_car(chosen_car, chosen_item)
     return cfg
+
+
+#: Fields of an item a car may set for its own installation (the rest is the item's definition).
+INSTALLATION_FIELDS = ("x_m", "unbalance_gm", "phase_deg", "harmonic2_ratio", "harmonic2_phase_deg")
+
+
+def resolve_cars(data: dict[str, Any], source: str) -> dict[str, Any]:
+    """Expand ``equipment`` (items defined once) and ``cars`` (lists of item names) to full items.
+
+    A car entry is an item name, or ``{item: NAME, <installation field>: value, ...}``; a full item
+    mapping (with ``mass_kg``, the form of configurations embedded in older bags) is kept as it is.
+    """
+    defs = data.pop("equipment", None)
+    if defs is None:
+        return data
+    if not isinstance(defs, dict) or not all(isinstance(v, dict) for v in defs.values()):
+        raise ConfigError(f"{source}: equipment must map item names to their definitions")
+    cars = data.get("cars") or {}
+    if not isinstance(cars, dict):
+        raise ConfigError(f"{source}: cars must be a mapping of car names to lists of items")
+    resolved: dict[str, list[Any]] = {}
+    for car, entries in cars.items():
+        if not isinstance(entries, list):
+            raise ConfigError(f"{source}: cars.{car} must be a list of item names")
+        out = []
+        for k, entry in enumerate(entries):
+            where = f"cars.{car}[{k}]"
+            if isinstance(entry, dict) and "mass_kg" in entry:
+                out.append(entry)
+                continue
+            name, extra = (entry, {}) if isinstance(entry, str) else (None, dict(entry or {}))
+            if name is None:
+                name = extra.pop("item", None) if isinstance(entry, dict) else None
+            if name not in defs:
+                raise ConfigError(
+                    f"{source}: {where} = {name!r} is not an item of equipment (items: {', '.join(defs)})"
+                )
+            bad = sorted(set(extra) - set(INSTALLATION_FIELDS))
+            if bad:
+                raise ConfigError(
+                    f"{source}: {where}.{bad[0]} cannot be set per car "
+                    f"(allowed: {', '.join(INSTALLATION_FIELDS)}; the rest is defined once in equipment.{name})"
+                )
+            out.append({"name": name, **defs[name], **extra})
+        resolved[str(car)] = out
+    data["cars"] = resolved
+    return data
+
+
+def vehicle_config_to_yaml(cfg: VehicleConfig) -> str:
+    """The configuration as YAML text that :func:`carbody_monitor.model.config.vehicle_config_from_yaml` reads back."""
+    import yaml
+
+    def plain(obj: Any) -> Any:
+        if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+            return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.name != "source"}
+        if isinstance(obj, dict):
+            return {k: plain(v) for k, v in obj.items()}
+        if isinstance(obj, (list, tuple)):
+            return [plain(v) for v in obj]
+        return obj
+
+    return str(yaml.safe_dump(plain(cfg), sort_keys=False))

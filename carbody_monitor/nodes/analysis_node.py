@@ -34,6 +34,7 @@ from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.nodes.adaptive import AdaptiveSubscription
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.ros_io import rclpy_qos
 from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo
@@ -61,31 +62,25 @@ class AnalysisNode(Node):
         self.stream_problem = ""
         self.held: list[tuple[str, Any, float, int | None, int | None]] = []
         self.hold_since: float | None = None  # arrival of the first block held for the stream description
-        # best effort subscriptions match both best-effort (sensor drivers) and reliable publishers;
-        # the queues are deep enough for a second of IMU samples while a PSD analysis runs
-        depth = max(100, int(p.sample_rate_hz)) if p.format == "imu" else 100
-        sensor_qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+        # the contract's profiles (reliable blocks, speed and references; best-effort per-sample Imu), each remade
+        # with what its publisher offers once that is known (nodes/adaptive.py): a reliable publisher loses nothing
+        # on a loaded machine, a best-effort driver is matched too. The queues hold seconds of data.
+        depth = max(1000, int(2 * p.sample_rate_hz)) if p.format == "imu" else 1000
         self.batcher = ImuBatcher()
         self.raw_imu: dict[str, list[bytes]] = {ch: [] for ch in p.channels}
+        self.adaptive: list[AdaptiveSubscription] = []
         for ch in p.channels:
             topic = contract.accel_topic(ch)
-            if p.format == "block":
-                # (msg, info): rclpy passes the message info with the publication sequence number
-                cb: Any = functools.partial(self._on_block, ch)
-                self.create_subscription(Float32MultiArray, topic, cb, sensor_qos)
-            elif p.imu_decode == "raw":  # bytes queued and decoded 64 at a time (bag/imu_cdr.py)
-                self.create_subscription(Imu, topic, functools.partial(self._on_imu_raw, ch), sensor_qos, raw=True)
+            if p.format == "block":  # (msg, info): the message info carries the publication sequence number
+                self._subscribe(Float32MultiArray, topic, functools.partial(self._on_block, ch), depth)
+            elif p.imu_decode == "raw":  # bytes queued and decoded 64 at a time (wire/imu_cdr.py)
+                self._subscribe(Imu, topic, functools.partial(self._on_imu_raw, ch), depth, raw=True, info=False)
             else:
-                self.create_subscription(Imu, topic, functools.partial(self._on_imu, ch), sensor_qos)
+                self._subscribe(Imu, topic, functools.partial(self._on_imu, ch), depth, info=False)
         self.create_subscription(  # raw CDR: decoded by the bag layer's one stream_info decoder
             DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS), raw=True
         )
-        self.create_subscription(
-            Float64,
-            contract.SPEED_TOPIC,
-            self._on_speed,
-            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
-        )
+        self._subscribe(Float64, contract.SPEED_TOPIC, self._on_speed, 100)
         self.rotor_subs: dict[str, Any] = {}
         self._subscribe_rotors()
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
@@ -96,24 +91,32 @@ class AnalysisNode(Node):
         # still; it changes when a report is published, never what it says (that is data time only).
         self._reported_at: int | None = None  # ROS time (ns) of the last report
         self._data_since_report = False
-        self.create_timer(IDLE_REPORT_S, self._on_idle, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(IDLE_REPORT_S, self._on_idle, clock=steady)
+        self.create_timer(1.0, lambda: [a.adapt() for a in self.adaptive], clock=steady)
         self.get_logger().info(
             f"monitoring {', '.join(p.channels)} ({p.format}), car {self.setup.vehicle.car}, monitored item "
             f"{self.setup.vehicle.monitored}; sample rate from accel/stream_info (else {p.sample_rate_hz:g} Hz "
             f"after {p.stream_info_timeout_s:g} s)"
         )
 
+    def _subscribe(
+        self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool = True
+    ) -> AdaptiveSubscription:
+        """The contract's profile: reliable, best effort for Imu (``info=False``: the events executor that serves
+        the imu topics passes no message info)."""
+        reliability = ReliabilityPolicy.BEST_EFFORT if msg_type is Imu else ReliabilityPolicy.RELIABLE
+        initial = QoSProfile(depth=depth, reliability=reliability)
+        sub = AdaptiveSubscription(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info)
+        self.adaptive.append(sub)
+        return sub
+
     def _subscribe_rotors(self) -> None:
         """Optional tachometer references of the watched items: the rotor frequency from the best evidence."""
         for item in self.monitor.items:
             if item not in self.rotor_subs:
-                self.rotor_subs[item] = self.create_subscription(
-                    Float64MultiArray,
-                    contract.rotor_topic(item),
-                    functools.partial(self._on_rotor, item),
-                    QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
-                    raw=True,
-                )
+                cb = functools.partial(self._on_rotor, item)
+                self.rotor_subs[item] = self._subscribe(Float64MultiArray, contract.rotor_topic(item), cb, 100, True)
 
     def monitor_retune(self, params: AnalysisParams) -> None:
         self.monitor.retune(params)
@@ -197,7 +200,7 @@ class AnalysisNode(Node):
             self._release()
         self._feed(channel, msg.data, now, seq, declared)
 
-    def _on_imu(self, channel: str, msg: Imu) -> None:
+    def _on_imu(self, channel: str, msg: Imu, info: Any = None) -> None:
         batch = self.batcher.add(
             channel, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.linear_acceleration.z
         )
@@ -205,7 +208,7 @@ class AnalysisNode(Node):
             self.monitor.feed_imu(channel, *batch, self._now())
             self._data_since_report = True
 
-    def _on_imu_raw(self, channel: str, data: bytes) -> None:
+    def _on_imu_raw(self, channel: str, data: bytes, info: Any = None) -> None:
         buf = self.raw_imu[channel]
         buf.append(data)
         if len(buf) >= RAW_BATCH:
@@ -223,10 +226,10 @@ class AnalysisNode(Node):
             self.monitor.feed_imu(channel, stamps, z, now)
             self._data_since_report = True
 
-    def _on_speed(self, msg: Float64) -> None:
+    def _on_speed(self, msg: Float64, info: Any = None) -> None:
         self.monitor.set_speed(msg.data, self._now())
 
-    def _on_rotor(self, item: str, data: bytes) -> None:
+    def _on_rotor(self, item: str, data: bytes, info: Any = None) -> None:
         try:
             t_s, f_hz, _ = decode_rotor(data)
         except Exception:  # a malformed reference is ignored: the equipment sensor or the nominal frequency serve

@@ -23,6 +23,7 @@ import time
 from typing import Any
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -32,7 +33,7 @@ from carbody_monitor.bag.reader import Bag, open_bag
 from carbody_monitor.contract import StreamKey
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
-from carbody_monitor.nodes.params import PlayerParams
+from carbody_monitor.nodes.params import PlayerParams, load_player_params
 from carbody_monitor.nodes.ros_io import message_class, rclpy_qos, stamp
 from carbody_monitor.wire.diagnostics import parse_stream_info
 from carbody_monitor.wire.messages import decode_diagnostics, diagnostics_cdr
@@ -40,10 +41,10 @@ from carbody_monitor.wire.qos import Qos
 
 
 def publisher_qos(bag: Bag, topic: str) -> QoSProfile:
-    """The first offered QoS of the recorded topic (reliable, depth 100 when unknown; depth >= 10)."""
+    """The first offered QoS of the recorded topic (reliable, depth 1000 when unknown; depth >= 10)."""
     offered = bag.topics[topic].qos
-    q = offered[0] if offered else Qos(depth=100)
-    return rclpy_qos(dataclasses.replace(q, depth=max(q.depth if q.depth > 0 else 100, 10)))
+    q = offered[0] if offered else Qos(depth=1000)
+    return rclpy_qos(dataclasses.replace(q, depth=max(q.depth if q.depth > 0 else 1000, 10)))
 
 
 def first_block_sequences(bag: Bag, topics: list[str]) -> dict[str, int]:
@@ -81,7 +82,7 @@ def restate_stream_info(data: bytes, first_blocks: dict[str, int]) -> bytes:
 class PlayerNode(Node):
     def __init__(self) -> None:
         super().__init__("player_node")
-        self.p: PlayerParams = ParameterBinding(self, PlayerParams, PlayerParams()).value
+        self.p: PlayerParams = ParameterBinding(self, PlayerParams, load_player_params()).value
         if not self.p.bag:
             raise CarbodyMonitorError("player_node: parameter bag is empty (give -p bag:=PATH)")
         self.bag = open_bag(self.p.bag)
@@ -112,8 +113,16 @@ class PlayerNode(Node):
         self.thread = threading.Thread(target=self._play, daemon=True)
         self.thread.start()
 
+    def _matched(self) -> bool:
+        """Someone listens, and every subscriber the graph shows on a played topic is matched to its publisher."""
+        pubs = list(self.pubs.values())
+        listening = any(pub.get_subscription_count() > 0 for pub in pubs)
+        return listening and all(pub.get_subscription_count() >= self.count_subscribers(pub.topic_name) for pub in pubs)
+
     def _play(self) -> None:
-        time.sleep(self.p.start_delay_s)
+        deadline = time.monotonic() + self.p.start_delay_s  # at most: matching is the condition, not the clock
+        while time.monotonic() < deadline and not self._matched():
+            time.sleep(0.05)
         while rclpy.ok(context=self.context):
             t0_bag: int | None = None
             start = time.monotonic()
@@ -141,6 +150,8 @@ class PlayerNode(Node):
         if self.errors:
             med = statistics.median(self.errors) * 1e3
             self.get_logger().info(f"played {self.published} messages; median publish-time error {med:.3f} ms")
+        for pub in self.pubs.values():  # reliable subscribers get everything before the node goes
+            pub.wait_for_all_acked(Duration(seconds=10))
         self.done.set()
         self.context.try_shutdown()  # played to the end: the node's work is done
 

@@ -22,7 +22,6 @@ chunks already flushed stay readable, later messages are counted as dropped, and
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import signal
 import sys
@@ -38,57 +37,22 @@ from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.model.config import select_vehicle
+from carbody_monitor.nodes.adaptive import AdaptiveSubscription, offered_profile
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
-from carbody_monitor.nodes.params import RecorderParams
+from carbody_monitor.nodes.params import RecorderParams, load_recorder_params
+from carbody_monitor.nodes.recording import stream_custom_data, to_bag_qos
 from carbody_monitor.nodes.ros_io import message_class
-from carbody_monitor.onboard.events import EventArchive, EventSettings
-from carbody_monitor.wire.diagnostics import Status, StreamIdentity, identity_of
+from carbody_monitor.onboard.events import EventArchive
+from carbody_monitor.wire.diagnostics import Status
 from carbody_monitor.wire.errors import UnknownTypeError
 from carbody_monitor.wire.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
 from carbody_monitor.wire.qos import Qos
 
 
-def stream_custom_data(p: RecorderParams, namespace: str, identity: StreamIdentity | None) -> dict[str, str]:
-    """The identity ``custom_data`` of a bag: what the stream declared, where the parameters leave it open.
-
-    The parameters set explicitly (``vehicle_config``, ``car``, ``monitored``, ``car_id``, ``train_id``) win;
-    else the stream's identity (``accel/stream_info``: the simulated or declared vehicle, verbatim); else the
-    vehicle configuration's defaults; the car's identity is the node's namespace when nothing names it.
-    """
-    explicit = bool(p.vehicle_config or p.car or p.monitored)
-    if identity is not None and identity.vehicle_config and not explicit:
-        ident = identity
-    else:
-        declared = identity.vehicle() if identity is not None else None
-        cfg = select_vehicle(p, declared, identity.vehicle_car if identity else None,
-                             identity.monitored if identity else None)
-        ident = identity_of(cfg)
-    car_id = p.car_id or (identity.car_id if identity is not None else "") or namespace
-    train_id = p.train_id or (identity.train_id if identity is not None else "")
-    return dataclasses.replace(ident, car_id=car_id, train_id=train_id).custom_data()
-
-
-def to_bag_qos(q: Any) -> Qos:
-    def ns(d: Any) -> int:
-        return int(d.nanoseconds) if d is not None and d.nanoseconds < 2**62 else 0
-
-    return Qos(
-        history=q.history.name.lower(),
-        depth=int(q.depth),
-        reliability=q.reliability.name.lower(),
-        durability=q.durability.name.lower(),
-        deadline_ns=ns(q.deadline),
-        lifespan_ns=ns(q.lifespan),
-        liveliness=q.liveliness.name.lower(),
-        liveliness_lease_ns=ns(q.liveliness_lease_duration),
-    )
-
-
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
-        p: RecorderParams = ParameterBinding(self, RecorderParams, RecorderParams()).value
+        p: RecorderParams = ParameterBinding(self, RecorderParams, load_recorder_params()).value
         self.p = p
         out = p.output or f"rec_{self.get_clock().now().nanoseconds // 1_000_000_000}"
         self.namespace = self.get_namespace().strip("/")
@@ -102,12 +66,7 @@ class RecorderNode(Node):
         self.archive: EventArchive | None = None
         self.writer: Any = None
         if p.mode == "event":
-            settings = EventSettings(
-                pre_s=p.pre_trigger_s, post_s=p.post_trigger_s, snapshot_every_s=p.snapshot_period_s,
-                snapshot_s=p.snapshot_duration_s, snapshot_speed_kmh=p.snapshot_speed_kmh, quota_mb=p.quota_mb,
-                trigger=p.trigger, compression=p.compression, flush_period_s=p.flush_period_s,
-            )
-            self.archive = EventArchive(p.archive, settings, custom, log=self.get_logger().info)
+            self.archive = EventArchive(p.archive, p, custom, log=self.get_logger().info)
             if self.archive.hours < p.operating_hours:  # a new archive starts at the car's count
                 self.archive.hours = p.operating_hours
             out = p.archive
@@ -164,29 +123,31 @@ class RecorderNode(Node):
                     self.get_logger().warning(f"cannot record {topic}: type {msgtype} is not installed")
                     self.skipped.add(topic)
                 continue
-            qos = self._subscription_qos(topic, self.get_publishers_info_by_topic(topic))
+            qos = self._subscription_qos(topic, msgtype, self.get_publishers_info_by_topic(topic))
             self.types[topic] = msgtype
-            self.subs[topic] = self.create_subscription(
-                cls, topic, functools.partial(self._on_msg, topic), qos, raw=True
+            self.subs[topic] = AdaptiveSubscription(
+                self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos
             )
             self.get_logger().info(f"recording {topic} [{msgtype}]")
+        for topic, sub in self.subs.items():  # publishers seen since: their offers may allow a stronger profile
+            if sub.adapt():
+                q = sub.qos
+                self.get_logger().info(f"{topic}: now {q.reliability.name.lower()}, {q.durability.name.lower()}")
 
-    def _subscription_qos(self, topic: str, infos: list[Any]) -> QoSProfile:
+    def _subscription_qos(self, topic: str, msgtype: str, infos: list[Any]) -> QoSProfile:
         """As ``ros2 bag record`` adapts to the offers: reliable, transient-local only when every publisher offers it.
 
-        Before any publisher is known: best effort and volatile (they match every publisher), except the
-        contract's latched stream description, which its publishers offer reliable and transient-local.
+        Before any publisher is known, the profile the wire contract expects (remade with the offer once the
+        publisher shows): best effort for per-sample Imu (sensor drivers), transient-local for the latched stream
+        description, reliable for the rest.
         """
         if infos:
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        else:
-            reliable = latched = topic == self.info_topic
+            return offered_profile(infos, 1000)
         return QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=1000,
-            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            reliability=ReliabilityPolicy.BEST_EFFORT if msgtype == contract.IMU else ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if topic == self.info_topic else DurabilityPolicy.VOLATILE,
         )
 
     def _register(self, topic: str) -> None:

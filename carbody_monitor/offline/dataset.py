@@ -17,7 +17,7 @@ from carbody_monitor import contract
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CHANNELS, CustomKey
 from carbody_monitor.model.vehicle import VehicleConfig
-from carbody_monitor.sim.engine import SimEngine
+from carbody_monitor.sim.engine import Block, SimEngine
 from carbody_monitor.sim.params import SimParams
 from carbody_monitor.wire.diagnostics import identity_of, stream_statuses, truth_statuses
 from carbody_monitor.wire.messages import block_cdr, diagnostics_cdr, float64_cdr, imu_cdr, rotor_cdr
@@ -71,44 +71,55 @@ def write_dataset(
         CustomKey.RATE_SOURCE: "stream_info",
         **extra,
     }
-    msgtype = contract.IMU if p.format == "imu" else contract.BLOCK
-    accel = {c: "/" + contract.accel_topic(c) for c in CHANNELS}
-    speed_t, truth_t, info_t = (
-        "/" + t for t in (contract.SPEED_TOPIC, contract.TRUTH_TOPIC, contract.STREAM_INFO_TOPIC)
-    )
     with BagWriter(out, compression=compression, custom_data=custom) as w:
-        for topic in accel.values():
-            w.add_topic(topic, msgtype, [accel_qos(p.format)])
-        w.add_topic(info_t, contract.DIAG, [STREAM_INFO_QOS])
-        w.add_topic(speed_t, contract.FLOAT64, [SPEED_QOS])
-        w.add_topic(truth_t, contract.DIAG, [TRUTH_QOS])
-        rotor_t = "/" + contract.rotor_topic(cfg.monitored)
-        w.add_topic(rotor_t, contract.FLOAT64_ARRAY, [SPEED_QOS])
+        topics = _Topics(w, p.format, cfg.monitored)
         info = [*stream_statuses(eng.stream_info(start_ns)), identity.status()]
-        w.write(info_t, start_ns, diagnostics_cdr(start_ns * 1e-9, info), 1)
+        w.write(topics.info, start_ns, diagnostics_cdr(start_ns * 1e-9, info), 1)
         last_pct = -1
         for blk in eng.blocks(dur):
-            end_ns = _ns(start_ns, blk.t_end)
-            if p.format == "block":
-                for ch, topic in accel.items():
-                    w.write(topic, end_ns, block_cdr(blk.channels[ch]), blk.index + 1)
-            else:
-                times = blk.sample_times(p.sample_rate_hz)
-                for i, ti in enumerate(times.tolist()):
-                    ns = _ns(start_ns, ti)
-                    for ch, topic in accel.items():
-                        z = float(blk.channels[ch][i]) + p.gravity_ms2
-                        w.write(topic, ns, imu_cdr(start_ns * 1e-9 + ti, z, contract.frame_id(ch, p.frame_prefix)))
-            for t, v in blk.speeds:
-                w.write(speed_t, _ns(start_ns, t), float64_cdr(v))
-            if blk.rotor is not None:
-                ref = rotor_cdr(start_ns * 1e-9 + blk.t_start, blk.rotor[0], blk.rotor[1])
-                w.write(rotor_t, end_ns, ref, blk.index + 1)
-            if blk.truth is not None:
-                st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, cfg.monitored)
-                w.write(truth_t, end_ns, diagnostics_cdr(start_ns * 1e-9 + blk.t_end, st))
+            _write_block(w, topics, blk, p, start_ns, cfg.monitored)
             pct = int(100 * blk.t_end / dur)
             if progress and pct // 10 != last_pct // 10:
                 print(f"dataset {name}: {min(pct, 100)} %", file=sys.stderr, flush=True)
                 last_pct = pct
     return Path(out)
+
+
+class _Topics:
+    """The dataset's topics, declared in the bag with the publishers' QoS of the live simulator."""
+
+    def __init__(self, w: BagWriter, fmt: str, monitored: str) -> None:
+        msgtype = contract.IMU if fmt == "imu" else contract.BLOCK
+        self.accel = {c: "/" + contract.accel_topic(c) for c in CHANNELS}
+        self.speed, self.truth, self.info = (
+            "/" + t for t in (contract.SPEED_TOPIC, contract.TRUTH_TOPIC, contract.STREAM_INFO_TOPIC)
+        )
+        self.rotor = "/" + contract.rotor_topic(monitored)
+        for topic in self.accel.values():
+            w.add_topic(topic, msgtype, [accel_qos(fmt)])
+        w.add_topic(self.info, contract.DIAG, [STREAM_INFO_QOS])
+        w.add_topic(self.speed, contract.FLOAT64, [SPEED_QOS])
+        w.add_topic(self.truth, contract.DIAG, [TRUTH_QOS])
+        w.add_topic(self.rotor, contract.FLOAT64_ARRAY, [SPEED_QOS])
+
+
+def _write_block(w: BagWriter, topics: _Topics, blk: Block, p: SimParams, start_ns: int, monitored: str) -> None:
+    """One block of the engine as the live simulator publishes it: accelerometers, speed, rotor, truth."""
+    end_ns = _ns(start_ns, blk.t_end)
+    if p.format == "block":
+        for ch, topic in topics.accel.items():
+            w.write(topic, end_ns, block_cdr(blk.channels[ch]), blk.index + 1)
+    else:
+        for i, ti in enumerate(blk.sample_times(p.sample_rate_hz).tolist()):
+            ns = _ns(start_ns, ti)
+            for ch, topic in topics.accel.items():
+                z = float(blk.channels[ch][i]) + p.gravity_ms2
+                w.write(topic, ns, imu_cdr(start_ns * 1e-9 + ti, z, contract.frame_id(ch, p.frame_prefix)))
+    for t, v in blk.speeds:
+        w.write(topics.speed, _ns(start_ns, t), float64_cdr(v))
+    if blk.rotor is not None:
+        ref = rotor_cdr(start_ns * 1e-9 + blk.t_start, blk.rotor[0], blk.rotor[1])
+        w.write(topics.rotor, end_ns, ref, blk.index + 1)
+    if blk.truth is not None:
+        st = truth_statuses(blk.truth, blk.speed_kmh, blk.t_end, monitored)
+        w.write(topics.truth, end_ns, diagnostics_cdr(start_ns * 1e-9 + blk.t_end, st))

@@ -17,7 +17,7 @@ from carbody_monitor import contract
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.report import ItemReport, Report
 from carbody_monitor.analysis.trend import Baseline
-from carbody_monitor.bag.reader import LossReport
+from carbody_monitor.bag.losses import LossReport
 from carbody_monitor.wire.diagnostics import StreamIdentity
 
 

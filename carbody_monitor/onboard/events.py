@@ -5,10 +5,10 @@ before and after the monitor changed its mind, and a short routine sample now an
 :class:`EventArchive` receives every message (``write``), the monitor's states (``state``) and the
 speed (``speed``), in message time:
 
-- a **ring buffer** keeps the last ``pre_s`` of every topic; on a change of level of a watched
+- a **ring buffer** keeps the last ``pre_trigger_s`` of every topic; on a change of level of a watched
   ``/diagnostics`` status an *alarm* bag opens holding the buffer (messages with time
-  ``>= t_change − pre_s``) and everything until ``t_change + post_s`` (a later change extends it);
-- a **snapshot** bag of ``snapshot_s`` opens when ``snapshot_every_s`` has passed since the last one
+  ``>= t_change − pre_trigger_s``) and everything until ``t_change + post_trigger_s`` (a later change extends it);
+- a **snapshot** bag of ``snapshot_duration_s`` opens when ``snapshot_period_s`` has passed since the last one
   and the speed is inside ``snapshot_speed_kmh``;
 - the **quota**: before any byte is written the archive's size on disk plus what the open bag may
   still add (its unflushed chunk, a reserve for its summary and ``metadata.yaml``) is kept under
@@ -29,22 +29,18 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from carbody_monitor import yaml_input
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import KMH, CustomKey
+from carbody_monitor.onboard.archive_disk import ArchiveFolder, size_of
 from carbody_monitor.schema import param
 from carbody_monitor.wire.qos import Qos
 
 ALARM, SNAPSHOT = "alarm", "snapshot"
-STATE_FILE = "archive_state.yaml"
 #: room kept for a bag's summary section, footer and metadata.yaml (schemas, indexes, statistics)
 SUMMARY_RESERVE_BYTES = 256 * 1024
 #: message record (31 B) + its message-index entry (16 B), over the payload
@@ -53,19 +49,23 @@ RECORD_OVERHEAD_BYTES = 47
 
 @dataclasses.dataclass(frozen=True)
 class EventSettings:
-    """What the car keeps: windows around state changes, routine snapshots, the disk quota."""
+    """What the car keeps: windows around state changes, routine snapshots, the disk quota.
 
-    pre_s: float = param(60.0, unit="s", ge=0, le=3600, doc="kept before a state change")
-    post_s: float = param(60.0, unit="s", ge=0, le=3600, doc="kept after a state change")
-    snapshot_every_s: float = param(86400.0, unit="s", ge=0, le=1e7, doc="routine snapshot period (0 = none)")
-    snapshot_s: float = param(120.0, unit="s", gt=0, le=3600, doc="routine snapshot length")
+    Declared once: ``recorder_node``'s parameters (:class:`carbody_monitor.nodes.params.RecorderParams`)
+    inherit these fields under the same names.
+    """
+
+    pre_trigger_s: float = param(60.0, unit="s", ge=0, le=3600, doc="kept before a state change")
+    post_trigger_s: float = param(60.0, unit="s", ge=0, le=3600, doc="kept after a state change")
+    snapshot_period_s: float = param(86400.0, unit="s", ge=0, le=1e7, doc="routine snapshot period (0 = none)")
+    snapshot_duration_s: float = param(120.0, unit="s", gt=0, le=3600, doc="routine snapshot length")
     snapshot_speed_kmh: tuple[float, ...] = param(
         default_factory=lambda: (250.0, 320.0), unit="km/h", ge=0, le=600, min_items=2, max_items=2,
         doc="speed band a snapshot is taken in",
     )
     quota_mb: float = param(2000.0, unit="MB", gt=0.5, le=1e7, doc="disk quota of the archive")
     trigger: str = param("analysis_node", doc="a /diagnostics status whose name contains this triggers")
-    compression: str = param("zstd", choices=("none", "zstd"), doc="MCAP chunk compression")
+    compression: str = param("none", choices=("none", "zstd"), doc="MCAP chunk compression (zstd: opt-in)")
     flush_period_s: float = param(1.0, unit="s", gt=0, le=60, doc="close and flush chunks at least this often")
 
     @property
@@ -90,11 +90,6 @@ class _Open:
     triggers: list[str]
 
 
-def _size(path: Path) -> int:
-    """Bytes on disk of a bag folder (apparent sizes of its files)."""
-    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
-
-
 class EventArchive:
     """The archive folder ``root`` of one car (see the module doc).
 
@@ -116,11 +111,11 @@ class EventArchive:
         custom_data: dict[str, str] | None = None,
         log: Callable[[str], None] | None = None,
     ) -> None:
-        self.root = Path(root)
         self.s = settings
         self.custom = dict(custom_data or {})
         self.log = log or (lambda _msg: None)
-        self.root.mkdir(parents=True, exist_ok=True)
+        self.disk = ArchiveFolder(root, self.log)
+        self.root = self.disk.root
         self.topics: dict[str, _Topic] = {}
         self.ring: collections.deque[tuple[str, int, bytes, int]] = collections.deque()
         self.latched: dict[str, tuple[bytes, int]] = {}
@@ -128,65 +123,21 @@ class EventArchive:
         self.open: _Open | None = None
         self.counter = 0
         self.deleted: dict[str, int] = {ALARM: 0, SNAPSHOT: 0}
-        self.recovered = 0
-        self.unrecoverable = 0
         self.quota_stops = 0
         self.last_ns: int | None = None
-        state = self._load_state()
+        state = self.disk.load_state()
         self.hours = float(state.get("operating_hours", 0.0))
         self.last_snapshot_ns = state.get("last_snapshot_ns")
-        self._repair()
-        self.closed_bytes = sum(_size(b) for b in self.bags())
+        self.disk.repair(self.s.compression)
+        self.closed_bytes = sum(size_of(b) for b in self.bags())
         self._enforce(0)
 
-    # ------------------------------------------------------------------ archive on disk
     def bags(self, kind: str | None = None) -> list[Path]:
-        """Closed bags, oldest first (names sort by start time: ``<kind>_<start s>_<n>``)."""
-        out = []
-        for p in self.root.iterdir():
-            if not p.is_dir() or not (p / "metadata.yaml").is_file():
-                continue
-            k = p.name.split("_", 1)[0]
-            if kind is None or k == kind:
-                out.append(p)
-        return sorted(out, key=lambda p: (p.name.split("_")[1:], p.name))
-
-    def _load_state(self) -> dict[str, Any]:
-        path = self.root / STATE_FILE
-        if not path.is_file():
-            return {}
-        doc = yaml_input.read(path)
-        return doc if isinstance(doc, dict) else {}
+        """Closed bags, oldest first."""
+        return self.disk.bags(kind)
 
     def _save_state(self) -> None:
-        tmp = self.root / (STATE_FILE + ".tmp")
-        state = {"operating_hours": round(self.hours, 6), "last_snapshot_ns": self.last_snapshot_ns}
-        tmp.write_text(yaml.safe_dump(state))
-        tmp.replace(self.root / STATE_FILE)
-
-    def _repair(self) -> None:
-        """Rebuild or remove a bag a kill left without ``metadata.yaml``; drop half-made rebuilds."""
-        from carbody_monitor.bag.recover import recover
-
-        for p in sorted(self.root.iterdir()):
-            if not p.is_dir() or (p / "metadata.yaml").is_file():
-                continue
-            if p.name.endswith(".rebuild"):
-                shutil.rmtree(p)
-                continue
-            tmp = p.with_name(p.name + ".rebuild")
-            try:
-                recover(p, tmp, compression=self.s.compression)
-            except (BagError, OSError) as exc:
-                shutil.rmtree(tmp, ignore_errors=True)
-                shutil.rmtree(p)
-                self.unrecoverable += 1
-                self.log(f"removed {p.name}: nothing readable ({exc})")
-                continue
-            shutil.rmtree(p)
-            tmp.rename(p)
-            self.recovered += 1
-            self.log(f"recovered {p.name} after an interrupted recording")
+        self.disk.save_state({"operating_hours": round(self.hours, 6), "last_snapshot_ns": self.last_snapshot_ns})
 
     # ------------------------------------------------------------------ inputs
     def add_topic(
@@ -214,7 +165,7 @@ class EventArchive:
         if self.topics[topic].latched:
             self.latched[topic] = (bytes(data), sequence)
         self.ring.append((topic, t_ns, bytes(data), sequence))
-        horizon = t_ns - int(self.s.pre_s * 1e9)
+        horizon = t_ns - int(self.s.pre_trigger_s * 1e9)
         while self.ring and self.ring[0][1] < horizon:
             self.ring.popleft()
         if self.open is not None:
@@ -230,7 +181,7 @@ class EventArchive:
             return False
         self._clock(t_ns)
         why = f"{name}: {old} -> {level} at {t_ns * 1e-9:.3f} s"
-        end = t_ns + int(self.s.post_s * 1e9)
+        end = t_ns + int(self.s.post_trigger_s * 1e9)
         if self.open is not None and self.open.kind == ALARM:
             self.open.end_ns = max(self.open.end_ns, end)
             self.open.triggers.append(why)
@@ -238,20 +189,21 @@ class EventArchive:
             return True
         if self.open is not None:  # a routine snapshot gives way to the alarm
             self._close()
-        self._start(ALARM, t_ns - int(self.s.pre_s * 1e9), end, [why])
+        self._start(ALARM, t_ns - int(self.s.pre_trigger_s * 1e9), end, [why])
         return True
 
     def speed(self, v_mps: float, t_ns: int) -> bool:
         """The train speed; opens a routine snapshot when one is due (True when it did)."""
         self._clock(t_ns)
-        if self.s.snapshot_every_s <= 0 or self.open is not None or not math.isfinite(v_mps):
+        if self.s.snapshot_period_s <= 0 or self.open is not None or not math.isfinite(v_mps):
             return False
         lo, hi = self.s.snapshot_speed_kmh
-        due = self.last_snapshot_ns is None or t_ns - self.last_snapshot_ns >= self.s.snapshot_every_s * 1e9
+        due = self.last_snapshot_ns is None or t_ns - self.last_snapshot_ns >= self.s.snapshot_period_s * 1e9
         if not due or not (lo * KMH <= v_mps <= hi * KMH):
             return False
         self.last_snapshot_ns = t_ns
-        self._start(SNAPSHOT, t_ns, t_ns + int(self.s.snapshot_s * 1e9), [f"routine at {v_mps / KMH:.0f} km/h"])
+        end = t_ns + int(self.s.snapshot_duration_s * 1e9)
+        self._start(SNAPSHOT, t_ns, end, [f"routine at {v_mps / KMH:.0f} km/h"])
         return True
 
     def tick(self, t_ns: int) -> None:
@@ -337,8 +289,7 @@ class EventArchive:
             if not victims:
                 return False
             v = victims[0]
-            size = _size(v)
-            shutil.rmtree(v)
+            size = self.disk.delete(v)
             self.closed_bytes -= size
             self.deleted[v.name.split("_", 1)[0]] += 1
             self.log(f"quota: deleted {v.name} ({size / 1e6:.2f} MB)")
@@ -351,7 +302,7 @@ class EventArchive:
         self.open = None
         o.writer.set_custom_data(CustomKey.EVENT_TRIGGERS, "; ".join(o.triggers))
         o.writer.close()
-        size = _size(o.writer.path)
+        size = size_of(o.writer.path)
         self.closed_bytes += size
         self.log(f"{o.kind} bag {o.writer.path.name} closed: {o.writer.message_count} messages, {size / 1e6:.2f} MB")
         self._save_state()
@@ -366,8 +317,8 @@ class EventArchive:
             "archive_mb": round((self.closed_bytes + (self._open_bytes() if self.open else 0)) / 1e6, 3),
             "quota_mb": self.s.quota_mb,
             "recording": self.open.kind if self.open else "",
-            "recovered": self.recovered,
-            "unrecoverable": self.unrecoverable,
+            "recovered": self.disk.recovered,
+            "unrecoverable": self.disk.unrecoverable,
             "quota_stops": self.quota_stops,
             "operating_hours": round(self.hours, 4),
         }

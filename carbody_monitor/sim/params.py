@@ -58,6 +58,9 @@ class SimParams(IdentityParams):
         contract.GRAVITY_MS2, unit="m/s^2", ge=0, le=20, doc="gravity added to imu z (as real sensors read)"
     )
     frame_prefix: str = param("", doc="prefix of the sensor frame ids (e.g. car05/)")
+    wait_for_subscribers: int = param(
+        0, ge=0, le=100, doc="start the stream once this many subscribers matched every accelerometer topic (0 = now)"
+    )
     stop_after_s: float = param(
         0.0, unit="s", ge=0, le=1e7, doc="stop publishing after this much simulated time (0 = run until stopped)"
     )

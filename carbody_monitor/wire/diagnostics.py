@@ -16,8 +16,8 @@ from typing import Any
 
 from carbody_monitor import contract
 from carbody_monitor.contract import IdentityKey, StreamKey, TruthKey
-from carbody_monitor.model.config import vehicle_config_from_yaml, vehicle_digest
-from carbody_monitor.model.vehicle import VehicleConfig, vehicle_config_to_yaml
+from carbody_monitor.model.config import vehicle_config_from_yaml, vehicle_config_to_yaml, vehicle_digest
+from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.wire.errors import DecodeError
 
 

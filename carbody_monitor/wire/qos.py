@@ -114,7 +114,7 @@ def parse_profiles(text: Any) -> list[Qos]:
 
 
 # The publisher profiles of the wire contract, as a bag stores them (the nodes convert them to rclpy).
-BLOCK_QOS = Qos(depth=100)  #: accel/<channel>, block format: reliable, so that gaps are real losses
+BLOCK_QOS = Qos(depth=1000)  #: accel/<channel>, block format: reliable (gaps are real losses), seconds deep
 IMU_QOS = Qos(depth=5, reliability="best_effort")  #: accel/<channel>, imu: rclpy's sensor-data profile
 SPEED_QOS = Qos(depth=10)  #: vehicle/speed
 TRUTH_QOS = Qos(depth=10)  #: sim/truth

@@ -15,7 +15,7 @@ import dataclasses
 import math
 
 from carbody_monitor import contract
-from carbody_monitor.analysis.report import Report
+from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report
 from carbody_monitor.contract import ChannelKey, ItemKey
 from carbody_monitor.wire.diagnostics import Status, fmt
 
@@ -32,75 +32,12 @@ def _hw(namespace: str, what: str) -> str:
 
 
 def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node") -> list[Status]:
-    """Diagnostic statuses of a monitor report: one per channel, one per item, one for the speed."""
+    """Diagnostic statuses of a monitor report: one per channel, one (or two, with its mount) per item, the
+    vehicle model with the stream's time base, and the speed."""
     prefix = status_prefix(namespace, node)
-    out = []
-    for name, ch in rep.channels.items():
-        vals = {
-            ChannelKey.SEGMENTS: fmt(ch.segments),
-            ChannelKey.WEIGHTED_RMS: fmt(ch.weighted_rms),
-            ChannelKey.VELOCITY_RMS: fmt(ch.velocity_rms_mm_s),
-            ChannelKey.ZONE: ch.zone,
-            "sample_rate_hz": fmt(rep.sample_rate_hz),
-        }
-        vals.update({f"count_{k}": fmt(v) for k, v in ch.counts.items()})
-        for i, a in enumerate(ch.peaks):
-            vals.update(
-                {
-                    f"peak{i}_hz": fmt(a.peak.frequency_hz),
-                    f"peak{i}_amplitude_ms2": fmt(a.peak.amplitude),
-                    f"peak{i}_source": a.source,
-                    f"peak{i}_harmonic": fmt(a.harmonic),
-                }
-            )
-        topic = contract.accel_topic(name)
-        out.append(Status(prefix + contract.CHANNEL_STATUS + name, ch.status, ch.message, _hw(namespace, topic), vals))
+    out = [channel_status(prefix, namespace, name, ch, rep.sample_rate_hz) for name, ch in rep.channels.items()]
     for name, it in rep.items.items():
-        vals = {
-            ItemKey.FREQUENCY_HZ: fmt(it.frequency_hz),
-            ItemKey.STATUS: it.status,
-            ItemKey.CONFIRMED: fmt(it.confirmed),
-            ItemKey.EVIDENCE: it.evidence_status or it.status,
-            ItemKey.PENDING: it.pending,
-            ItemKey.SENSOR: it.sensor,
-            ItemKey.FIRST_WARN_S: fmt(it.first_warn_s),
-            ItemKey.FIRST_ERROR_S: fmt(it.first_error_s),
-            ItemKey.DATA_TIME_S: fmt(rep.data_time_s),
-            ItemKey.STREAM_START_NS: fmt(rep.stream_start_ns),
-        }
-        for det, v in it.verdicts.items():
-            vals[f"{det}_level"] = v.level
-            vals.update({k: fmt(x) for k, x in v.values.items()})
-        vals.update({f"amplitude_{s}_ms2": fmt(a) for s, a in it.amplitude.items()})
-        if it.estimate is not None:
-            vals.update(
-                {
-                    ItemKey.UNBALANCE_GM: fmt(it.estimate.unbalance_gm),
-                    ItemKey.UNBALANCE_STD_GM: fmt(it.estimate.std_gm),
-                    "estimate_sensor": it.estimate.sensor,
-                    "calibrated": str(it.estimate.calibrated).lower(),
-                }
-            )
-        if it.bound_gm is not None:
-            vals[ItemKey.UNBALANCE_BOUND_GM] = fmt(it.bound_gm)
-        vals["frequency_evidence"] = it.evidence
-        vals["why"] = it.why
-        for s, d in it.detection.items():
-            vals[f"detected_{s}"] = str(d.detected).lower()
-            vals[f"margin_{s}_db"] = fmt(d.margin_db)
-        status_name = prefix + contract.ITEM_STATUS + name
-        out.append(Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals))
-        if it.mount:  # the mount's own state, apart from the unbalance
-            mvals = {k: fmt(v) if not isinstance(v, str) else v for k, v in it.mount.items() if k != "message"}
-            out.append(
-                Status(
-                    status_name + contract.MOUNT_STATUS,
-                    str(it.mount["status"]),
-                    str(it.mount["message"]),
-                    _hw(namespace, contract.ITEM_STATUS + name + contract.MOUNT_STATUS),
-                    mvals,
-                )
-            )
+        out += item_statuses(prefix, namespace, name, it, rep)
     model = {
         "vehicle_car": rep.vehicle_car,
         "monitored": rep.monitored,
@@ -111,15 +48,74 @@ def report_statuses(rep: Report, namespace: str = "", node: str = "analysis_node
     text = f"car {rep.vehicle_car}, monitored {rep.monitored}; {rep.data_time_s:.1f} s of data from the stream start"
     out.append(Status(prefix + contract.MODEL_STATUS, contract.OK, text, _hw(namespace, contract.MODEL_STATUS), model))
     msg = "ok" if rep.speed_status == contract.OK else "no vehicle/speed (floor baseline not judged)"
-    out.append(
-        Status(
-            prefix + contract.SPEED_STATUS,
-            rep.speed_status,
-            msg,
-            _hw(namespace, contract.SPEED_TOPIC),
-            {"speed_mps": fmt(rep.speed_mps)},
+    speed = {"speed_mps": fmt(rep.speed_mps)}
+    hw = _hw(namespace, contract.SPEED_TOPIC)
+    out.append(Status(prefix + contract.SPEED_STATUS, rep.speed_status, msg, hw, speed))
+    return out
+
+
+def channel_status(prefix: str, namespace: str, name: str, ch: ChannelReport, sample_rate_hz: float) -> Status:
+    vals = {
+        ChannelKey.SEGMENTS: fmt(ch.segments),
+        ChannelKey.WEIGHTED_RMS: fmt(ch.weighted_rms),
+        ChannelKey.VELOCITY_RMS: fmt(ch.velocity_rms_mm_s),
+        ChannelKey.ZONE: ch.zone,
+        "sample_rate_hz": fmt(sample_rate_hz),
+    }
+    vals.update({f"count_{k}": fmt(v) for k, v in ch.counts.items()})
+    for i, a in enumerate(ch.peaks):
+        vals.update(
+            {
+                f"peak{i}_hz": fmt(a.peak.frequency_hz),
+                f"peak{i}_amplitude_ms2": fmt(a.peak.amplitude),
+                f"peak{i}_source": a.source,
+                f"peak{i}_harmonic": fmt(a.harmonic),
+            }
         )
-    )
+    topic = contract.accel_topic(name)
+    return Status(prefix + contract.CHANNEL_STATUS + name, ch.status, ch.message, _hw(namespace, topic), vals)
+
+
+def item_statuses(prefix: str, namespace: str, name: str, it: ItemReport, rep: Report) -> list[Status]:
+    vals = {
+        ItemKey.FREQUENCY_HZ: fmt(it.frequency_hz),
+        ItemKey.STATUS: it.status,
+        ItemKey.CONFIRMED: fmt(it.confirmed),
+        ItemKey.EVIDENCE: it.evidence_status or it.status,
+        ItemKey.PENDING: it.pending,
+        ItemKey.SENSOR: it.sensor,
+        ItemKey.FIRST_WARN_S: fmt(it.first_warn_s),
+        ItemKey.FIRST_ERROR_S: fmt(it.first_error_s),
+        ItemKey.DATA_TIME_S: fmt(rep.data_time_s),
+        ItemKey.STREAM_START_NS: fmt(rep.stream_start_ns),
+    }
+    for det, v in it.verdicts.items():
+        vals[f"{det}_level"] = v.level
+        vals.update({k: fmt(x) for k, x in v.values.items()})
+    vals.update({f"amplitude_{s}_ms2": fmt(a) for s, a in it.amplitude.items()})
+    if it.estimate is not None:
+        vals.update(
+            {
+                ItemKey.UNBALANCE_GM: fmt(it.estimate.unbalance_gm),
+                ItemKey.UNBALANCE_STD_GM: fmt(it.estimate.std_gm),
+                "estimate_sensor": it.estimate.sensor,
+                "calibrated": str(it.estimate.calibrated).lower(),
+            }
+        )
+    if it.bound_gm is not None:
+        vals[ItemKey.UNBALANCE_BOUND_GM] = fmt(it.bound_gm)
+    vals["frequency_evidence"] = it.evidence
+    vals["why"] = it.why
+    for s, d in it.detection.items():
+        vals[f"detected_{s}"] = str(d.detected).lower()
+        vals[f"margin_{s}_db"] = fmt(d.margin_db)
+    status_name = prefix + contract.ITEM_STATUS + name
+    out = [Status(status_name, it.status, it.message, _hw(namespace, contract.ITEM_STATUS + name), vals)]
+    if it.mount:  # the mount's own state, apart from the unbalance
+        mvals = {k: fmt(v) if not isinstance(v, str) else v for k, v in it.mount.items() if k != "message"}
+        hw = _hw(namespace, contract.ITEM_STATUS + name + contract.MOUNT_STATUS)
+        out.append(Status(status_name + contract.MOUNT_STATUS, str(it.mount["status"]), str(it.mount["message"]),
+                          hw, mvals))
     return out
 
 

@@ -3,9 +3,9 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from testpaths import ROOT
 
 import carbody_monitor
 from carbody_monitor.cli import main
@@ -68,7 +68,7 @@ def test_version_and_help_say_what_the_command_is():
 
 
 def test_a_closed_stdout_ends_quietly(tmp_path):
-    bag = Path(__file__).resolve().parents[1] / "bags" / "validation-final"
+    bag = ROOT / "bags" / "validation-final"
     proc = subprocess.Popen(
         [sys.executable, "-m", "carbody_monitor.cli", "analyze", str(bag), "--json"],
         stdout=subprocess.PIPE,

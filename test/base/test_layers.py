@@ -1,3 +1,4 @@
+
 """The rooms of the package and the floors they stand on: every import goes to its own room or one below.
 
 The floors, bottom first (the README's architecture diagram is this list):
@@ -30,7 +31,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from testpaths import ROOT
+
 BASE = ("contract", "errors", "schema", "settings", "yaml_input", "paths")
 ROOMS = (
     "base", "model", "analysis", "sim", "studies", "validation", "wire", "bag", "plots", "offline", "onboard",

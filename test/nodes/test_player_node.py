@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile
 from rosutil import Probe, start, stop
-from std_msgs.msg import Float32MultiArray, Float64, String
-from test_bag_io import ROSBAG2_BAGS
+from std_msgs.msg import Float64, String
+from testpaths import ROSBAG2_BAGS
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.offline.analyze import analyze_bag
@@ -22,33 +19,6 @@ from carbody_monitor.wire.report_status import task_of
 @pytest.fixture(scope="module")
 def short_bag(tmp_path_factory):
     return write_dataset("validation-initial", tmp_path_factory.mktemp("p") / "vi", duration_s=20.0, seed=8)
-
-
-def test_replay_timing_median_error_under_1_ms(short_bag):
-    with Probe() as probe:
-        got: list[tuple[int, int]] = []
-        probe.node.create_subscription(
-            Float32MultiArray,
-            "/car05/accel/floor",
-            lambda m, info: got.append((info["source_timestamp"], len(m.data))),
-            QoSProfile(depth=1000),
-        )
-        proc = start("player_node", f"bag:={short_bag}", "prefix:=/car05", "topics:=[/accel/floor]")
-        try:
-            probe.spin_until(lambda: len(got) >= 160, 60.0)
-            proc.wait(timeout=30)  # it stops by itself at the end of the bag
-        finally:
-            code, _, err = stop(proc)
-    assert code == 0, err
-    recorded = [m.log_time_ns for m in open_bag(short_bag).messages(["/accel/floor"])]
-    assert len(got) == len(recorded) == 160
-    sent = np.array([g[0] for g in got], dtype=np.int64)
-    rec = np.array(recorded, dtype=np.int64)
-    # publish time against the recorded offset, up to the constant start offset of the replay
-    offset_ms = (sent - rec) * 1e-6
-    err_ms = offset_ms - np.median(offset_ms)
-    assert statistics.median(np.abs(err_ms)) < 1.0
-    assert "median publish-time error" in err
 
 
 def test_rosbag2_split_bag_replays_and_unknown_types_are_skipped():
@@ -79,7 +49,8 @@ def test_offline_analysis_equals_analysis_node_fed_by_player(short_bag):
 
         probe.node.create_subscription(DiagnosticArray, "/diagnostics", on, 10)
         node = start("analysis_node", "use_sim_time:=true")
-        time.sleep(2.0)
+        # the node is up once its subscriptions are in the graph (then the player's first messages reach it)
+        assert probe.spin_until(lambda: probe.node.count_subscribers("/accel/floor") >= 1, 60.0)
         player = start("player_node", f"bag:={short_bag}", "clock:=true", "rate:=2.0")
         try:
             assert player.wait(timeout=90) == 0

@@ -11,15 +11,14 @@ from __future__ import annotations
 import ast
 import dataclasses
 import re
-from pathlib import Path
 
 import pytest
+from testpaths import ROOT
 
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.nodes.params import PlayerParams, RecorderParams
 from carbody_monitor.sim.params import SimParams
 
-ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = sorted((ROOT / "launch").glob("*.launch.py"))
 PARAMS = {
     "sim_node": SimParams,
@@ -92,7 +91,7 @@ def test_the_demo_launch_file_starts_what_the_demo_starts():
 def test_the_onboard_launch_file_runs_monitor_and_event_recorder_from_one_file():
     import yaml
 
-    from carbody_monitor.schema import build
+    from carbody_monitor.schema import build, ros_section
 
     tree = ast.parse((ROOT / "launch" / "onboard.launch.py").read_text())
     nodes = {ast.literal_eval(kw(n, "executable")): n for n in calls(tree, "Node")}
@@ -102,7 +101,7 @@ def test_the_onboard_launch_file_runs_monitor_and_event_recorder_from_one_file()
         assert isinstance(first, ast.Name) and first.id == "params_file"
         assert ast.unparse(kw(node, "namespace")) == "namespace"
     doc = yaml.safe_load((ROOT / "config" / "onboard.yaml").read_text())
-    assert set(doc) == {"/**/analysis_node", "/**/recorder_node"}
-    analysis = build(AnalysisParams, doc["/**/analysis_node"]["ros__parameters"], source="onboard.yaml")
-    recorder = build(RecorderParams, doc["/**/recorder_node"]["ros__parameters"], source="onboard.yaml")
+    assert set(doc) == {"/**", "/**/analysis_node", "/**/recorder_node"}  # "/**": what both nodes share
+    analysis = build(AnalysisParams, ros_section(doc, "onboard.yaml", "analysis_node"), source="onboard.yaml")
+    recorder = build(RecorderParams, ros_section(doc, "onboard.yaml", "recorder_node"), source="onboard.yaml")
     assert analysis.format == "imu" and recorder.mode == "event" and recorder.quota_mb > 0

@@ -8,10 +8,10 @@ by prefix, ``contains`` by substring); the statuses are those of a real monitor 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 import yaml
+from testpaths import ROOT
 
 from carbody_monitor.analysis.catalogue import load_catalogue
 from carbody_monitor.analysis.monitor import Monitor
@@ -19,7 +19,7 @@ from carbody_monitor.analysis.params import load_analysis_params
 from carbody_monitor.sim.car import CarSimulation
 from carbody_monitor.wire.report_status import report_statuses, stream_problem_status
 
-FILE = Path(__file__).resolve().parents[1] / "config" / "analyzers.yaml"
+FILE = ROOT / "config" / "analyzers.yaml"
 MATCHERS = ("regex", "expected", "name", "startswith", "contains", "find_and_remove_prefix")
 
 

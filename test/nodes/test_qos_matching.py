@@ -1,7 +1,9 @@
-"""Every subscription of the nodes accepts the publishers users have (rclpy's own QoS compatibility check).
+"""Every subscription of the nodes comes to accept the publishers users have (rclpy's QoS compatibility check).
 
 Publishers users have: sensor drivers (best effort, volatile: rclpy's sensor-data profile), reliable
-publishers (ROS defaults, `ros2 topic pub`), and latched ones (reliable, transient local).
+publishers (ROS defaults, `ros2 topic pub`), and latched ones (reliable, transient local). A subscription made
+before its publisher starts from the wire contract's profile and is remade with what its publisher offers
+(nodes/adaptive.py), so whichever kind publishes, the node matches it.
 """
 
 from __future__ import annotations
@@ -50,17 +52,28 @@ def subscription_profiles(probe: Probe, topic: str, node: str) -> list[QoSProfil
     return [_as_requested(i.qos_profile) for i in infos if i.node_name == node]
 
 
+@pytest.mark.parametrize("kind", ["sensor", "reliable"])
 @pytest.mark.parametrize("fmt", ["block", "imu"])
-def test_the_analysis_node_accepts_best_effort_and_reliable_sensors_and_speed(fmt):
+def test_the_analysis_node_comes_to_accept_best_effort_and_reliable_sensors_and_speed(fmt, kind):
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float32MultiArray
+
+    offered = SENSOR if kind == "sensor" else RELIABLE
     proc = start("analysis_node", f"format:={fmt}", args=())
     try:
         with Probe() as probe:
             assert probe.spin_until(lambda: bool(subscription_profiles(probe, "/vehicle/speed", "analysis_node")), 20)
-            for topic, pubs in MUST_ACCEPT.items():
-                (sub,) = subscription_profiles(probe, f"/{topic}", "analysis_node")
-                for pub in pubs:
-                    verdict, why = qos_check_compatible(pub, sub)
-                    assert verdict == QoSCompatibility.OK, (topic, pub, why)
+            accel_type = Imu if fmt == "imu" else Float32MultiArray
+            pubs = {t: probe.node.create_publisher(Float64 if t == "vehicle/speed" else accel_type, t, offered)
+                    for t in MUST_ACCEPT if t != "accel/stream_info"}
+
+            def compatible(topic: str, pub: QoSProfile) -> bool:
+                subs = subscription_profiles(probe, f"/{topic}", "analysis_node")
+                return any(qos_check_compatible(pub, sub)[0] == QoSCompatibility.OK for sub in subs)
+
+            for topic in pubs:  # the node remakes its subscription within a second or two of seeing the publisher
+                assert probe.spin_until(lambda t=topic: compatible(t, offered), 30), (topic, kind)
+            assert compatible("accel/stream_info", LATCHED)
     finally:
         code, _, err = stop(proc)
     assert code == 0, err

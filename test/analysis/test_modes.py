@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from testpaths import ROOT
 
 from carbody_monitor.analysis.modes import car_modes, label
 from carbody_monitor.model.assembly import assemble
@@ -38,7 +39,7 @@ def test_the_demo_cars_unknown_peaks_are_its_modes(demo_car):
 def test_a_moving_car_labels_modes_and_a_parked_line_stays_unknown():
     from carbody_monitor.offline.analyze import analyze_bag
 
-    root = __import__("pathlib").Path(__file__).resolve().parents[1] / "bags"
+    root = ROOT / "bags"
     moving = analyze_bag(str(root / "unbalance-growth")).report
     floor = {a.source: a.peak.frequency_hz for a in moving.channels["floor"].peaks}
     # the loaded car's bendings (the bare body's 10 and 27.6 Hz, lowered by the 980 kg item and the dampers)

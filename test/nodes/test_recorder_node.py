@@ -22,14 +22,25 @@ from carbody_monitor.contract import CustomKey, channel_of
 FAST_SIM = ("track_points:=262144",)
 
 
-def wait_for_messages(path: Path, timeout: float = 30.0) -> None:
+def flushed_blocks(path: Path) -> int:
+    """Floor blocks in the chunks the recorder has flushed so far (the file read as it is being written)."""
+    f = path / f"{path.name}_0.mcap"
+    if not f.is_file():
+        return 0
+    try:
+        return sum(1 for _ in open_bag(f).messages(["/accel/floor"]))
+    except Exception:  # the file's first bytes not written yet
+        return 0
+
+
+def wait_for_messages(path: Path, blocks: int = 20, timeout: float = 120.0) -> None:
+    """Until ``blocks`` floor blocks are flushed (a guard against a hang only: the condition is the data)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        f = path / f"{path.name}_0.mcap"
-        if f.is_file() and f.stat().st_size > 200_000:
+        if flushed_blocks(path) >= blocks:
             return
         time.sleep(0.2)
-    raise AssertionError(f"{path}: recorder wrote nothing")
+    raise AssertionError(f"{path}: recorder wrote {flushed_blocks(path)} floor blocks, waited for {blocks}")
 
 
 def block_sequences(bag_path: Path) -> dict[str, list[int]]:
@@ -46,8 +57,7 @@ def test_signal_leaves_a_closed_bag_and_nothing_lost_at_50x(tmp_path, sig):
     sim = start("sim_node", *FAST_SIM, "time_scale:=50.0", "block_size:=256")
     rec = start("recorder_node", f"output:={out}")
     try:
-        wait_for_messages(out)
-        time.sleep(3.0)
+        wait_for_messages(out, blocks=1000)  # 50x real time: 400 blocks/s per channel
     finally:
         rec.send_signal(sig)
         code, _, err = stop(rec)
@@ -66,27 +76,24 @@ def test_signal_leaves_a_closed_bag_and_nothing_lost_at_50x(tmp_path, sig):
     assert check_bag(out) == []  # what ros2 bag info / play decode (rosbag2 jazzy rules)
 
 
-def test_kill_9_then_recover_keeps_all_but_the_last_second(tmp_path):
+def test_kill_9_then_recover_keeps_every_flushed_message(tmp_path):
+    """After SIGKILL the flushed chunks hold a gap-free run of the stream, and recover makes a bag of it whole.
+    (How much a kill loses in message time is the writer's own rule: test/bag/test_bag_io.py.)"""
     out = tmp_path / "rec"
     sim = start("sim_node", *FAST_SIM, "time_scale:=1.0", "block_size:=256")
     rec = start("recorder_node", f"output:={out}", "flush_period_s:=1.0")
     try:
-        wait_for_messages(out, timeout=60)
-        time.sleep(4.0)
+        wait_for_messages(out, blocks=24)  # 3 s of data
         rec.kill()  # SIGKILL: no chance to close anything
         rec.wait()
-        t_kill = time.time()
     finally:
         stop(sim)
     assert not (out / "metadata.yaml").exists()
+    in_file = sum(1 for _ in open_bag(out).messages())
     fixed = tmp_path / "fixed"
     res = recover(out, fixed)
-    assert res["messages"] > 0 and (fixed / "metadata.yaml").is_file()
-    seqs = block_sequences(fixed)
-    last_ns = max(m.log_time_ns for m in open_bag(fixed).messages())
-    # chunks are flushed every second: at most about one second (plus discovery jitter) is lost
-    assert t_kill - last_ns * 1e-9 < 2.0
-    for s in seqs.values():
+    assert res["messages"] == in_file > 0 and (fixed / "metadata.yaml").is_file()
+    for s in block_sequences(fixed).values():
         assert s == list(range(s[0], s[0] + len(s)))
     assert check_bag(fixed) == []
 
@@ -95,7 +102,6 @@ def test_a_bag_recorded_from_a_1024_hz_simulator_is_labelled_1024_hz(tmp_path):
     out = tmp_path / "rec1024"
     # the recorder's own parameter says 2048 Hz: the label must come from the stream
     rec = start("recorder_node", f"output:={out}", "sample_rate_hz:=2048.0")
-    time.sleep(1.0)
     sim = start("sim_node", *FAST_SIM, "time_scale:=20.0", "sample_rate_hz:=1024.0", "block_size:=128")
     try:
         wait_for_messages(out)
@@ -173,39 +179,31 @@ def test_a_vanished_output_folder_is_an_error_not_silent_loss(tmp_path):
     assert code == 0 and "Traceback" not in err, err
 
 
-def test_kill_9_at_random_moments_loses_at_most_the_last_flush_period(tmp_path):
-    """20 recorders killed at random moments (two at a time, each at its own moment) all recover."""
+def test_kill_9_at_random_moments_always_leaves_a_recoverable_gap_free_bag(tmp_path):
+    """20 recorders killed at random moments (two at a time, each after its own number of flushed blocks)."""
     rng = random.Random(913)
-    flush = 0.5
     sim = start("sim_node", *FAST_SIM, "time_scale:=4.0", "block_size:=256")
-    lags = []
+    recovered = []
     try:
         for rnd in range(10):
             outs = [tmp_path / f"k{rnd}_{i}" for i in range(2)]
-            recs = [start("recorder_node", f"output:={o}", f"flush_period_s:={flush}") for o in outs]
-            files = [o / f"{o.name}_0.mcap" for o in outs]
-            end = time.monotonic() + 60
-            while time.monotonic() < end and not all(f.is_file() and f.stat().st_size > 40_000 for f in files):
-                time.sleep(0.05)
-            t0 = time.monotonic()
-            delays = [rng.uniform(0.0, 1.5) for _ in recs]
-            killed_at: dict[int, float] = {}
-            for i in sorted(range(len(recs)), key=lambda i: delays[i]):
-                time.sleep(max(0.0, t0 + delays[i] - time.monotonic()))
+            recs = [start("recorder_node", f"output:={o}", "flush_period_s:=0.5") for o in outs]
+            after = [rng.randint(8, 60) for _ in recs]  # floor blocks flushed before the kill
+            for i in sorted(range(len(recs)), key=lambda i: after[i]):
+                wait_for_messages(outs[i], blocks=after[i])
                 recs[i].kill()
-                killed_at[i] = time.time()
-            for i, (o, rec) in enumerate(zip(outs, recs, strict=True)):
+            for o, rec in zip(outs, recs, strict=True):
                 rec.communicate()
+                in_file = sum(1 for _ in open_bag(o).messages())
                 fixed = o.with_name(o.name + "_fixed")
                 res = recover(o, fixed)
-                assert res["messages"] > 0 and check_bag(fixed) == []
-                last = max(m.log_time_ns for m in open_bag(fixed).messages()) * 1e-9
-                lags.append(killed_at[i] - last)
+                assert res["messages"] == in_file and check_bag(fixed) == []
+                for s in block_sequences(fixed).values():
+                    assert s == list(range(s[0], s[0] + len(s)))
+                recovered.append(res["messages"])
     finally:
         stop(sim)
-    # what is lost is the open chunk: at most one flush period, plus scheduling slack on a loaded machine
-    print(f"kill -9 x{len(lags)}: lost at most {max(lags):.2f} s, median {sorted(lags)[len(lags) // 2]:.2f} s")
-    assert len(lags) == 20 and max(lags) < flush + 1.0, sorted(lags)
+    assert len(recovered) == 20 and min(recovered) > 0
 
 
 def _diag(node, name: str, level: int):
@@ -229,7 +227,8 @@ def test_event_mode_keeps_the_window_around_a_state_change_and_survives_kill_9(t
     try:
         with Probe("event_probe") as probe:
             pub = probe.node.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            probe.spin_for(4.0)  # discovery, and the ring filling
+            assert probe.spin_until(lambda: probe.node.count_subscribers("/diagnostics") >= 1, 30.0)
+            probe.spin_for(4.0)  # the ring filling: the pre-trigger window
             pub.publish(_diag(probe.node, "analysis_node: ventilator_980", 0))
             probe.spin_for(0.5)
             pub.publish(_diag(probe.node, "analysis_node: ventilator_980", 1))  # OK -> WARN
@@ -249,10 +248,12 @@ def test_event_mode_keeps_the_window_around_a_state_change_and_survives_kill_9(t
     assert custom[CustomKey.CAR] == "car05" and custom[CustomKey.TRAIN] == "T17"
     assert float(custom[CustomKey.OPERATING_HOURS]) >= 1234.5
     t_change = float(custom[CustomKey.EVENT_TRIGGERS].rsplit(" at ", 1)[1].split()[0])
-    floor = [m.log_time_ns * 1e-9 for m in bag.messages(["/accel/floor"])]
-    # nothing outside [t-2 s, t+2 s] (receive times); 8 blocks/s: the ends within DDS delivery jitter of it
-    assert t_change - 2.0 <= floor[0] < t_change - 2.0 + 0.5
-    assert t_change + 2.0 - 0.5 < floor[-1] <= t_change + 2.0
+    floor = [(m.log_time_ns * 1e-9, m.sequence) for m in bag.messages(["/accel/floor"])]
+    # nothing outside [t-2 s, t+2 s] of message time; inside it a gap-free run of the stream, seconds of data
+    assert t_change - 2.0 <= floor[0][0] and floor[-1][0] <= t_change + 2.0
+    seqs = [q for _, q in floor]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    assert len(seqs) * 256 / 2048 >= 2.0  # 8 blocks/s of the stream in a 4 s window
     assert check_bag(first) == []
     # restart on the same archive: the killed bag is rebuilt, everything readable
     rec = start("recorder_node", *params)

@@ -13,7 +13,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -49,7 +48,7 @@ def replay(bag: str, config: str) -> dict[str, dict[str, str]]:
         probe.node.create_subscription(DiagnosticArray, "/diagnostics", on, 100)
         node = start("analysis_node", "use_sim_time:=true", args=(), params_file=config)
         try:
-            probe.spin_for(2.0)
+            assert probe.spin_until(lambda: probe.node.count_subscribers("/accel/floor") >= 1, 60.0)
             player = start("player_node", f"bag:={bag}", "clock:=true", "rate:=10.0", "exclude:=[/diagnostics]")
             try:
                 probe.spin_until(lambda: player.poll() is not None, 120.0)
@@ -162,14 +161,17 @@ def test_ctrl_c_stops_every_process_and_closes_the_bag(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    # interrupt once the recorder has flushed data of the demo (its file grows), whatever the machine's speed
-    mcap = out / "demo_bag" / "demo_bag_0.mcap"
-    deadline = time.monotonic() + 120  # a guard against a hang only
-    while time.monotonic() < deadline and (not mcap.is_file() or mcap.stat().st_size < 200_000):
-        assert p.poll() is None, p.communicate()
-        time.sleep(0.2)
+    # interrupt once the demo reports simulated data flowing through the monitor (its first progress line)
+    assert p.stderr is not None
+    seen = []
+    for line in p.stderr:
+        seen.append(line)
+        if line.startswith("t="):
+            break
+    assert p.poll() is None, "".join(seen)
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    _, rest = p.communicate(timeout=60)
+    err = "".join(seen) + rest
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
     assert (out / "demo_bag" / "metadata.yaml").is_file()
     pids = [int(line.split()[1]) for line in (out / "logs" / "pids.txt").read_text().splitlines()]

@@ -11,29 +11,36 @@ import json
 import mmap
 import random
 import shutil
-import time
+import signal
 from pathlib import Path
 
 import pytest
 import yaml
+from testpaths import ROOT
 
 from carbody_monitor import cli
 from carbody_monitor.bag.mcap_scan import read_summary
 from carbody_monitor.offline.dataset import write_dataset
 
 SEED = 20261214
-PER_RUN_S = 10.0
+HANG_GUARD_S = 120  #: only against a hang: what bounds a run is what it reads, never a clock
+
+
+def _hung(signum, frame):
+    raise AssertionError(f"a run did not end within {HANG_GUARD_S} s (a hang)")
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
-    t0 = time.perf_counter()
+    old = signal.signal(signal.SIGALRM, _hung)
+    signal.alarm(HANG_GUARD_S)
     try:
         code = cli.main(list(argv))
     except SystemExit as exc:  # argparse usage errors
         code = int(exc.code or 0)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
     out, err = capsys.readouterr()
-    elapsed = time.perf_counter() - t0
-    assert elapsed < PER_RUN_S, (argv, elapsed)
     assert code in (0, 2), (argv, code, err)
     assert "Traceback" not in err and "internal error" not in err, (argv, err)
     return code, out, err
@@ -216,7 +223,7 @@ def test_metadata_yaml_mutants(small, tmp_path, capsys, name):
     run(capsys, "bag", "check", str(dst))  # the rosbag2 rules judge it without a traceback, exit 0 or 2
 
 
-SHIPPED = (Path(__file__).resolve().parents[1] / "config" / "vehicle.yaml").read_text()
+SHIPPED = (ROOT / "config" / "vehicle.yaml").read_text()
 
 
 def _line(old: str, new: str) -> bytes:

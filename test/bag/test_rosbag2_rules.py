@@ -15,6 +15,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap.writer import Writer
+from testpaths import ROOT
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.recover import recover
@@ -25,7 +26,6 @@ from carbody_monitor.offline.dataset import write_dataset
 from carbody_monitor.wire.messages import block_cdr, float64_cdr
 from carbody_monitor.wire.qos import BLOCK_QOS, IMU_QOS, STREAM_INFO_QOS
 
-ROOT = Path(__file__).resolve().parents[1]
 ROSBAG2_BAGS = ROOT / "test" / "data" / "rosbag2-test-bags"
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from testpaths import PREVIOUS_FORMAT, ROSBAG2_BAGS
 
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.reader import open_bag
@@ -18,8 +18,6 @@ from carbody_monitor.contract import BLOCK, FLOAT64
 from carbody_monitor.offline.dataset import write_dataset
 from carbody_monitor.wire.messages import block_cdr, decode_block, float64_cdr
 from carbody_monitor.wire.qos import Qos, dump_profiles, parse_profiles
-
-ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +81,7 @@ def test_dataset_is_deterministic_for_a_seed(tmp_path):
     assert ma == [m.data for m in open_bag(b).messages()]
 
 
+@pytest.mark.ros
 def test_every_message_decodes_with_ros_typesupport_and_mcap_ros2(dataset):
     code = (
         "import importlib, sys\n"
@@ -182,8 +181,40 @@ def test_bags_of_the_previous_format_still_read_and_analyse():
     the MCAP rosbag2 record wrapped): test/data/previous-format/validation-initial, the old bags/ copy."""
     from carbody_monitor.offline.analyze import analyze_bag
 
-    bag = Path(__file__).resolve().parent / "data" / "previous-format" / "validation-initial"
+    bag = PREVIOUS_FORMAT / "validation-initial"
     r = analyze_bag(str(bag))
     assert r.sample_rate_source == "custom_data" and r.params.sample_rate_hz == 2048.0
     it = r.report.items["ventilator_980"]
     assert abs(it.frequency_hz - 37.5) < 0.25 and it.estimate is not None
+
+
+def test_a_killed_writer_loses_at_most_one_flush_period_of_message_time(tmp_path):
+    """What a SIGKILL leaves is the file as it is on disk: every chunk older than one flush period of message
+    time is in it, whole (the rule the recorder's kill tests rely on)."""
+    import shutil
+
+    from carbody_monitor.bag.errors import BagError
+    from carbody_monitor.bag.writer import BagWriter
+    from carbody_monitor.contract import FLOAT64
+    from carbody_monitor.wire.messages import float64_cdr
+
+    rng = np.random.default_rng(5)
+    flush_s, step_ns = 0.5, 10_000_000  # 100 messages a second of message time
+    for trial in range(10):
+        w = BagWriter(tmp_path / f"w{trial}", flush_period_s=flush_s)
+        w.add_topic("/x", FLOAT64)
+        n = int(rng.integers(20, 400))
+        for k in range(n):
+            w.write("/x", k * step_ns, float64_cdr(float(k)), k + 1)
+        killed = tmp_path / f"killed{trial}"
+        killed.mkdir()
+        shutil.copy(w.path / w.files[-1].path, killed / "killed_0.mcap")  # the file as the kill leaves it
+        w.close()
+        try:
+            got = [(m.log_time_ns, m.sequence) for m in open_bag(killed).messages(["/x"])]
+        except BagError:  # killed before its first flush: not even the MCAP header is on disk yet
+            got = []
+        assert [q for _, q in got] == list(range(1, len(got) + 1))  # a whole prefix, no hole
+        last_written = (n - 1) * step_ns * 1e-9
+        last_kept = got[-1][0] * 1e-9 if got else -step_ns * 1e-9
+        assert last_written - last_kept <= flush_s + step_ns * 1e-9, (n, last_written, last_kept)

@@ -9,23 +9,23 @@ import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from testpaths import ROOT
 
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.contract import CustomKey
-from carbody_monitor.onboard.events import ALARM, SNAPSHOT, EventArchive, EventSettings, _size
+from carbody_monitor.onboard.archive_disk import size_of
+from carbody_monitor.onboard.events import ALARM, SNAPSHOT, EventArchive, EventSettings
 from carbody_monitor.wire.messages import block_cdr, float64_cdr
 
 NS = 1_000_000_000
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _archive(root, **kw):
-    s = EventSettings(**{"snapshot_every_s": 0.0, "compression": "none", **kw})
+    s = EventSettings(**{"snapshot_period_s": 0.0, "compression": "none", **kw})
     a = EventArchive(root, s, {CustomKey.CAR: "car05", CustomKey.TRAIN: "T17", CustomKey.ITEMS: "ventilator_980"})
     a.add_topic("/car05/accel/floor", "std_msgs/msg/Float32MultiArray")
     a.add_topic("/car05/accel/stream_info", "diagnostic_msgs/msg/DiagnosticArray", latched=True)
@@ -55,7 +55,7 @@ def _times(bag, topic):
 
 
 def test_an_alarm_bag_holds_exactly_the_pre_and_post_window(tmp_path):
-    a = _archive(tmp_path / "arch", pre_s=30.0, post_s=20.0)
+    a = _archive(tmp_path / "arch", pre_trigger_s=30.0, post_trigger_s=20.0)
     a.write("/car05/accel/stream_info", 0, b"\x00\x01\x00\x00" + bytes(12), 0)
     _feed(a, 0.0, 300.0, events=[(150.0, "/car05/analysis_node: ventilator_980", "WARN")])
     a.close()
@@ -74,7 +74,7 @@ def test_an_alarm_bag_holds_exactly_the_pre_and_post_window(tmp_path):
 
 
 def test_a_second_change_extends_the_bag_and_a_status_not_watched_does_nothing(tmp_path):
-    a = _archive(tmp_path / "arch", pre_s=10.0, post_s=10.0)
+    a = _archive(tmp_path / "arch", pre_trigger_s=10.0, post_trigger_s=10.0)
     events = [(50.0, "/car05/analysis_node: ventilator_980", "WARN"), (55.0, "/car05/analysis_node: ventilator_980",
               "ERROR"), (80.0, "/car05/recorder_node: bag", "ERROR")]
     _feed(a, 0.0, 120.0, events=events)
@@ -86,7 +86,7 @@ def test_a_second_change_extends_the_bag_and_a_status_not_watched_does_nothing(t
 
 
 def test_snapshots_are_taken_in_the_speed_band_once_per_period(tmp_path):
-    a = _archive(tmp_path / "arch", snapshot_every_s=100.0, snapshot_s=5.0, snapshot_speed_kmh=(250.0, 320.0))
+    a = _archive(tmp_path / "arch", snapshot_period_s=100.0, snapshot_duration_s=5.0, snapshot_speed_kmh=(250.0, 320.0))
     _feed(a, 0.0, 40.0, speed_kmh=200.0)  # out of the band: nothing
     assert a.bags() == []
     _feed(a, 40.0, 260.0, speed_kmh=300.0)  # due at 40 s, again at 140 s and 240 s
@@ -101,7 +101,8 @@ def test_snapshots_are_taken_in_the_speed_band_once_per_period(tmp_path):
 def test_the_quota_is_never_exceeded_and_alarm_bags_outlive_snapshots(tmp_path):
     root = tmp_path / "arch"
     quota_mb = 2.5  # room for the 6 alarm bags (0.26 MB each) but not for the 12 snapshots (0.33 MB each) as well
-    a = _archive(root, pre_s=4.0, post_s=4.0, snapshot_every_s=30.0, snapshot_s=10.0, quota_mb=quota_mb)
+    a = _archive(root, pre_trigger_s=4.0, post_trigger_s=4.0, snapshot_period_s=30.0, snapshot_duration_s=10.0,
+                 quota_mb=quota_mb)
     worst = 0
     rng = np.random.default_rng(7)
     alarms = 0
@@ -117,9 +118,9 @@ def test_the_quota_is_never_exceeded_and_alarm_bags_outlive_snapshots(tmp_path):
             a.write("/car05/accel/floor", t, block_cdr(rng.standard_normal(1024).astype(np.float32)), k)
             a.speed(300 / 3.6, t)
             if k % 16 == 0:
-                worst = max(worst, _size(root))
+                worst = max(worst, size_of(root))
     a.close()
-    worst = max(worst, _size(root))
+    worst = max(worst, size_of(root))
     assert worst <= quota_mb * 1e6
     rep = a.report()
     assert rep["deleted_snapshot"] > 0 and rep["deleted_alarm"] == 0
@@ -130,7 +131,7 @@ def test_the_quota_is_never_exceeded_and_alarm_bags_outlive_snapshots(tmp_path):
 
 def test_alarm_bags_go_oldest_first_when_only_alarms_are_left(tmp_path):
     root = tmp_path / "arch"
-    a = _archive(root, pre_s=5.0, post_s=5.0, quota_mb=1.5)
+    a = _archive(root, pre_trigger_s=5.0, post_trigger_s=5.0, quota_mb=1.5)
     rng = np.random.default_rng(3)
     names = []
     for i in range(8):
@@ -142,7 +143,7 @@ def test_alarm_bags_go_oldest_first_when_only_alarms_are_left(tmp_path):
     kept = [b.name for b in a.bags()]
     assert a.deleted[ALARM] > 0 and kept == sorted(kept) and kept[-1] == max(names)
     assert set(kept) < set(names) and kept == names[-len(kept):]  # the newest survive
-    assert _size(root) <= 1.5e6
+    assert size_of(root) <= 1.5e6
 
 
 FEEDER = textwrap.dedent(
@@ -151,8 +152,8 @@ FEEDER = textwrap.dedent(
     sys.path.insert(0, {root!r})
     from carbody_monitor.onboard.events import EventArchive, EventSettings
     from carbody_monitor.wire.messages import block_cdr
-    a = EventArchive({arch!r}, EventSettings(pre_s=2.0, post_s=1000.0, snapshot_every_s=0, compression="none",
-                                             flush_period_s=0.25))
+    a = EventArchive({arch!r}, EventSettings(pre_trigger_s=2.0, post_trigger_s=1000.0, snapshot_period_s=0,
+                                             compression="none", flush_period_s=0.25))
     a.add_topic("/accel/floor", "std_msgs/msg/Float32MultiArray")
     rng = np.random.default_rng(1)
     k = 0
@@ -171,7 +172,7 @@ FEEDER = textwrap.dedent(
 def test_kill_9_during_an_event_leaves_a_consistent_archive_on_restart(tmp_path):
     arch = tmp_path / "arch"
     # a first, complete alarm bag from an earlier run
-    a = _archive(arch, pre_s=1.0, post_s=1.0)
+    a = _archive(arch, pre_trigger_s=1.0, post_trigger_s=1.0)
     _feed(a, 0.0, 10.0, events=[(5.0, "/car05/analysis_node: x", "WARN")])
     a.close()
     script = tmp_path / "feeder.py"
@@ -184,10 +185,10 @@ def test_kill_9_during_an_event_leaves_a_consistent_archive_on_restart(tmp_path)
     broken = [p for p in arch.iterdir() if p.is_dir() and not (p / "metadata.yaml").exists()]
     assert len(broken) == 1
     again = _archive(arch)
-    assert again.recovered == 1 and again.unrecoverable == 0
+    assert again.disk.recovered == 1 and again.disk.unrecoverable == 0
     bags = again.bags()
     assert len(bags) == 2 and all(check_bag(b) == [] for b in bags)
     assert all(p.is_dir() and (p / "metadata.yaml").exists() for p in arch.iterdir() if p.is_dir())
     n = len(_times(broken[0], "/accel/floor"))
     assert n > 16  # the two seconds before the change and what was flushed after it
-    assert again.closed_bytes == sum(_size(b) for b in bags)
+    assert again.closed_bytes == sum(size_of(b) for b in bags)

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from testpaths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = ["carbody-monitor", "sim_node", "analysis_node", "recorder_node", "player_node"]
 
 

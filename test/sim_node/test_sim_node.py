@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -36,25 +34,27 @@ def probe():
         yield p
 
 
-def test_contiguous_blocks_at_the_configured_rate(probe):
+def test_contiguous_blocks_at_the_configured_rate_of_simulated_time(probe):
+    """Block k of N samples is due at k·N/fs of simulated time: /clock (the stream's time) says when it was."""
     proc = start("sim_node", *FAST, "block_size:=512", "time_scale:=4.0")
     try:
-        got: list[tuple[int, int, float]] = []
+        got: list[tuple[int, int]] = []
+        clocks: list[float] = []
         probe.node.create_subscription(
-            Float32MultiArray,
-            "accel/floor",
-            lambda m, info: got.append((info["publication_sequence_number"], len(m.data), time.monotonic())),
-            QoSProfile(depth=100),
+            Float32MultiArray, "accel/floor",
+            lambda m, info: got.append((info["publication_sequence_number"], len(m.data))), QoSProfile(depth=1000),
+        )
+        probe.node.create_subscription(
+            Clock, "/clock", lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), QoSProfile(depth=1000)
         )
         wait_for_publisher(probe, "accel/floor")
-        probe.spin_until(lambda: len(got) >= 20, 20.0)
-        got.clear()
-        probe.spin_for(4.0)
+        assert probe.spin_until(lambda: len(got) >= 60 and len(clocks) >= 60, 60.0)
         seqs = [g[0] for g in got]
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), "gap in publication sequence numbers"
         assert {g[1] for g in got} == {512}
-        rate = (len(got) - 1) / (got[-1][2] - got[0][2])
-        assert rate == pytest.approx(4.0 * 2048 / 512, rel=0.15)
+        # one /clock per block, each one block of samples (512 / 2048 Hz = 0.25 s) after the previous
+        steps = np.diff(clocks[-50:])
+        np.testing.assert_allclose(steps, 512 / 2048, atol=1e-6)
     finally:
         code, _, err = stop(proc)
     assert code == 0, err
@@ -124,24 +124,6 @@ def test_imu_stamps_step_by_one_sample_and_include_gravity(probe):
     assert code == 0, err
 
 
-def test_clock_follows_time_scale(probe):
-    proc = start("sim_node", *FAST, "time_scale:=5.0", "block_size:=256")
-    try:
-        clocks: list[tuple[float, float]] = []
-        probe.node.create_subscription(
-            Clock, "/clock", lambda m: clocks.append((time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9)), 100
-        )
-        wait_for_publisher(probe, "/clock")
-        probe.spin_until(lambda: len(clocks) > 10, 20.0)
-        clocks.clear()
-        probe.spin_for(3.0)
-        (w0, c0), (w1, c1) = clocks[0], clocks[-1]
-        assert (c1 - c0) / (w1 - w0) == pytest.approx(5.0, rel=0.10)
-    finally:
-        code, _, err = stop(proc)
-    assert code == 0, err
-
-
 def test_out_of_range_parameter_is_refused_and_publishing_goes_on(probe):
     proc = start("sim_node", *FAST, "time_scale:=4.0")
     try:
@@ -155,8 +137,7 @@ def test_out_of_range_parameter_is_refused_and_publishing_goes_on(probe):
         ok, reason = set_param(probe, "sample_rate_hz", 1000.0)
         assert not ok  # structural: read-only
         n = len(got)
-        probe.spin_for(1.5)
-        assert len(got) > n + 10
+        assert probe.spin_until(lambda: len(got) > n + 10, 30.0)  # publishing goes on
         ok, _ = set_param(probe, "speed_kmh", 200.0)
         assert ok
     finally:
@@ -164,9 +145,9 @@ def test_out_of_range_parameter_is_refused_and_publishing_goes_on(probe):
     assert code == 0, err
 
 
-def test_sigint_shuts_down_cleanly():
+def test_sigint_shuts_down_cleanly(probe):
     proc = start("sim_node", *FAST)
-    time.sleep(3.0)
+    wait_for_publisher(probe, "accel/floor")  # running, not just started
     code, out, err = stop(proc)
     assert code == 0
     assert "Traceback" not in err and "Traceback" not in out

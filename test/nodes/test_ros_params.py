@@ -7,6 +7,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from testpaths import ROOT
 
 from carbody_monitor.analysis.params import LIVE, AnalysisParams, load_analysis_params
 from carbody_monitor.nodes.binding import ParameterBinding
@@ -59,12 +60,11 @@ def test_a_node_in_a_car_namespace_applies_the_shipped_parameter_file(tmp_path):
     """`-r __ns:=/car05 --params-file config/analysis.yaml`: the file's `/**/analysis_node` key matches."""
     import os
     import subprocess
-    from pathlib import Path
 
     from rclpy.parameter_client import AsyncParameterClient
     from rosutil import BIN, Probe, stop
 
-    shipped = (Path(__file__).resolve().parents[1] / "config" / "analysis.yaml").read_text()
+    shipped = (ROOT / "config" / "analysis.yaml").read_text()
     assert shipped.count("prominence_db: 10.0") == 1
     edited = tmp_path / "analysis.yaml"  # the shipped file with one value a default cannot explain
     edited.write_text(shipped.replace("prominence_db: 10.0", "prominence_db: 13.5"))

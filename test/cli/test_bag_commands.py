@@ -4,17 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-
-ROSBAG2_BAGS = Path(__file__).resolve().parent / "data" / "rosbag2-test-bags"  # vendored, Apache-2.0
-
-
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "carbody_monitor.cli", *args], capture_output=True, text=True)
+from clitools import cli
+from testpaths import ROOT, ROSBAG2_BAGS
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +99,7 @@ def test_saved_baseline_is_loaded_by_the_monitor(growth_bag, tmp_path, cfg):
 
 
 def test_bag_check_passes_our_bags_and_lists_what_rosbag2_would_refuse():
-    root = Path(__file__).resolve().parents[1]
+    root = ROOT
     ok = cli("bag", "check", str(root / "bags" / "speed-run"))
     assert ok.returncode == 0 and "rosbag2 jazzy reads it" in ok.stdout
     old = cli("bag", "check", str(root / "test" / "data" / "previous-format" / "validation-initial"))
@@ -113,7 +107,7 @@ def test_bag_check_passes_our_bags_and_lists_what_rosbag2_would_refuse():
     assert "offered_qos_profiles" in old.stderr and "rosbag2.serialized_metadata" in old.stderr
 
 
-SHIPPED = Path(__file__).resolve().parents[1] / "bags"
+SHIPPED = ROOT / "bags"
 
 
 @pytest.mark.parametrize("name", ["validation-initial", "validation-final", "speed-run", "parked-before-cleaning"])

@@ -9,13 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from testpaths import ROOT
 
 from carbody_monitor.model.assembly import assemble, carbody
 from carbody_monitor.model.frf import rms_response
 from carbody_monitor.studies import reproduction as rp
 from carbody_monitor.studies.parameter_studies import study_item, validation_study
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")

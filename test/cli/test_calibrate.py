@@ -5,17 +5,11 @@ from __future__ import annotations
 import cmath
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "carbody_monitor.cli", *args], capture_output=True, text=True)
+from clitools import cli
+from testpaths import ROOT
 
 
 def _car(tmp: Path, name: str, u: complex) -> Path:

@@ -1,8 +1,10 @@
+
 """The suite reads nothing outside the repository: no test names a path above the project root."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from testpaths import ROOT
+
 # spelled in pieces so that this file does not itself match what it looks for
 SHARED_PATH = "../" + "sha" + "red"
 SHARED_NAME = '"sha' + 'red"'
@@ -10,7 +12,7 @@ SHARED_NAME = '"sha' + 'red"'
 
 def test_no_test_reads_the_shared_folder_or_a_parent_of_the_repository():
     offenders = []
-    for p in sorted((ROOT / "test").glob("*.py")):
+    for p in sorted((ROOT / "test").rglob("*.py")):
         text = p.read_text()
         if p.name == Path(__file__).name:
             continue

@@ -1,0 +1,51 @@
+"""What the recorder writes beside the messages: a topic's offered QoS in rosbag2's form, the bag's identity.
+
+No rclpy import: the QoS of a publisher comes in as rclpy gives it (an object with ``history``,
+``reliability``, ... enum members and durations) and goes out as the bag layer's :class:`Qos`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from carbody_monitor.model.config import select_vehicle
+from carbody_monitor.nodes.params import RecorderParams
+from carbody_monitor.wire.diagnostics import StreamIdentity, identity_of
+from carbody_monitor.wire.qos import Qos
+
+
+def stream_custom_data(p: RecorderParams, namespace: str, identity: StreamIdentity | None) -> dict[str, str]:
+    """The identity ``custom_data`` of a bag: what the stream declared, where the parameters leave it open.
+
+    The parameters set explicitly (``vehicle_config``, ``car``, ``monitored``, ``car_id``, ``train_id``) win;
+    else the stream's identity (``accel/stream_info``: the simulated or declared vehicle, verbatim); else the
+    vehicle configuration's defaults; the car's identity is the node's namespace when nothing names it.
+    """
+    explicit = bool(p.vehicle_config or p.car or p.monitored)
+    if identity is not None and identity.vehicle_config and not explicit:
+        ident = identity
+    else:
+        declared = identity.vehicle() if identity is not None else None
+        cfg = select_vehicle(p, declared, identity.vehicle_car if identity else None,
+                             identity.monitored if identity else None)
+        ident = identity_of(cfg)
+    car_id = p.car_id or (identity.car_id if identity is not None else "") or namespace
+    train_id = p.train_id or (identity.train_id if identity is not None else "")
+    return dataclasses.replace(ident, car_id=car_id, train_id=train_id).custom_data()
+
+
+def to_bag_qos(q: Any) -> Qos:
+    def ns(d: Any) -> int:
+        return int(d.nanoseconds) if d is not None and d.nanoseconds < 2**62 else 0
+
+    return Qos(
+        history=q.history.name.lower(),
+        depth=int(q.depth),
+        reliability=q.reliability.name.lower(),
+        durability=q.durability.name.lower(),
+        deadline_ns=ns(q.deadline),
+        lifespan_ns=ns(q.lifespan),
+        liveliness=q.liveliness.name.lower(),
+        liveliness_lease_ns=ns(q.liveliness_lease_duration),
+    )
