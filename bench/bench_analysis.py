@@ -57,7 +57,8 @@ def main() -> int:
 
     t0 = time.perf_counter()
     for x in data.values():
-        welch(x, fs=fs, window=params.window, nperseg=params.nperseg, noverlap=params.noverlap)
+        welch(x, fs=fs, window=params.window, nperseg=mon.welch_params.nperseg,
+              noverlap=mon.welch_params.noverlap)
     t_welch = time.perf_counter() - t0
     res = {
         "ours_s": t_ours,

@@ -46,8 +46,8 @@ def main() -> int:
     t_ours = time.perf_counter() - t0
     t0 = time.perf_counter()
     for c in blocks[0].samples:
-        welch(np.concatenate([b.samples[c] for b in blocks]), params.sample_rate_hz, nperseg=params.nperseg,
-              noverlap=params.noverlap)
+        welch(np.concatenate([b.samples[c] for b in blocks]), params.sample_rate_hz, nperseg=mon.welch_params.nperseg,
+              noverlap=mon.welch_params.noverlap)
     t_welch = time.perf_counter() - t0
     res["cost_ratio"] = t_ours / t_welch
     res["cost_s_per_hour"] = t_ours * 4

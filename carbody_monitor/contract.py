@@ -11,6 +11,7 @@ and the ROS layer can all depend on it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 # ---------------------------------------------------------------- channels (sensor roles)
@@ -68,6 +69,50 @@ def channel_of(topic: str) -> str | None:
     return None
 
 
+AXES = ("x", "y", "z")  #: sensor_msgs/Imu linear_acceleration components
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicRole:
+    """A channel read from a topic of any name: ``ROLE=TOPIC[:AXIS]`` (``floor=/imu_floor/data:z``).
+
+    The role is one of :data:`CHANNELS`; the axis the ``sensor_msgs/Imu`` linear_acceleration component
+    (default ``z``, vertical in REP 103's body frame; ignored for block topics).
+    """
+
+    role: str
+    topic: str
+    axis: str = "z"
+
+
+def parse_topic_role(text: str) -> TopicRole:
+    """``ROLE=TOPIC[:AXIS]`` → :class:`TopicRole`; ValueError naming the entry and what is allowed."""
+    role, sep, rest = text.partition("=")
+    role = role.strip()
+    if not sep or not rest.strip():
+        raise ValueError(f"topic mapping {text!r}: expected ROLE=TOPIC[:AXIS], e.g. floor=/imu/data:z")
+    if role not in CHANNELS:
+        raise ValueError(f"topic mapping {text!r}: role {role!r} (allowed: {', '.join(CHANNELS)})")
+    topic, _, axis = rest.strip().partition(":")
+    axis = axis.strip() or "z"
+    if axis not in AXES:
+        raise ValueError(f"topic mapping {text!r}: axis {axis!r} (allowed: {', '.join(AXES)})")
+    if not topic or any(c.isspace() for c in topic):
+        raise ValueError(f"topic mapping {text!r}: topic {topic!r} is not a topic name")
+    return TopicRole(role, topic, axis)
+
+
+def parse_topic_map(entries: tuple[str, ...] | list[str]) -> dict[str, TopicRole]:
+    """Role → :class:`TopicRole` of every entry; a role given twice is a ValueError."""
+    out: dict[str, TopicRole] = {}
+    for e in entries:
+        tr = parse_topic_role(e)
+        if tr.role in out:
+            raise ValueError(f"topic mapping {e!r}: role {tr.role!r} is mapped twice")
+        out[tr.role] = tr
+    return out
+
+
 def frame_id(channel: str, prefix: str = "") -> str:
     """Sensor frame of a channel, e.g. ``car05/floor_accel``."""
     return f"{prefix}{channel}_accel"
@@ -88,6 +133,9 @@ BLOCK = "std_msgs/msg/Float32MultiArray"
 IMU = "sensor_msgs/msg/Imu"
 FLOAT64 = "std_msgs/msg/Float64"
 FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"  #: the rotor reference
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"  #: a speed source: |twist.linear|
+ODOMETRY = "nav_msgs/msg/Odometry"  #: a speed source: |twist.twist.linear|
+SPEED_TYPES = (FLOAT64, TWIST_STAMPED, ODOMETRY)
 DIAG = "diagnostic_msgs/msg/DiagnosticArray"
 CLOCK = "rosgraph_msgs/msg/Clock"
 SAMPLES_LABEL = "samples"  #: the one dimension of a block

@@ -79,8 +79,8 @@ class GrowthDetector:
 
     name: ClassVar[str] = "growth"
 
-    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
-        self.trends = {s: SensorTrend(p, binned=(s == FLOOR)) for s in sensors}
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...], binned: tuple[str, ...] = (FLOOR,)) -> None:
+        self.trends = {s: SensorTrend(p, binned=(s in binned)) for s in sensors}
         self.level = OK
         self.retune(p)
 
@@ -139,7 +139,7 @@ class LimitDetector:
 
     name: ClassVar[str] = "limit"
 
-    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...], binned: tuple[str, ...] = (FLOOR,)) -> None:
         self.level = OK
         self.retune(p)
 
@@ -196,8 +196,10 @@ DETECTORS: tuple[type[GrowthDetector] | type[LimitDetector], ...] = (GrowthDetec
 class ItemJudge:
     """The detectors of one item and the state they give together (the worst verdict)."""
 
-    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...]) -> None:
-        self.detectors = {cls.name: cls(p, sensors) for cls in DETECTORS}
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...], binned: tuple[str, ...] = (FLOOR,)) -> None:
+        """``binned``: the sensors whose growth baseline is learned per speed bin (the car's floor: the track's
+        excitation under the line changes with speed)."""
+        self.detectors = {cls.name: cls(p, sensors, binned) for cls in DETECTORS}
         self.verdicts: dict[str, Verdict] = {n: Verdict(OK) for n in self.detectors}
         self.status = OK
         self.first_warn_s: float | None = None  # data time (s) of the first confirmed WARN or ERROR

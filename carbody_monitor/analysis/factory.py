@@ -9,6 +9,9 @@ Which vehicle, car and monitored item: what the user set explicitly (a non-empty
 ``car``, ``monitored`` parameter, or the command line's ``--vehicle/--car/--monitored``, which set them)
 wins; else what the stream says of itself (``accel/stream_info``'s identity, or a bag's ``custom_data``);
 else the vehicle configuration's own defaults (the packaged ``config/vehicle.yaml``).
+
+A machine file (``machine_config``, ``--machine``) replaces the car: its items are watched on their own
+sensors without the vehicle model (:class:`~carbody_monitor.analysis.subjects.MachineSubject`).
 """
 
 from __future__ import annotations
@@ -17,8 +20,10 @@ import dataclasses
 
 from carbody_monitor.analysis.calibration import load as load_calibration
 from carbody_monitor.analysis.catalogue import Catalogue, load_catalogue
+from carbody_monitor.analysis.machine import MachineConfig, load_machine
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams
+from carbody_monitor.analysis.subjects import CarSubject, MachineSubject, Subject
 from carbody_monitor.analysis.trend import Baseline, load_baselines
 from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.model.config import select_vehicle
@@ -35,13 +40,23 @@ class MonitorSetup:
     baselines: dict[str, dict[str, Baseline]] | None = None
     calibration: dict[tuple[str, str], Influence] | None = None
     vehicle_source: str = ""  # where the vehicle configuration came from
+    machine: MachineConfig | None = None  # machines watched instead of the car
+
+    def subject(self) -> Subject:
+        if self.machine is not None:
+            return MachineSubject(self.machine, self.params)
+        return CarSubject(self.vehicle, self.catalogue, self.calibration)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The channels the monitor reads."""
+        return self.machine.sensors if self.machine is not None else self.params.channels
 
     def monitor(self, sample_rate_hz: float | None = None) -> Monitor:
-        """A new Monitor (at ``sample_rate_hz`` instead of the parameters' rate, when the stream says another)."""
+        """A new Monitor of channels at ``sample_rate_hz`` (Hz; default the parameters' rate)."""
         p = self.params
-        if sample_rate_hz is not None and sample_rate_hz != p.sample_rate_hz:
-            p = dataclasses.replace(p, sample_rate_hz=sample_rate_hz)
-        return Monitor(p, self.vehicle, self.catalogue, self.baselines, self.calibration)
+        rate = sample_rate_hz if sample_rate_hz is not None else p.sample_rate_hz
+        return Monitor(p, self.subject(), baselines=self.baselines, input_rate_hz=rate)
 
     def with_params(self, params: AnalysisParams) -> MonitorSetup:
         return dataclasses.replace(self, params=params)
@@ -79,4 +94,5 @@ def setup_monitor(
     if calibration is None and params.calibration_file:
         calibration = load_calibration(params.calibration_file, cfg.car)
     cat = catalogue if catalogue is not None else load_catalogue(params.catalogue or None)
-    return MonitorSetup(params, cfg, cat, baselines, calibration, cfg.source)
+    machine = load_machine(params.machine_config) if params.machine_config else None
+    return MonitorSetup(params, cfg, cat, baselines, calibration, cfg.source, machine)

@@ -2,13 +2,13 @@
 
 Problems are counted per kind; a channel is WARN while a problem happened within the last
 ``hold_s`` seconds (of the caller's clock), ERROR while it is flat (dead) or its samples are not
-finite, STALE when no data came for ``stale_timeout_s``.
+finite, STALE when no data came for ``stale_timeout_s``. Some kinds are only counted (level OK): what a real
+driver's clock does without harming the analysis (a filled dropout, a repeated stamp).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,7 +25,9 @@ PROBLEMS = {
     "gap": WARN,  # missing sequence numbers or samples (counted): the PSD restarts
     "time_jump": WARN,  # stamps or sequence numbers jumping beyond MAX_GAP_S (counted as events): restarts
     "out_of_order": WARN,  # stamp or sequence number going back: dropped
-    "rate_mismatch": WARN,  # samples arrive faster/slower than the sample rate
+    "rate_mismatch": WARN,  # samples arrive faster/slower than the sample rate, or their stamps say another rate
+    "dropout": OK,  # samples missing for at most max_fill_s (counted in samples): filled by interpolation
+    "repeated_stamp": OK,  # a stamp equal to the one before (a coarse clock): the sample is kept
     "clipped": WARN,  # samples stuck at the extreme value (saturated sensor)
     "flat": ERROR,  # no variation: a dead sensor
 }
@@ -43,6 +45,7 @@ class ChannelHealth:
     stale_timeout_s: float = 3.0
     counts: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PROBLEMS, 0))
     last_time: dict[str, float] = dataclasses.field(default_factory=dict)
+    notes: dict[str, str] = dataclasses.field(default_factory=dict)  # kind -> what was seen, latest
     last_rx: float | None = None
     flat: bool = False
     received_samples: int = 0
@@ -50,6 +53,10 @@ class ChannelHealth:
     def report(self, kind: str, now: float, n: int = 1) -> None:
         self.counts[kind] += n
         self.last_time[kind] = now
+
+    def note(self, kind: str, text: str) -> None:
+        """What the latest problem of ``kind`` was (shown in the status message)."""
+        self.notes[kind] = text
 
     def received(self, now: float, n: int) -> None:
         self.last_rx = now
@@ -61,14 +68,16 @@ class ChannelHealth:
             return STALE, "no data received"
         if now - self.last_rx > self.stale_timeout_s:
             return STALE, f"no data for {now - self.last_rx:.1f} s (stalled sensor?)"
-        active = [k for k, t in self.last_time.items() if now - t <= self.hold_s]
+        active = [k for k, t in self.last_time.items() if now - t <= self.hold_s and PROBLEMS[k] != OK]
         if self.flat:
             active.append("flat")
         if not active:
             return OK, "ok"
         level = ERROR if any(PROBLEMS[k] == ERROR for k in active) else WARN
         parts = [
-            f"{k} ({self.counts[k]})" if k != "flat" else "flat signal (dead sensor?)" for k in sorted(set(active))
+            "flat signal (dead sensor?)" if k == "flat"
+            else f"{k} ({self.counts[k]}: {self.notes[k]})" if k in self.notes else f"{k} ({self.counts[k]})"
+            for k in sorted(set(active))
         ]
         return level, ", ".join(parts)
 
@@ -78,21 +87,32 @@ def is_flat(x: Array, threshold: float) -> bool:
     return bool(x.size >= 8 and float(x.max() - x.min()) < threshold)
 
 
-def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
-    """True when samples stick at the block's extreme value in runs (a saturated sensor).
+def _longest_runs(x: Array) -> tuple[Array, Array]:
+    """(value, length) of every run of equal consecutive samples."""
+    starts = np.flatnonzero(np.concatenate([[True], x[1:] != x[:-1]]))
+    lengths = np.diff(np.concatenate([starts, [x.size]]))
+    return x[starts], lengths
 
-    A healthy signal reaches its extreme once; a clipped one sits on it for several
-    consecutive samples, repeatedly.
+
+def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
+    """True when samples stick at the block's highest or lowest value in runs (a saturated sensor).
+
+    A healthy signal reaches its extremes once; a clipped one sits on them for several consecutive samples,
+    repeatedly — longer than it sits on any value in between (a quantised sensor, a phone's 0.014 m/s² steps,
+    repeats every value it is quiet at, its extremes no more than the rest). Highest and lowest, not the
+    largest magnitude: a sensor with gravity on its axis clips at one side only.
     """
-    if x.size < 16:
+    if x.size < 16 or not np.all(np.isfinite(x)):
         return False
-    peak = float(np.max(np.abs(x)))
-    if peak == 0 or not math.isfinite(peak):
+    hi, lo = float(np.max(x)), float(np.min(x))
+    if hi == lo:
         return False
-    at = np.abs(x) >= peak * (1 - 1e-7)
+    at = (x >= hi) | (x <= lo)
     if np.count_nonzero(at) < max(min_run, int(min_fraction * x.size)):
         return False
-    # longest run of consecutive samples at the extreme
     edges = np.diff(np.concatenate([[0], at.astype(np.int8), [0]]))
-    runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
-    return bool(runs.max() >= min_run)
+    longest = int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())  # at an extreme
+    values, lengths = _longest_runs(x)
+    inside = (values < hi) & (values > lo)
+    others = int(lengths[inside].max()) if np.any(inside) else 0
+    return bool(longest >= min_run and longest > 2 * others)

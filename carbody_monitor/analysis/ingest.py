@@ -1,21 +1,24 @@
-"""Ingest and health of one accelerometer channel: samples in, checked, into a streaming Welch PSD.
+"""Ingest and health of one accelerometer channel: samples in, checked, placed on the data clock, into its PSD.
 
-:class:`ChannelInput` takes blocks (with publication sequence numbers) or stamped IMU samples,
-reports what is wrong with them to its :class:`~carbody_monitor.analysis.health.ChannelHealth`,
-keeps a data clock (the time of its samples, not of their arrival) and queues the averaged PSD at
-fixed points of that clock (:class:`Snapshot`), so that what is analysed depends on the data only,
-not on when the caller asks or in which order the channels' messages arrived.
+:class:`ChannelInput` takes blocks (with publication sequence numbers) or stamped IMU samples, reports what
+is wrong with them to its :class:`~carbody_monitor.analysis.health.ChannelHealth`, places them on the data
+clock (the time of the samples, not of their arrival; :mod:`carbody_monitor.analysis.epochs`) and hands them
+to its :class:`~carbody_monitor.analysis.epochs.SpectrumStage`.
 
-The data clock of every channel of a monitor counts samples from one origin, the stream's start
-(:class:`DataClock`: the first sample any channel delivered). Welch segments start only at multiples
-of the hop on that clock — after a gap a channel waits for the next one — so the channels of one car
-produce their snapshots at the same sample indices (the snapshot's ``epoch``) and the monitor can
-analyse them together, in data-time order, whatever the arrival order.
+Stamped samples are placed by their count (:class:`~carbody_monitor.analysis.timebase.SampleClock`), the
+stamps telling only where samples are missing: a short dropout (up to ``max_fill_s``) is filled by linear
+interpolation and counted (no WARN), a longer hole is a ``gap`` (the PSD restarts), one beyond
+``MAX_GAP_S`` a ``time_jump``. Repeated stamps are counted and the samples kept. The stamps' own rate is
+fitted over every ``rate_fit_s`` of data (:func:`~carbody_monitor.analysis.timebase.fit_rate`); one that
+disagrees with the rate the monitor runs at by more than ``rate_tolerance`` is a ``rate_mismatch`` naming
+both rates.
+
+Hooks see the samples at the channel's full rate before any decimation (``raw_hooks``: the bearing analysis
+needs the band above the rotor lines).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -23,55 +26,34 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.epochs import DataClock, SpectrumStage
 from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams
+from carbody_monitor.analysis.spectrum import WelchParams
+from carbody_monitor.analysis.timebase import RateError, RateFit, Run, SampleClock, fit_rate
 
 Array = NDArray[np.float64]
 RATE_WINDOW_S = 30.0  #: blocks: the received rate is compared with the sample rate over windows this long
-
-
-@dataclasses.dataclass
-class DataClock:
-    """The data time origin shared by the channels of one monitor: the stream's first sample (s)."""
-
-    origin_s: float | None = None
-
-    def anchor(self, t_first: float) -> float:
-        """The origin, set from the first sample of the first channel that delivers data (unless declared)."""
-        if self.origin_s is None:
-            self.origin_s = float(t_first)
-        return self.origin_s
-
-    def declare(self, t_start: float) -> None:
-        """The stream's own start (its description says it), before any data: the origin of every path."""
-        self.origin_s = float(t_start)
-
-
-@dataclasses.dataclass(frozen=True)
-class Snapshot:
-    """An averaged PSD to analyse: its epoch (data-clock sample index of its end), PSD, segments, end time."""
-
-    epoch: int
-    psd: Array
-    segments: int
-    t_end: float  # data time (s) of the end of its newest segment
-
-
-def analysis_step_samples(welch: WelchParams, p: AnalysisParams) -> int:
-    """Samples of the data clock between two analyses of a full averaged window (``analysis_interval_s``)."""
-    return max(1, round(p.analysis_interval_s * welch.fs / welch.hop)) * welch.hop
-
-
-def last_full_epoch_s(welch: WelchParams, p: AnalysisParams, t_s: float) -> float:
-    """Data time (s from the stream start) of the last analysis of a full window at or before ``t_s``."""
-    span, step = welch.span_samples, analysis_step_samples(welch, p)
-    n = math.floor((t_s * welch.fs - span) / step + 1e-9)
-    return (span + max(n, 0) * step) / welch.fs
+MIN_FIT_S = 1.0  #: a record shorter than rate_fit_s has its rate fitted at its end if at least this long (s)
+RawHook = Callable[[str, Array, int, float], None]  # (channel, samples, input index of the first, input rate)
 
 
 class ChannelInput:
-    """One channel's data clock, health and streaming PSD."""
+    """One channel's data clock, health and spectrum stage.
+
+    Parameters
+    ----------
+    name : str
+    welch : WelchParams
+        At the analysis rate (the input rate divided by ``q``).
+    p : AnalysisParams
+    on_spectra : callable, optional
+        Receives (channel, complex spectra of new segments, analysis index of the first's start).
+    clock : DataClock
+        Shared by the channels of one monitor.
+    q : int
+        Decimation factor from the input rate to the analysis rate.
+    """
 
     def __init__(
         self,
@@ -80,27 +62,38 @@ class ChannelInput:
         p: AnalysisParams,
         on_spectra: Callable[[str, Any, int], None] | None = None,
         clock: DataClock | None = None,
+        q: int = 1,
     ) -> None:
         self.name = name
         self.p = p
-        self.fs = welch.fs
+        self.q = q
+        self.fs = welch.fs * q  # input rate, Hz
         self.wp = welch
         self.clock = clock if clock is not None else DataClock()
-        self._on_spectra = on_spectra
-        hook = self._spectra if on_spectra is not None else None
-        self.welch = StreamingWelch(welch, hook)
+        hook = (lambda spec, first: on_spectra(name, spec, first)) if on_spectra is not None else None
+        self.stage = SpectrumStage(welch, q, p, self.clock, hook)
         self.health = ChannelHealth(hold_s=p.problem_hold_s, stale_timeout_s=p.stale_timeout_s)
+        self.raw_hooks: list[RawHook] = []
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
-        self.index: int | None = None  # data-clock sample index of the next sample (None before any data)
-        self._seg0 = -1  # data-clock index where the current run of segments starts (-1: waiting for the grid)
+        self.index: int | None = None  # data-clock input-sample index of the next sample (None before any data)
         self.rate_ref: tuple[float, int] | None = None  # (arrival time, samples) at the start of the rate window
-        self.pending: list[Snapshot] = []
-        self._every = analysis_step_samples(welch, p) // welch.hop
+        self.sample_clock: SampleClock | None = None
+        self.rate_fit: RateFit | None = None  # the stamps' rate over the latest window of rate_fit_s
+        self._fit_t: list[Array] = []  # stamps of the current rate window
+        self._clock_offset = 0  # data-clock index minus the sample clock's index
+        self._last_x = math.nan  # the last sample accepted (a dropout is filled from it)
 
     @property
     def started(self) -> bool:
         return self.index is not None
+
+    @property
+    def analysis_next(self) -> int:
+        """Analysis-sample index below which this channel has delivered (or never will deliver) its samples."""
+        if self.index is None:
+            return -1
+        return (self.index - self.stage.delay) // self.q
 
     @property
     def data_time(self) -> float:
@@ -109,70 +102,51 @@ class ChannelInput:
             return math.nan
         return self.clock.origin_s + self.index / self.fs
 
+    @property
+    def pending(self) -> list[Any]:
+        return self.stage.pending
+
+    def take_pending(self) -> list[Any]:
+        """The snapshots waiting for analysis, oldest first, once."""
+        return self.stage.take_pending()
+
     def _start_at(self, t_first: float) -> None:
         self.index = round((t_first - self.clock.anchor(t_first)) * self.fs)
+        self.stage.restart(self.index)
 
     def _restart(self) -> None:
-        self.welch.reset()
-        self._seg0 = -1
-
-    def _spectra(self, spec: Any, first_index: int) -> None:
-        """Pass the segments' complex spectra on, keyed by the data-clock sample where each one starts."""
-        assert self._on_spectra is not None
-        self._on_spectra(self.name, spec, self._seg0 + first_index * self.wp.hop)
-
-    def _due(self, count: int, end: int) -> bool:
-        """Is the snapshot after the ``count``-th segment of this run (ending at sample ``end``) analysed?
-
-        While the window fills every segment is; once full, every ``analysis_interval_s`` of data counted on
-        the shared clock from the end of a full window started at the origin — so every channel of the car
-        is analysed at the same epochs, and after a restart a channel rejoins them.
-        """
-        if count <= self.p.n_averages:
-            return True
-        return ((end - self.wp.span_samples) // self.wp.hop) % self._every == 0
-
-    def _feed_welch(self, x: Array) -> None:
-        """Feed samples that start at ``self.index``, one segment boundary at a time (each snapshot kept)."""
-        hop = self.wp.hop
         assert self.index is not None
-        if self._seg0 < 0:  # (re)start: the first segment begins at the next multiple of the hop
-            skip = (-self.index) % hop
-            if skip >= x.size:
-                self.index += x.size
-                return
-            x = x[skip:]
-            self.index += skip
-            self._seg0 = self.index
-        while x.size:
-            count = self.welch.segments_total
-            next_end = self._seg0 + count * hop + self.wp.nperseg  # end of the next segment to complete
-            n = max(1, min(x.size, next_end - self.index))
-            done = self.welch.feed(x[:n])
-            self.index += n
-            x = x[n:]
-            if done and self._due(self.welch.segments_total, next_end):
-                t_end = (self.clock.origin_s or 0.0) + next_end / self.fs
-                self.pending.append(Snapshot(next_end, self.welch.psd(), self.welch.n_segments, t_end))
+        self.stage.restart(self.index)
 
     def _accept(self, x: Array, now: float) -> None:
         h = self.health
         assert self.index is not None
         if not np.all(np.isfinite(x)):
             h.report("nonfinite", now, int(np.count_nonzero(~np.isfinite(x))))
-            self._restart()
             self.index += x.size  # the data clock keeps running across the dropped block
+            self._restart()
             return
         h.flat = is_flat(x, self.p.flat_threshold)
         if is_clipped(x):
             h.report("clipped", now)
-        self._feed_welch(x)
+        for hook in self.raw_hooks:
+            hook(self.name, x, self.index, self.fs)
+        self.index += x.size
+        self._last_x = float(x[-1])
+        self.stage.feed(x)
 
-    def take_pending(self) -> list[Snapshot]:
-        """The snapshots waiting for analysis, oldest first, once."""
-        snaps, self.pending = self.pending, []
-        return snaps
+    def clock_json(self) -> dict[str, Any]:
+        """What the channel's clock says: its rate, the analysis rate, and for stamped samples the stamps'
+        fitted rate, jitter, repeated stamps and dropouts (counted, not raised)."""
+        doc: dict[str, Any] = {"sample_rate_hz": self.fs, "analysis_rate_hz": self.wp.fs, "decimation": self.q}
+        if self.sample_clock is not None:
+            c = self.sample_clock.counts
+            doc.update(stamped=True, jitter_s=c.jitter_s, repeated_stamps=c.repeated, dropouts=c.dropped)
+        if self.rate_fit is not None:
+            doc["stamps_rate_hz"] = self.rate_fit.rate_hz
+        return doc
 
+    # ------------------------------------------------------------------ blocks
     def feed_block(
         self,
         samples: Any,
@@ -205,55 +179,16 @@ class ChannelInput:
                     h.report("time_jump", now)
                 else:
                     h.report("gap", now, missing)
-                self._restart()
                 self.index += missing * x.size
+                self._restart()
         if seq is not None:
             self.last_seq = seq
         if self.index is None:
             self._start_at(t_first if t_first is not None else now - x.size / self.fs)
-        self._check_rate(now)
+        self._check_block_rate(now)
         self._accept(x, now)
 
-    def feed_imu(self, stamps_s: Any, z: Any, now: float) -> None:
-        """Stamped samples (s, m/s² including gravity), received at ``now``."""
-        t = np.asarray(stamps_s, dtype=float).ravel()
-        x = np.asarray(z, dtype=float).ravel()
-        h = self.health
-        h.received(now, x.size)
-        if t.size != x.size or x.size == 0:
-            h.report("malformed", now)
-            return
-        dt = 1.0 / self.fs
-        prev = self.last_stamp
-        newest = np.maximum.accumulate(np.concatenate([[prev if prev is not None else -math.inf], t]))[:-1]
-        keep = t > newest  # a sample must advance past every stamp accepted before it
-        if not np.all(keep):
-            h.report("out_of_order", now, int(np.count_nonzero(~keep)))
-            t, x = t[keep], x[keep]
-            if t.size == 0:
-                return
-        steps = np.diff(np.concatenate([[prev], t])) if prev is not None else np.diff(t)
-        restarted = self.index is None
-        if steps.size:
-            if np.any(steps > 1.5 * dt):
-                holes = steps[steps > 1.5 * dt]
-                jumps = holes > MAX_GAP_S  # a clock jump: one event each, not billions of "missing" samples
-                if np.any(jumps):
-                    h.report("time_jump", now, int(np.count_nonzero(jumps)))
-                if np.any(~jumps):
-                    h.report("gap", now, int(np.sum(np.round(holes[~jumps] / dt) - 1)))
-                self._restart()
-                restarted = True
-            regular = steps[steps <= 1.5 * dt]
-            if regular.size >= 4 and abs(float(np.median(regular)) / dt - 1) > 0.01:
-                h.report("rate_mismatch", now)
-        origin = self.clock.anchor(float(t[0]))
-        if restarted:  # the data clock follows the stamps at a start and across a gap; else it counts samples
-            self.index = round((t[0] - origin) / dt)
-        self.last_stamp = float(t[-1])
-        self._accept(x, now)
-
-    def _check_rate(self, now: float) -> None:
+    def _check_block_rate(self, now: float) -> None:
         """Blocks: compare the samples received with the elapsed time over windows of RATE_WINDOW_S."""
         if self.rate_ref is None:
             self.rate_ref = (now, self.health.received_samples)
@@ -263,7 +198,93 @@ class ChannelInput:
             rate = (self.health.received_samples - n_ref) / (now - t_ref)
             if abs(rate / self.fs - 1) > 0.05:
                 self.health.report("rate_mismatch", now)
+                text = f"blocks arrive at {rate:.4g} Hz, the stream runs at {self.fs:.4g} Hz"
+                self.health.note("rate_mismatch", text)
             self.rate_ref = (now, self.health.received_samples)
+
+    # ------------------------------------------------------------------ stamped samples
+    def feed_imu(self, stamps_s: Any, z: Any, now: float) -> None:
+        """Stamped samples (s, m/s² including gravity), received at ``now``."""
+        t = np.asarray(stamps_s, dtype=float).ravel()
+        x = np.asarray(z, dtype=float).ravel()
+        h = self.health
+        h.received(now, x.size)
+        if t.size != x.size or x.size == 0:
+            h.report("malformed", now)
+            return
+        prev = self.last_stamp
+        newest = np.maximum.accumulate(np.concatenate([[prev if prev is not None else -math.inf], t]))[:-1]
+        keep = np.isfinite(t) & (t >= newest)  # a stamp may repeat the one before, never go back
+        if not np.all(keep):
+            h.report("out_of_order", now, int(np.count_nonzero(~keep)))
+            t, x = t[keep], x[keep]
+            if t.size == 0:
+                return
+        self.last_stamp = float(t[-1])
+        if self.sample_clock is None:
+            self.sample_clock = SampleClock(self.fs, MAX_GAP_S)
+        self._check_stamp_rate(t, now)
+        self._take_runs(self.sample_clock.push(t, x), now)
+
+    def flush(self, now: float) -> None:
+        """The end of the stream: place the samples held back for the stamps' look-ahead."""
+        if self.sample_clock is None:
+            return
+        if self._fit_t and self.rate_fit is None:  # a record shorter than rate_fit_s: fit what there is
+            stamps = np.concatenate(self._fit_t)
+            if stamps[-1] - stamps[0] >= MIN_FIT_S:
+                self._fit_t = []
+                self._judge_rate(stamps, now)
+        self._take_runs(self.sample_clock.flush(), now)
+
+    def _take_runs(self, runs: list[Run], now: float) -> None:
+        h = self.health
+        assert self.sample_clock is not None
+        counts = self.sample_clock.counts
+        for r in runs:
+            if self.index is None or r.jump:
+                if r.jump:
+                    h.report("time_jump", now)
+                self._start_at(r.t_first)
+                assert self.index is not None
+                self._clock_offset = self.index - r.first
+            else:
+                hole = r.first + self._clock_offset - self.index
+                if 0 < hole <= max(1, round(self.p.max_fill_s * self.fs)) and math.isfinite(self._last_x):
+                    fill = np.linspace(self._last_x, float(r.x[0]), hole + 2)[1:-1]
+                    h.report("dropout", now, hole)
+                    self._accept(fill, now)
+                elif hole > 0:
+                    h.report("gap", now, hole)
+                    self.index += hole
+                    self._restart()
+            self._accept(r.x, now)
+        if counts.repeated > h.counts["repeated_stamp"]:
+            h.report("repeated_stamp", now, counts.repeated - h.counts["repeated_stamp"])
+
+    def _check_stamp_rate(self, t: Array, now: float) -> None:
+        """Fit the stamps' rate over every ``rate_fit_s`` of data; a disagreement is a rate_mismatch."""
+        self._fit_t.append(t)
+        first = self._fit_t[0][0]
+        if t[-1] - first < self.p.rate_fit_s:
+            return
+        stamps = np.concatenate(self._fit_t)
+        self._fit_t = []
+        self._judge_rate(stamps, now)
+
+    def _judge_rate(self, stamps: Array, now: float) -> None:
+        try:
+            fit = fit_rate(stamps)
+        except RateError:
+            return
+        self.rate_fit = fit
+        if abs(fit.rate_hz / self.fs - 1) > self.p.rate_tolerance:
+            self.health.report("rate_mismatch", now)
+            self.health.note(
+                "rate_mismatch", f"stamps say {fit.rate_hz:.5g} Hz, the stream runs at {self.fs:.5g} Hz"
+            )
+            if self.sample_clock is not None:  # place the samples by their own rate (the PSD axis stays wrong)
+                self.sample_clock.retime(fit.rate_hz)
 
 
 class ImuBatcher:

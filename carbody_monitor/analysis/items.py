@@ -20,6 +20,7 @@ from carbody_monitor.analysis.detectors import ItemJudge, Observation
 from carbody_monitor.analysis.line_test import DetectionParams, LineTest, detect_line, welch_dof
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.report import ItemReport
+from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate, UnbalanceEstimator
 from carbody_monitor.contract import EQUIPMENT, ERROR, FLOOR, WARN
 
@@ -29,19 +30,21 @@ Array = NDArray[np.float64]
 class LineTester:
     """The line test on the monitor's PSD grid, with the degrees of freedom of the segments averaged."""
 
-    def __init__(self, f: Array, p: AnalysisParams) -> None:
-        self.f = f
+    def __init__(self, welch: WelchParams, p: AnalysisParams) -> None:
+        self.wp = welch
+        self.f = welch.frequencies()
         self.retune(p)
 
     def retune(self, p: AnalysisParams) -> None:
         self.p = p
-        self.dof_full = welch_dof(p.window, p.nperseg, p.noverlap, p.n_averages)
+        w = self.wp
+        self.dof_full = welch_dof(w.window, w.nperseg, w.noverlap, w.n_averages)
         self.params = DetectionParams(false_detection=p.false_detection)
 
     def __call__(self, psd: Array, n_avg: int, f_center: float, half_window_hz: float) -> LineTest | None:
-        p = self.p
-        dof = self.dof_full if n_avg >= p.n_averages else welch_dof(p.window, p.nperseg, p.noverlap, max(n_avg, 1))
-        return detect_line(self.f, psd, f_center, half_window_hz, dof, p.window, p.nperseg, self.params)
+        w = self.wp
+        dof = self.dof_full if n_avg >= w.n_averages else welch_dof(w.window, w.nperseg, w.noverlap, max(n_avg, 1))
+        return detect_line(self.f, psd, f_center, half_window_hz, dof, w.window, w.nperseg, self.params)
 
 
 @dataclasses.dataclass
@@ -71,8 +74,12 @@ class ItemWatch:
         elif self.evidence == "rotor_speed":
             self.evidence = "nominal"
 
-    def locate(self, psd: Array, n_avg: int, test: LineTester, resolution_hz: float) -> None:
-        """The rotor frequency from the item's own sensor, following its drift (the monitored item only)."""
+    def located_half_window(self, resolution_hz: float) -> float:
+        """Half-width of the line test's window once the rotor frequency is known (Hz)."""
+        return 1.5 * resolution_hz
+
+    def locate(self, psd: Array, n_avg: int, test: LineTester, resolution_hz: float, t_end: float = math.nan) -> None:
+        """The rotor frequency from the item's own sensor, following its drift (at data time ``t_end``)."""
         if self.evidence == "rotor_speed":
             return
         p = test.p
@@ -92,13 +99,13 @@ class ItemWatch:
         sensors: tuple[str, ...],
         test: LineTester,
         resolution_hz: float,
-        estimator: UnbalanceEstimator,
+        estimator: UnbalanceEstimator | None,
         monitored: bool,
     ) -> None:
         """Test the 1× on every sensor with a full spectrum; estimate the unbalance, else bound it."""
         located = self.evidence != "nominal"
         centre = self.frequency_hz if located else self.f_nominal
-        half = 1.5 * resolution_hz if located else self.drift_window(test.p, resolution_hz)
+        half = self.located_half_window(resolution_hz) if located else self.drift_window(test.p, resolution_hz)
         self.tests = {}
         for sensor in sensors:
             if sensor in spectra:
@@ -110,14 +117,14 @@ class ItemWatch:
         if not located and detected:
             self.frequency_hz = self.tests[detected[0]].frequency_hz
         self.estimate, self.bound_gm = None, None
-        known = estimator.knows(self.name)
-        if detected and known:
+        known = estimator is not None and estimator.knows(self.name)
+        if detected and known and estimator is not None:
             s = detected[0]
             t = self.tests[s]
             self.estimate = estimator.estimate(self.name, s, t.frequency_hz, t.amplitude, t.amplitude_rel_std)
             self.sensor_used = s
             self.why = f"{s}: line {t.margin_db:.1f} dB above the detection threshold"
-        elif self.tests and known:
+        elif self.tests and known and estimator is not None:
             bounds = {s: estimator.bound(self.name, s, centre, t.upper_bound) for s, t in self.tests.items()}
             s = min(bounds, key=lambda k: bounds[k])
             self.bound_gm, self.sensor_used = bounds[s], s
@@ -135,11 +142,13 @@ class ItemWatch:
     def message(self, sensor: str, error_level: float) -> str:
         judge = self.judge
         ratio = judge.growth.ratios()
+        located = self.evidence != "nominal" and math.isfinite(self.frequency_hz)
+        near = f"at {self.frequency_hz:.2f} Hz ({self.evidence})" if located else f"near {self.f_nominal:.2f} Hz"
         if not self.tests:
-            return f"{self.name}: no analysed spectrum yet near {self.f_nominal:.2f} Hz"
+            return f"{self.name}: no analysed spectrum yet {near}"
         if not self.amplitude:
             bound = f" (unbalance < {self.bound_gm:.1f} g*m)" if self.bound_gm is not None else ""
-            return f"{self.name}: 1x near {self.f_nominal:.2f} Hz not detectable{bound}"
+            return f"{self.name}: 1x {near} not detectable{bound}"
         a = self.amplitude.get(sensor, next(iter(self.amplitude.values())))
         r = ratio.get(sensor, math.nan)
         msg = f"{self.name} 1x {self.frequency_hz:.2f} Hz ({sensor}): {a:.3g} m/s2"
@@ -174,5 +183,5 @@ class ItemWatch:
             self.name, status, msg, self.frequency_hz, sensor, dict(self.amplitude), judge.growth.ratios(),
             self.estimate, rel(judge.first_warn_s), rel(judge.first_error_s), dict(judge.verdicts), self.evidence,
             self.bound_gm, self.why, dict(self.tests), mount, confirmed=not pending, pending=pending,
-            evidence_status=judge.evidence,
+            evidence_status=judge.evidence, normalised=dict(getattr(self, "normalised", {})),
         )

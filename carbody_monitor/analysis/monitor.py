@@ -9,7 +9,12 @@ own module:
 - spectra and lines (:mod:`~carbody_monitor.analysis.lines`): peaks, attribution, comfort values;
 - the items (:mod:`~carbody_monitor.analysis.items`) and their detectors
   (:mod:`~carbody_monitor.analysis.detectors`);
-- the report (:mod:`~carbody_monitor.analysis.report`).
+- the report (:mod:`~carbody_monitor.analysis.report`);
+- what it watches (:mod:`~carbody_monitor.analysis.subjects`): a car of the vehicle model, or machines of a
+  machine file, whose items are followed by order tracks (:mod:`~carbody_monitor.analysis.orders`).
+
+**Any rate.** The grid (:func:`~carbody_monitor.analysis.epochs.analysis_grid`) is set in Hz resolution and
+fractions, not samples; a stream above ``max_analysis_rate_hz`` is decimated through an anti-alias filter.
 
 **One answer whatever the path.** The snapshots of all channels at one point of the data clock (an
 *epoch*) are analysed together, in data-time order, once every channel delivered it (or moved past it);
@@ -29,25 +34,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.analysis.catalogue import Catalogue
-from carbody_monitor.analysis.comfort import iso10816_zone
-from carbody_monitor.analysis.detectors import ItemJudge
-from carbody_monitor.analysis.ingest import ChannelInput, DataClock, Snapshot
+from carbody_monitor.analysis.epochs import DataClock, Snapshot, analysis_grid
+from carbody_monitor.analysis.ingest import ChannelInput
 from carbody_monitor.analysis.items import ItemWatch, LineTester
-from carbody_monitor.analysis.lines import LineAnalysis, Spectrum, item_sensors
-from carbody_monitor.analysis.modes import car_modes
-from carbody_monitor.analysis.mount import MountTracker
+from carbody_monitor.analysis.lines import LineAnalysis, Spectrum
+from carbody_monitor.analysis.machine_items import MachineItemWatch, order_trackers
+from carbody_monitor.analysis.orders import OrderTracker
 from carbody_monitor.analysis.params import LIVE, AnalysisParams
 from carbody_monitor.analysis.references import TimedValues
-from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report, peak_label
-from carbody_monitor.analysis.spectrum import WelchParams
+from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report
+from carbody_monitor.analysis.reporting import channel_report, short_of
+from carbody_monitor.analysis.subjects import CarSubject, Subject
 from carbody_monitor.analysis.trend import Baseline
-from carbody_monitor.analysis.unbalance import Influence, UnbalanceEstimator
-from carbody_monitor.contract import EQUIPMENT, FLOOR, ITEM_SENSORS, OK, STALE, kmh
+from carbody_monitor.analysis.unbalance import Influence
+from carbody_monitor.contract import EQUIPMENT, FLOOR, OK, STALE, kmh
 from carbody_monitor.model.vehicle import VehicleConfig
 
 Array = NDArray[np.float64]
 MOVING_KMH = 5.0  #: above this speed the track excites the car's modes
-MOUNT_REFIT_SEGMENTS = 16  #: new segment pairs between two fits of the mount (about 32 s at 8192/4096, 2048 Hz)
 MAX_LAG_S = 30.0  #: an epoch waits at most this much newer data for a channel that stopped delivering
 
 
@@ -59,70 +63,76 @@ class _Analysed:
 
 
 class Monitor:
-    """Streaming condition monitor of one car.
+    """Streaming condition monitor of one car or machine set.
 
     Parameters
     ----------
     params : AnalysisParams
-    vehicle : VehicleConfig
-        The car as fitted (for the rotor frequencies and the unbalance estimate); ``monitored``
-        carries the equipment sensor.
-    catalogue : Catalogue
-        Which fitted items to watch.
+    subject : Subject or VehicleConfig
+        What is watched (:mod:`~carbody_monitor.analysis.subjects`); a vehicle configuration is its car
+        (with ``catalogue`` and ``calibration``).
+    catalogue : Catalogue, optional
+        With a vehicle configuration: which fitted items to watch.
     baselines : dict, optional
         item → sensor → :class:`Baseline` to use instead of learning.
     calibration : dict, optional
-        (item, sensor) → measured :class:`Influence` used instead of the model's FRF.
+        With a vehicle configuration: (item, sensor) → measured :class:`Influence` instead of the model's FRF.
+    input_rate_hz : float, optional
+        The channels' sample rate (Hz) when it is not the parameters' ``sample_rate_hz`` (e.g. from the stamps).
     """
 
     def __init__(
         self,
         params: AnalysisParams,
-        vehicle: VehicleConfig,
-        catalogue: Catalogue,
+        subject: Subject | VehicleConfig,
+        catalogue: Catalogue | None = None,
         baselines: dict[str, dict[str, Baseline]] | None = None,
         calibration: dict[tuple[str, str], Influence] | None = None,
+        input_rate_hz: float | None = None,
     ) -> None:
-        self.p = params
-        self.vehicle = vehicle
-        self.monitored = vehicle.monitored
-        self.watched = catalogue.watch(vehicle)
-        self.welch_params = WelchParams(
-            params.sample_rate_hz, params.nperseg, params.noverlap, params.n_averages, params.window
+        if isinstance(subject, VehicleConfig):
+            if catalogue is None:
+                raise TypeError("a Monitor of a vehicle configuration needs its catalogue")
+            subject = CarSubject(subject, catalogue, calibration)
+        self.subject: Subject = subject
+        self.grid = analysis_grid(params, input_rate_hz or params.sample_rate_hz)
+        self.p = params if params.f_max_hz <= self.grid.f_max_hz else dataclasses.replace(
+            params, f_max_hz=self.grid.f_max_hz
         )
-        self.f = self.welch_params.frequencies()  # the fixed PSD grid, Hz
-        self.modes = car_modes(vehicle, self.welch_params.resolution_hz, params.f_max_hz)
-        self.lines = LineAnalysis(self.f, params, self.watched, catalogue.order_tolerance_hz, self.modes)
-        self.test = LineTester(self.f, params)
-        self.estimator = UnbalanceEstimator(vehicle, calibration)
-        self.mount: MountTracker | None = None
-        mon = vehicle.monitored_item
-        if not mon.rigid and FLOOR in params.channels and EQUIPMENT in params.channels:
-            tol = vehicle.tolerances
-            wp = self.welch_params
-            self.mount = MountTracker(
-                self.f, params.mount_averages, wp.hop, wp.span_samples, mon.mount_frequency, mon.xi_mount,
-                0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel), params.mount_baseline_s,
-                params.mount_change, params.mount_broken, MOUNT_REFIT_SEGMENTS,
-            )
+        self.monitored = subject.monitored
+        self.watched = subject.watched
+        self.welch_params = wp = self.grid.welch
+        self.f = wp.frequencies()  # the fixed PSD grid, Hz
+        self.modes = subject.modes(wp.resolution_hz, self.p.f_max_hz)
+        self.lines = LineAnalysis(self.f, self.p, self.watched, subject.order_tolerance_hz, self.modes)
+        self.test = LineTester(wp, self.p)
+        self.estimator = subject.estimator
+        self.mount = subject.mount(self.p, self.f, wp)
         self.clock = DataClock()
         self.inputs: dict[str, ChannelInput] = {}
         self.analysed: dict[str, _Analysed] = {}
-        for c in params.channels:
+        self.items: dict[str, ItemWatch] = {w.name: subject.item_watch(w, self.p) for w in self.watched}
+        self.rotor_refs: dict[str, TimedValues] = {n: TimedValues() for n in self.items}
+        self.trackers: dict[str, OrderTracker] = order_trackers(self.items, wp, self.p, self.rotor_refs)
+        for c in subject.channels(self.p):
             self._input(c)
-        self.items = {
-            w.name: ItemWatch(w.name, w.f_nominal, ItemJudge(params, self.sensors_of(w.name, ITEM_SENSORS)))
-            for w in self.watched
-        }
         for name, by in (baselines or {}).items():
             if name in self.items:
                 self.items[name].judge.growth.load_baselines(by)
         self.queue: dict[int, dict[str, Snapshot]] = {}  # epoch -> channel -> snapshot, not yet analysed
         self.speeds = TimedValues()
-        self.rotor_refs: dict[str, TimedValues] = {}
         self.speed_mps: float | None = None
         self.speed_time: float | None = None
         self.t_data: float | None = None  # data time of the last epoch analysed (s, the stream's clock)
+
+    @property
+    def vehicle(self) -> VehicleConfig | None:
+        """The car's vehicle configuration (None for machines)."""
+        return self.subject.vehicle if isinstance(self.subject, CarSubject) else None
+
+    @property
+    def input_rate_hz(self) -> float:
+        return self.grid.input_rate_hz
 
     def retune(self, params: AnalysisParams) -> None:
         """Apply new live settings (structural settings stay as they were)."""
@@ -148,8 +158,7 @@ class Monitor:
     # ------------------------------------------------------------------ input
     def _input(self, name: str) -> ChannelInput:
         if name not in self.inputs:
-            hook = self._on_spectra if name in (FLOOR, EQUIPMENT) else None
-            self.inputs[name] = ChannelInput(name, self.welch_params, self.p, hook, self.clock)
+            self.inputs[name] = ChannelInput(name, self.welch_params, self.p, self._on_spectra, self.clock, self.grid.q)
             self.analysed[name] = _Analysed()
         return self.inputs[name]
 
@@ -166,9 +175,14 @@ class Monitor:
         self._input(channel).feed_block(samples, now, seq, declared_size, t_first)
 
     def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:
-        """The floor's and the equipment's Welch segments, paired for the mount transmissibility."""
-        if self.mount is not None:
+        """New Welch segments of a channel: the floor's and the equipment's paired for the mount, the item
+        sensors' held for their order tracks."""
+        if self.mount is not None and channel in (FLOOR, EQUIPMENT):
             self.mount.add("base" if channel == FLOOR else "item", spectra, first_start)
+        for name, tr in self.trackers.items():
+            it = self.items[name]
+            if isinstance(it, MachineItemWatch) and it.item is not None and it.item.sensor == channel:
+                tr.queue(spectra, first_start, self.clock.origin_s or 0.0)
 
     def feed_imu(self, channel: str, stamps_s: Any, z: Any, now: float) -> None:
         """Stamped samples (s, m/s² including gravity) of ``channel``, received at ``now``."""
@@ -182,21 +196,26 @@ class Monitor:
     def set_rotor_hz(self, item: str, f_hz: float, t: float) -> None:
         """Rotor frequency of ``item`` (Hz) from a tachometer reference valid at data time ``t`` (s)."""
         if item in self.items and math.isfinite(f_hz) and f_hz > 0 and math.isfinite(t):
-            self.rotor_refs.setdefault(item, TimedValues()).add(t, float(f_hz))
+            self.rotor_refs[item].add(t, float(f_hz))
 
-    def set_speed(self, speed_mps: float, now: float) -> None:
-        """Vehicle speed (m/s) at ``now``; non-finite or negative values are ignored."""
-        if math.isfinite(speed_mps) and speed_mps >= 0 and math.isfinite(now):
+    def set_speed(self, speed_mps: float, t: float, now: float | None = None) -> None:
+        """Vehicle speed (m/s) valid at data time ``t``, received at ``now`` (the caller's clock, default
+        ``t``: a stamped speed is in the data's clock, its freshness in the caller's); bad values are ignored."""
+        if math.isfinite(speed_mps) and speed_mps >= 0 and math.isfinite(t):
             self.speed_mps = float(speed_mps)
-            self.speed_time = now
-            self.speeds.add(now, float(speed_mps))
+            self.speed_time = now if now is not None else t
+            self.speeds.add(t, float(speed_mps))
 
     # ------------------------------------------------------------------ analysis
     def update(self, now: float, final: bool = False) -> Report:
         """Analyse the epochs every channel has delivered and report the state at ``now`` (the caller's clock).
 
-        ``final`` (the end of a record): analyse every epoch received, complete or not.
+        ``final`` (the end of a record): place the samples held for the stamps' look-ahead and analyse every
+        epoch received, complete or not.
         """
+        if final:
+            for ch in self.inputs.values():
+                ch.flush(now)
         for name, ch in self.inputs.items():
             for snap in ch.take_pending():
                 self.queue.setdefault(snap.epoch, {})[name] = snap
@@ -205,6 +224,9 @@ class Monitor:
             if not final and not self._ready(epoch):
                 break
             self._analyse_epoch(self.queue.pop(epoch))
+        if final:
+            for tr in self.trackers.values():
+                tr.advance(math.inf)
         return self._report(now)
 
     def _ready(self, epoch: int) -> bool:
@@ -212,7 +234,7 @@ class Monitor:
         snaps = self.queue[epoch]
         lag = round(MAX_LAG_S * self.welch_params.fs)
         for name, ch in self.inputs.items():
-            if name in snaps or ch.index is None or ch.index >= epoch:
+            if name in snaps or not ch.started or ch.analysis_next >= epoch:
                 continue
             if max(self.queue) - epoch < lag:
                 return False
@@ -223,19 +245,20 @@ class Monitor:
         timeout = self.p.speed_timeout_s
         v = self.speeds.at(t_end, timeout, lead_s=0.5)
         speed_kmh = kmh(v) if v is not None else None
+        for tr in self.trackers.values():
+            tr.advance(t_end)
         for it in self.items.values():  # a tachometer reference is the best evidence of a rotor's frequency
-            tacho = self.rotor_refs.get(it.name)
-            it.use_reference(tacho.at(t_end, timeout) if tacho is not None else None)
+            it.use_reference(self.rotor_refs[it.name].at(t_end, timeout))
         res = self.welch_params.resolution_hz
-        # the item's own sensor first: the rotor frequencies it measures place the 1x of the other channels
-        for name in sorted(snaps, key=lambda c: c != EQUIPMENT):
+        own = {n: self.subject.own_sensor(n) for n in self.items}
+        # the items' own sensors first: the rotor frequencies they measure place the 1x of the other channels
+        for name in sorted(snaps, key=lambda c: c not in own.values()):
             snap = snaps[name]
-            if name == EQUIPMENT:
-                for it in self.items.values():
-                    if it.name == self.monitored:
-                        it.locate(snap.psd, snap.segments, self.test, res)
-                    elif it.evidence != "rotor_speed":
-                        it.evidence = "nominal"
+            for it in self.items.values():
+                if own[it.name] == name:
+                    it.locate(snap.psd, snap.segments, self.test, res, t_end)
+                elif own[it.name] is None and it.evidence != "rotor_speed":
+                    it.evidence = "nominal"
             refs = {n: it.frequency_hz for n, it in self.items.items() if it.evidence != "nominal"}
             moving = speed_kmh is not None and speed_kmh > MOVING_KMH
             spectrum = self.lines.analyse(snap.psd, snap.segments, refs, moving)
@@ -249,18 +272,10 @@ class Monitor:
             it.observe(t_end, speed_kmh, self._learn_from())
 
     def _update_mount(self, epoch: int) -> None:
-        """Identify the monitored item's mount; a confident identification replaces the configured mount."""
-        if self.mount is None or self.t_data is None:
-            return
-        mon = self.vehicle.monitored_item
-        lines = [h * w.f_nominal for w in self.watched for h in (1, 2, 3)]
-        it = self.items.get(mon.name)
-        if it is not None and math.isfinite(it.frequency_hz):
-            lines += [h * it.frequency_hz for h in (1, 2, 3)]
-        fit = self.mount.update(epoch, self.t_data, lines)
-        if fit is not None and fit.frequency_rel_std < 0.05:
-            k = mon.mass_kg * (2 * math.pi * fit.frequency_hz) ** 2
-            self.estimator.use_mount(mon.name, k, 2 * fit.frequency_rel_std)
+        """Identify the monitored item's mount (:meth:`CarSubject.update_mount`)."""
+        if self.mount is not None and self.t_data is not None and isinstance(self.subject, CarSubject):
+            it = self.items.get(self.monitored)
+            self.subject.update_mount(self.mount, epoch, self.t_data, it.frequency_hz if it else math.nan)
 
     def _learn_from(self) -> float | None:
         """Data time baselines are learned from: the first full averaged window after the stream's start."""
@@ -287,42 +302,29 @@ class Monitor:
     def _report(self, now: float) -> Report:
         channels = {n: self._channel_report(n, ch, now) for n, ch in self.inputs.items()}
         items = {n: self._item_report(it, channels) for n, it in self.items.items()}
-        speed = self._speed_status(now)
+        origin = self.clock.origin_s or 0.0
         return Report(
-            now, channels, items, speed, self.speed_mps, self.f,
-            self.p.sample_rate_hz, self.clock.origin_s, self.data_seconds(), self.vehicle.car, self.monitored,
+            now, channels, items, self._speed_status(now), self.speed_mps, self.f,
+            self.grid.input_rate_hz, self.clock.origin_s, self.data_seconds(), self.subject.name, self.monitored,
+            analysis_rate_hz=self.grid.rate_hz, f_max_hz=self.p.f_max_hz, subject=self.subject.kind,
+            tracks={n: tr.to_json(origin) for n, tr in self.trackers.items()},
         )
 
     def _channel_report(self, name: str, ch: ChannelInput, now: float) -> ChannelReport:
-        level, msg = ch.health.status(now)
         an = self.analysed[name]
-        spec = an.spectrum
-        if spec is not None and an.segments and level == OK:
-            msg = "ok, peaks: " + ", ".join(
-                f"{a.peak.frequency_hz:.2f} Hz {peak_label(a.source, a.harmonic)}" for a in spec.peaks[:4]
-            )
-        wrms = spec.weighted_rms if spec else math.nan
-        vrms = spec.velocity_rms_mm_s if spec else math.nan
-        zone = iso10816_zone(vrms, self.p.machine_class) if math.isfinite(vrms) else ""
-        peaks = list(spec.peaks) if spec else []
-        return ChannelReport(
-            name, level, msg, peaks, wrms, vrms, zone, dict(ch.health.counts), an.segments, ch.data_time, an.psd
-        )
+        return channel_report(name, ch, an.spectrum, an.psd, an.segments, self.p.machine_class, now)
 
     def _short_of(self, it: ItemWatch, sensors: tuple[str, ...]) -> str:
-        """Why no line test could be made: the data a full averaged spectrum needs, or a line off the grid."""
+        """Why no line test could be made (see :func:`~carbody_monitor.analysis.reporting.short_of`)."""
         if it.tests:
             return ""
-        if any(self._full(s) for s in sensors):
-            return f"1x near {it.f_nominal:.2f} Hz lies outside the analysed spectrum (0 to {self.f[-1]:g} Hz)"
-        span = self.welch_params.span_samples / self.welch_params.fs
         have = max((ch.data_time - (self.clock.origin_s or 0.0) for ch in self.inputs.values() if ch.started),
                    default=0.0)
-        return f"no full spectrum yet: {have:.1f} s of data, {span:.1f} s needed"
+        return short_of(it.f_nominal, any(self._full(s) for s in sensors), float(self.f[-1]), have, self.welch_params)
 
     def sensors_of(self, item: str, channels: Any = None) -> tuple[str, ...]:
         """The sensors that see ``item`` among ``channels`` (default: the monitor's), best evidence first."""
-        return item_sensors(item, self.monitored, self.inputs if channels is None else channels)
+        return self.subject.sensors_of(item, self.inputs if channels is None else channels)
 
     def _item_report(self, it: ItemWatch, channels: dict[str, ChannelReport]) -> ItemReport:
         sensors = self.sensors_of(it.name)

@@ -30,16 +30,45 @@ class AnalysisParams(StreamFallback, VehicleSelection):
         doc="node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor",
     )
     channels: tuple[str, ...] = param(default_factory=lambda: contract.CHANNELS, doc="accel/<channel>")
+    topics: tuple[str, ...] = param(
+        default_factory=tuple,
+        doc="ROLE=TOPIC[:AXIS] per channel, e.g. floor=/imu_floor/data:z (empty: the .../accel/<channel> topics)",
+    )
+    speed_topic: str = param(
+        "", doc="speed topic: std_msgs/Float64, geometry_msgs/TwistStamped or nav_msgs/Odometry ('' = vehicle/speed)"
+    )
+    machine_config: str = param(
+        "", doc="machine YAML: items monitored without a car model, instead of the vehicle ('' = the car)"
+    )
     stream_info_timeout_s: float = param(
         2.0, unit="s", ge=0, le=60, doc="hold data this long for accel/stream_info before using sample_rate_hz"
     )
     expected_block_size: int = param(0, ge=0, le=1 << 20, doc="samples per block message (0: any)")
-    nperseg: int = param(8192, ge=64, le=1 << 20, doc="Welch segment length (samples)")
-    noverlap: int = param(4096, ge=0, le=1 << 20, doc="Welch overlap (samples)")
+    resolution_hz: float = param(
+        0.25, unit="Hz", gt=0, le=100,
+        doc="Welch frequency resolution: segments of rate/resolution samples (4 s at 0.25 Hz), at any rate",
+    )
+    overlap: float = param(0.5, unit="-", ge=0, lt=1, doc="Welch segment overlap (fraction of a segment)")
     n_averages: int = param(8, ge=1, le=1000, doc="segments averaged")
     window: str = param("hann", choices=("hann", "hamming", "blackman", "flattop", "boxcar"), doc="Welch window")
     f_min_hz: float = param(5.0, unit="Hz", ge=0, doc="lower edge of the peak search")
-    f_max_hz: float = param(200.0, unit="Hz", gt=0, doc="upper edge of the peak search")
+    f_max_hz: float = param(
+        200.0, unit="Hz", gt=0, doc="upper edge of the peak search (at most 0.45 x the analysis rate is used)"
+    )
+    max_analysis_rate_hz: float = param(
+        4096.0, unit="Hz", ge=100, le=100000,
+        doc="a channel sampled faster is decimated (anti-alias FIR) to at most this rate for the PSD",
+    )
+    rate_fit_s: float = param(
+        10.0, unit="s", gt=0, le=3600,
+        doc="stamped samples: the rate is fitted to stamp vs count over windows this long",
+    )
+    rate_tolerance: float = param(
+        0.005, unit="-", gt=0, le=0.5, doc="stamps' rate off the stream's rate by more than this: rate_mismatch"
+    )
+    max_fill_s: float = param(
+        0.05, unit="s", ge=0, le=10, doc="stamped samples: a dropout up to this long is filled by interpolation"
+    )
     prominence_db: float = param(10.0, unit="dB", gt=0, le=100, doc="peak prominence over the local floor", live=True)
     wlen_hz: float = param(8.0, unit="Hz", gt=0, le=100, doc="neighbourhood for prominence and floor")
     max_peaks: int = param(12, ge=1, le=100, doc="peaks reported per channel")
@@ -89,12 +118,9 @@ class AnalysisParams(StreamFallback, VehicleSelection):
     publish_psd: bool = param(True, doc="publish psd/<channel>", live=True)
 
     def __post_init__(self) -> None:
-        if self.noverlap >= self.nperseg:
-            raise ValueError(f"noverlap = {self.noverlap} must be < nperseg = {self.nperseg}")
+        contract.parse_topic_map(self.topics)  # raises ValueError naming the entry and what is allowed
         if self.f_min_hz >= self.f_max_hz:
             raise ValueError(f"f_min_hz = {self.f_min_hz:g} must be < f_max_hz = {self.f_max_hz:g}")
-        if self.f_max_hz > self.sample_rate_hz / 2:
-            raise ValueError(f"f_max_hz = {self.f_max_hz:g} Hz must be <= Nyquist = {self.sample_rate_hz / 2:g} Hz")
 
 
 NODE = "analysis_node"

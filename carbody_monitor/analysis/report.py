@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import math
 from typing import Any
 
 import numpy as np
@@ -61,6 +62,7 @@ class ChannelReport:
     segments: int
     data_time_s: float
     psd: Array | None = None  # latest averaged PSD, (m/s²)²/Hz, on Report.f_hz
+    clock: dict[str, Any] = dataclasses.field(default_factory=dict)  # rate, stamps' fit, jitter, dropouts
 
 
 @dataclasses.dataclass
@@ -86,6 +88,7 @@ class ItemReport:
     confirmed: bool = True  # the state is what the evidence supports (held long enough)
     pending: str = ""  # what is still needed to confirm the evidence ("" when confirmed)
     evidence_status: str = ""  # the state the latest evidence supports
+    normalised: dict[str, float] = dataclasses.field(default_factory=dict)  # machines: A·(f_ref/f)², m/s²
 
     @property
     def supported_status(self) -> str:
@@ -122,8 +125,12 @@ class Report:
     sample_rate_hz: float
     stream_start_s: float | None = None  # data time of the stream's first sample (s, the stream's clock)
     data_time_s: float = 0.0  # data analysed, s from the stream start
-    vehicle_car: str = ""  # the car of the vehicle configuration the data are judged with
+    vehicle_car: str = ""  # the car of the vehicle configuration the data are judged with (or the machine)
     monitored: str = ""
+    analysis_rate_hz: float = math.nan  # after decimation (= sample_rate_hz when none)
+    f_max_hz: float = math.nan  # upper edge of the analysed band
+    subject: str = "car"  # "car" or "machine"
+    tracks: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # item -> order track
 
     @property
     def stream_start_ns(self) -> int | None:
@@ -136,10 +143,15 @@ class Report:
             "stream_start_utc": utc(self.stream_start_ns),
             "data_time_s": self.data_time_s,
             "sample_rate_hz": self.sample_rate_hz,
+            "analysis_rate_hz": self.analysis_rate_hz,
+            "f_max_hz": self.f_max_hz,
+            "subject": self.subject,
             "speed": {"status": self.speed_status, "speed_mps": self.speed_mps},
             "channels": {n: channel_json(c) for n, c in self.channels.items()},
             "equipment": {n: item_json(i) for n, i in self.items.items()},
         }
+        if self.tracks:
+            doc["tracks"] = self.tracks
         if psd:
             doc["frequency_hz"] = self.f_hz.tolist()
             doc["psd"] = {n: c.psd.tolist() for n, c in self.channels.items() if c.psd is not None}
@@ -179,6 +191,7 @@ def channel_json(c: ChannelReport) -> dict[str, Any]:
         ChannelKey.ZONE: c.zone,
         "counts": c.counts,
         ChannelKey.SEGMENTS: c.segments,
+        "clock": c.clock,
     }
 
 
@@ -220,6 +233,7 @@ def item_json(i: ItemReport) -> dict[str, Any]:
         "why": i.why,
         "detection": {s: line_test_json(t) for s, t in i.detection.items()},
         "mount": i.mount,
+        "normalised_amplitude": i.normalised,
         ItemKey.FIRST_WARN_S: i.first_warn_s,
         ItemKey.FIRST_ERROR_S: i.first_error_s,
         "detectors": {

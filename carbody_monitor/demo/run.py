@@ -17,16 +17,19 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from carbody_monitor.analysis.ingest import last_full_epoch_s
+from carbody_monitor.analysis.epochs import analysis_grid, last_full_epoch_s
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
-from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.demo.launcher import Proc
 from carbody_monitor.demo.watcher import Watcher
 from carbody_monitor.model.scenarios import Scenario, scenario
@@ -48,6 +51,32 @@ def crossing(truth: list[tuple[float, float]], level: float) -> float | None:
     return pts[0][0] if pts and pts[0][1] > level else None
 
 
+class CtrlC:
+    """Ctrl-C as a flag checked at safe points of the demo (:meth:`check`), never lost: a KeyboardInterrupt raised
+    where the signal lands (inside a finaliser, a C callback of rclpy) can be swallowed there."""
+
+    def __init__(self) -> None:
+        self.hit = False
+
+    def _on_signal(self, *_: Any) -> None:
+        self.hit = True
+
+    def check(self) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+
+    @contextmanager
+    def installed(self) -> Iterator[CtrlC]:
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        old = signal.signal(signal.SIGINT, self._on_signal)
+        try:
+            yield self
+        finally:
+            signal.signal(signal.SIGINT, old)
+
+
 def run_demo(
     duration_s: float = 900.0,
     out: str | Path = "out",
@@ -56,7 +85,13 @@ def run_demo(
     scenario_name: str = "demo-growth",
 ) -> dict[str, Any]:
     """Run the pipeline for ``duration_s`` simulated seconds; returns the report (also out/demo_report.json)."""
-    out = Path(out)
+    with CtrlC().installed() as ctrl_c:
+        return _run(duration_s, Path(out), time_scale, studies, scenario_name, ctrl_c)
+
+
+def _run(
+    duration_s: float, out: Path, time_scale: float, studies: bool, scenario_name: str, ctrl_c: CtrlC
+) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     logs = out / "logs"
     logs.mkdir(exist_ok=True)
@@ -72,8 +107,8 @@ def run_demo(
     ap = dataclasses.replace(ap, baseline_s=baseline_s, car=sc.car, monitored=sc.monitored)
     params_file = out / "analysis.yaml"
     params_file.write_text(node_params_yaml("analysis_node", ap))
-    watcher = Watcher(sc.monitored)
-    wp = WelchParams(ap.sample_rate_hz, ap.nperseg, ap.noverlap, ap.n_averages, ap.window)
+    watcher = Watcher(sc.monitored, ctrl_c.check)
+    wp = analysis_grid(ap, ap.sample_rate_hz).welch
     watcher.last_epoch_s = last_full_epoch_s(wp, ap, duration_s)
     procs: list[Proc] = []
     report: dict[str, Any] = {}
@@ -110,11 +145,13 @@ def run_demo(
             if time.monotonic() - last_print >= 3.0 and watcher.started:
                 last_print = time.monotonic()
                 print(_progress_line(watcher), file=sys.stderr, flush=True)
+        ctrl_c.check()
         report = _report(watcher, sc, baseline_s, ap, out, bag)
     finally:
         for p in reversed(procs):  # the simulator first, then the monitor and the recorder
             p.stop()
         watcher.close()
+    ctrl_c.check()
     if studies:
         from carbody_monitor.model.config import load_vehicle_config
         from carbody_monitor.plots.figures import study_figures

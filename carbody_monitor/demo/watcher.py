@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,7 @@ from carbody_monitor.wire.report_status import ChannelStatus, ItemStatus, read_c
 class Watcher:
     """Subscribes /clock, /diagnostics, sim/truth, vehicle/speed and psd/floor; spun by the demo loop."""
 
-    def __init__(self, monitored: str) -> None:
+    def __init__(self, monitored: str, check: Callable[[], None] = lambda: None) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
@@ -33,6 +34,7 @@ class Watcher:
         from std_msgs.msg import Float32MultiArray, Float64
 
         self.monitored = monitored
+        self.check = check  # raises KeyboardInterrupt once Ctrl-C was pressed (checked while spinning)
         self.context = Context()
         # keep Python's own SIGINT handling: Ctrl-C must reach run_demo's clean-up as KeyboardInterrupt
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
@@ -120,6 +122,7 @@ class Watcher:
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
+            self.check()
             self.exec.spin_once(timeout_sec=0.05)
 
     def close(self) -> None:

@@ -110,7 +110,7 @@ def peaks(base: VehicleConfig) -> dict[str, Any]:
     cfg = sc.vehicle(base)
     rep = run(cfg, 60.0, lambda t: 0.0, lambda t: cfg.monitored_item.unbalance_gm, 21, lambda t, r: None)
     p = load_analysis_params()
-    res = p.sample_rate_hz / p.nperseg
+    res = p.resolution_hz
     truth = {e.name: e.rotor_frequency for e in cfg.equipment if e.rotor_frequency}
     found = {}
     for ch in ("floor", "center", "equipment"):

@@ -27,3 +27,12 @@ def test_status_levels():
     h.report("nonfinite", 13.0)
     assert h.status(13.5)[0] == "ERROR"
     assert h.status(20.0)[0] == "STALE"
+
+
+def test_a_quantised_quiet_signal_is_not_clipped_a_saturated_one_is():
+    """A phone's 0.014 m/s² steps at rest repeat every value, the extremes no more than the rest."""
+    rng = np.random.default_rng(4)
+    quiet = 9.544 + 0.014 * np.round(rng.normal(0, 0.6, 2048))
+    assert not is_clipped(quiet)
+    loud = 9.544 + np.clip(3 * np.sin(np.linspace(0, 40 * np.pi, 2048)), -2.0, 2.0)
+    assert is_clipped(loud)

@@ -16,7 +16,7 @@ BLOCK = 2048
 
 @pytest.fixture(scope="module")
 def params():
-    return load_analysis_params(overrides={"nperseg": 4096, "noverlap": 2048, "n_averages": 4, "baseline_s": 20.0})
+    return load_analysis_params(overrides={"resolution_hz": 0.5, "n_averages": 4, "baseline_s": 20.0})
 
 
 @pytest.fixture(scope="module")
@@ -137,13 +137,23 @@ def test_stalled_sensor_and_missing_speed(params, cfg, data):
     assert rep.channels["floor"].status == "OK"
 
 
-def test_imu_rate_mismatch_out_of_order_and_gap(params, cfg, data):
-    mon = make(params, cfg, channels=("equipment",))
-    z = data[0]["equipment"] + 9.81
+def test_imu_rate_mismatch_names_both_rates(params, cfg, data):
+    z = np.concatenate([d["equipment"] for d in data]) + 9.81
     t = np.arange(z.size) / 2000.0  # stamps at 2000 Hz, configured 2048 Hz
-    mon.feed_imu("equipment", t[:1000], z[:1000], 1.0)
-    rep = mon.update(1.0)
-    assert rep.channels["equipment"].counts["rate_mismatch"] == 1
+    mon = make(params, cfg, channels=("equipment",))
+    n = round(params.rate_fit_s * 2000) + 100
+    mon.feed_imu("equipment", t[:n], z[:n], t[n - 1])
+    ch = mon.update(t[n - 1]).channels["equipment"]
+    assert ch.counts["rate_mismatch"] == 1 and ch.status == "WARN"
+    assert "stamps say 2000 Hz, the stream runs at 2048 Hz" in ch.message
+    assert abs(ch.clock["stamps_rate_hz"] - 2000.0) < 0.01
+    short = make(params, cfg, channels=("equipment",))  # shorter than rate_fit_s: fitted at the end
+    short.feed_imu("equipment", t[:4000], z[:4000], 2.0)
+    assert short.update(2.0, final=True).channels["equipment"].counts["rate_mismatch"] == 1
+
+
+def test_imu_out_of_order_dropout_and_gap(params, cfg, data):
+    z = data[0]["equipment"] + 9.81
     mon2 = make(params, cfg, channels=("equipment",))
     t = np.arange(z.size) / FS
     t_bad = t.copy()
@@ -152,8 +162,9 @@ def test_imu_rate_mismatch_out_of_order_and_gap(params, cfg, data):
     mon2.feed_imu("equipment", t[1200:], z[1200:], 1.5)  # 200 samples missing
     rep = mon2.update(1.5)
     assert rep.channels["equipment"].counts["out_of_order"] == 1
-    # the dropped sample leaves a 1-sample hole, then 200 are missing
-    assert rep.channels["equipment"].counts["gap"] == 201
+    # the dropped sample leaves a 1-sample hole (a dropout, filled and counted), then 200 are missing (a gap)
+    assert rep.channels["equipment"].counts["dropout"] == 1
+    assert rep.channels["equipment"].counts["gap"] == 200
     assert rep.channels["equipment"].status == "WARN"
 
 

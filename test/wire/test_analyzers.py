@@ -47,7 +47,7 @@ def matches(a: dict, name: str) -> bool:
 
 @pytest.fixture(scope="module")
 def report(cfg):
-    params = load_analysis_params(overrides={"nperseg": 2048, "noverlap": 1024, "n_averages": 2, "baseline_s": 5.0})
+    params = load_analysis_params(overrides={"resolution_hz": 1.0, "n_averages": 2, "baseline_s": 5.0})
     mon = Monitor(params, cfg, load_catalogue())
     sim = CarSimulation(cfg, 2048.0, seed=3, speed_kmh=300.0, track_points=1 << 18)
     rep = None

@@ -1,0 +1,254 @@
+"""The sample clock of a stamped stream: its rate, jitter, repeated stamps and dropouts, from the stamps.
+
+A driver stamps every sample (the ``sensor_msgs/Imu`` header) with some clock: a counter of the device
+(regular) or the host's time of arrival (late by a varying delay, in bursts after a stall, repeated when two
+samples arrive within one tick of a millisecond clock). The samples themselves come at the sensor's rate.
+So here:
+
+- the **rate** is the slope of a straight line fitted to stamp against sample count, robustly (residuals
+  beyond 4 MADs left out, so a delayed burst does not tilt it) and on a count corrected for the dropouts
+  found (:func:`fit_rate`) — not the median interval, which a millisecond clock rounds (a phone's 203.4 Hz
+  reads as 200 Hz);
+- a sample's place on the data clock is its **count**; the stamps only say where samples are missing
+  (:class:`SampleClock`): a *dropout* is a lead of the stamps over the count that **persists**: the
+  smallest lead over the next ``W`` samples is more than half a sample period above the stamps' lower
+  envelope (delivery delays are positive and pass; lost samples stay). ``W`` is 0.2 s of samples (at
+  least 16), longer than a phone's delayed bursts.
+
+The clock processes the samples in fixed chunks counted from the stream's first sample, each with ``W - 1``
+samples of look-ahead, so where it places a sample depends on the samples only, never on how they were
+batched on the way (a live node and an offline analysis place them alike).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+CHUNK = 64  #: samples placed per step
+MIN_LOOKAHEAD = 16  #: samples of look-ahead at least
+LOOKAHEAD_S = 0.2  #: look-ahead in seconds (longer than a delayed burst of a phone's sensor thread)
+
+
+@dataclasses.dataclass(frozen=True)
+class RateFit:
+    """A stream's rate from its stamps.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Slope of the robust fit of stamp against dropout-corrected sample count (Hz).
+    start_s : float
+        The fitted line's time of the first sample (s, the stamps' clock).
+    jitter_s : float
+        Robust standard deviation of the stamps about the line (s).
+    samples : int
+        Samples fitted.
+    repeated : int
+        Stamps equal to the one before.
+    dropped : int
+        Samples missing (from the persistent leads of the stamps).
+    """
+
+    rate_hz: float
+    start_s: float
+    jitter_s: float
+    samples: int
+    repeated: int = 0
+    dropped: int = 0
+
+    def text(self) -> str:
+        return (
+            f"{self.rate_hz:.4g} Hz from {self.samples} stamps (jitter {1e3 * self.jitter_s:.2g} ms, "
+            f"{self.repeated} repeated, {self.dropped} missing)"
+        )
+
+
+class RateError(ValueError):
+    """Stamps from which no rate can be fitted (too few, not increasing)."""
+
+
+def _line(k: Array, t: Array) -> tuple[float, float, float]:
+    """Robust line t ≈ a·k + b: least squares, residuals beyond 4 MADs (+ a tenth of a period) left out."""
+    keep = np.ones(k.size, dtype=bool)
+    a, b, s = 0.0, float(t[0]), 0.0
+    for _ in range(4):
+        kk, tt = k[keep], t[keep]
+        km, tm = kk.mean(), tt.mean()
+        den = float(np.sum((kk - km) ** 2))
+        a = float(np.sum((kk - km) * (tt - tm)) / den) if den > 0 else 0.0
+        b = float(tm - a * km)
+        r = t - (a * k + b)
+        s = 1.4826 * float(np.median(np.abs(r[keep] - np.median(r[keep]))))
+        new = np.abs(r - np.median(r[keep])) <= 4 * s + 0.1 * abs(a)
+        if np.array_equal(new, keep) or np.count_nonzero(new) < 2:
+            break
+        keep = new
+    return a, b, s
+
+
+HEAD_SAMPLES = 200_000  #: a record's rate is fitted to (at most) its first this many stamps
+
+
+def fit_rate(stamps: Any) -> RateFit:
+    """The rate of a stream from its sample stamps (s): see the module doc.
+
+    Raises
+    ------
+    RateError
+        Fewer than 8 stamps, or stamps that do not advance.
+    """
+    t = np.asarray(stamps, dtype=float).ravel()
+    if t.size < 8 or not np.all(np.isfinite(t)):
+        raise RateError(f"{t.size} stamps: at least 8 finite ones are needed to fit a rate")
+    if t[-1] <= t[0]:
+        raise RateError(f"stamps do not advance ({t[0]:.6f} s to {t[-1]:.6f} s)")
+    repeated = int(np.count_nonzero(np.diff(t) == 0))
+    k = np.arange(t.size, dtype=float)
+    a, b, s = _line(k, t - t[0])
+    dropped = 0
+    for _ in range(2):  # the count corrected for the dropouts the first line shows, then the line again
+        clock = SampleClock(1.0 / a)
+        idx = clock.place_all(t)
+        dropped = int(idx[-1] - (t.size - 1))
+        if dropped == 0:
+            break
+        a, b, s = _line(idx.astype(float), t - t[0])
+    return RateFit(1.0 / a, b + float(t[0]), s, int(t.size), repeated, dropped)
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """Samples placed contiguously on the clock: ``first`` is the clock index of ``x[0]``, ``t_first`` its stamp;
+    ``jump`` when the stamps jumped beyond ``max_gap_s`` before it (the count then restarts from the stamp)."""
+
+    first: int
+    x: Array
+    t_first: float
+    jump: bool = False
+
+
+@dataclasses.dataclass
+class ClockCounts:
+    """What a :class:`SampleClock` found so far."""
+
+    samples: int = 0
+    repeated: int = 0
+    dropouts: int = 0  # events
+    dropped: int = 0  # samples
+    jumps: int = 0
+    jitter_sum2: float = 0.0
+
+    @property
+    def jitter_s(self) -> float:
+        """RMS of the stamps' lead over their lower envelope (s): the delivery jitter."""
+        return math.sqrt(self.jitter_sum2 / self.samples) if self.samples else math.nan
+
+
+class SampleClock:
+    """Places stamped samples on a uniform clock of ``rate_hz`` (see the module doc).
+
+    Parameters
+    ----------
+    rate_hz : float
+        The samples' rate (fitted or declared).
+    max_gap_s : float
+        A hole longer than this is a jump of the stamps' clock: the count restarts from the stamp.
+    """
+
+    def __init__(self, rate_hz: float, max_gap_s: float = 60.0) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate_hz = {rate_hz} (allowed: > 0)")
+        self.rate_hz = float(rate_hz)
+        self.period = 1.0 / self.rate_hz
+        self.window = max(MIN_LOOKAHEAD, round(LOOKAHEAD_S * self.rate_hz))
+        self.max_gap_s = max_gap_s
+        self.counts = ClockCounts()
+        self._t = np.zeros(0)
+        self._x = np.zeros(0)
+        self._next = 0  # clock index of the next sample to place
+        self._t_ref: float | None = None  # stamp of index 0 of the current count
+        self._phase = 0.0  # lower envelope of the stamps' lead over the count (s)
+        self._last: float | None = None  # last stamp received
+        self._jump = False
+
+    def retime(self, rate_hz: float) -> None:
+        """Place the samples from now on at ``rate_hz`` (the stamps' fitted rate), continuing the count."""
+        if self._t_ref is not None:  # the next sample's predicted stamp stays where it was
+            self._t_ref += self._next * (self.period - 1.0 / rate_hz)
+        self.rate_hz = float(rate_hz)
+        self.period = 1.0 / self.rate_hz
+
+    def push(self, stamps: Any, x: Any) -> list[Run]:
+        """Add samples (stamps must not go back: drop those first); return the runs placed so far."""
+        t = np.asarray(stamps, dtype=float).ravel()
+        v = np.asarray(x, dtype=float).ravel()
+        if t.size:
+            prev = np.concatenate([[self._last], t[:-1]]) if self._last is not None else t[:-1]
+            self.counts.repeated += int(np.count_nonzero(t[-prev.size :] == prev)) if prev.size else 0
+            self._last = float(t[-1])
+            self._t = np.concatenate([self._t, t])
+            self._x = np.concatenate([self._x, v])
+        return self._place(final=False)
+
+    def flush(self) -> list[Run]:
+        """Place every sample held back for look-ahead (the end of the stream)."""
+        return self._place(final=True)
+
+    def place_all(self, stamps: Any) -> NDArray[np.int64]:
+        """Clock index of every stamp of a whole record (for :func:`fit_rate`)."""
+        t = np.asarray(stamps, dtype=float).ravel()
+        runs = self.push(t, np.arange(t.size, dtype=float)) + self.flush()
+        out = np.empty(t.size, dtype=np.int64)
+        for r in runs:
+            out[r.x.astype(np.int64)] = r.first + np.arange(r.x.size)
+        return out
+
+    def _place(self, final: bool) -> list[Run]:
+        runs: list[Run] = []
+        w = self.window
+        while self._t.size and (final or self._t.size >= CHUNK + w - 1):
+            if self._t_ref is None:  # a start, or after a jump: the count starts at this sample's stamp
+                self._t_ref = float(self._t[0]) - self._next * self.period
+                self._phase = 0.0
+            n = min(CHUNK, self._t.size)
+            span = min(self._t.size, n + w - 1)
+            lead = self._t[:span] - (self._t_ref + (self._next + np.arange(span)) * self.period) - self._phase
+            padded = np.concatenate([lead, np.full(w - 1, np.inf)]) if span < n + w - 1 else lead
+            low = sliding_window_view(padded, w).min(axis=1)[:n]
+            low = np.where(np.isfinite(low), low, lead[:n])
+            over = np.flatnonzero(low > 0.5 * self.period)
+            j = int(over[0]) if over.size else n
+            if j:
+                self._emit(runs, j, lead[:j], low[:j])
+            if over.size:
+                self._hole(float(low[j]))
+        return runs
+
+    def _emit(self, runs: list[Run], j: int, lead: Array, low: Array) -> None:
+        c = self.counts
+        jitter = lead - min(float(low.min()), 0.0)
+        c.samples += j
+        c.jitter_sum2 += float(np.sum(jitter**2))
+        runs.append(Run(self._next, self._x[:j].copy(), float(self._t[0]), self._jump))
+        self._jump = False
+        self._next += j
+        self._phase += float(low.min())  # follow the lower envelope (drift of the stamps' clock, or its steps)
+        self._t, self._x = self._t[j:], self._x[j:]
+
+    def _hole(self, lead_s: float) -> None:
+        c = self.counts
+        if lead_s > self.max_gap_s:
+            c.jumps += 1
+            self._t_ref, self._jump = None, True
+            return
+        d = max(1, round(lead_s * self.rate_hz))
+        c.dropouts += 1
+        c.dropped += d
+        self._next += d

@@ -1,0 +1,46 @@
+"""The rate and the sample positions come from the stamps: a line fit, not the median interval."""
+
+import numpy as np
+import pytest
+
+from carbody_monitor.analysis.timebase import RateError, SampleClock, fit_rate
+
+
+def logger_stamps(rate_hz, n, seed=3, jitter_s=0.0015, dropouts=()):
+    """A phone logger's clock: true rate ``rate_hz``, delivery jitter, stamps rounded down to whole ms."""
+    rng = np.random.default_rng(seed)
+    k = np.delete(np.arange(n + sum(d for _, d in dropouts)), [i for at, d in dropouts for i in range(at, at + d)])
+    t = k / rate_hz + np.abs(rng.normal(0.0, jitter_s, k.size))
+    return np.floor(t * 1000) / 1000
+
+
+def test_the_washer_like_clock_is_203_4_hz_where_the_median_interval_says_200():
+    t = logger_stamps(203.43, 100_000)
+    assert 1 / np.median(np.diff(t)) == pytest.approx(200.0, abs=1e-6)  # the naive reading
+    fit = fit_rate(t)
+    assert fit.rate_hz == pytest.approx(203.43, rel=5e-4)
+    assert fit.repeated == np.count_nonzero(np.diff(t) == 0) > 50  # whole-ms stamps repeat: counted
+    assert fit.jitter_s < 0.005
+
+
+def test_dropouts_do_not_bias_the_rate_and_are_counted():
+    t = logger_stamps(500.0, 20_000, jitter_s=0.0002, dropouts=((5000, 3), (12000, 50)))
+    fit = fit_rate(t)
+    assert fit.rate_hz == pytest.approx(500.0, rel=1e-4)
+    assert fit.dropped == 53
+
+
+def test_the_sample_clock_places_every_sample_and_finds_the_holes():
+    t = logger_stamps(200.0, 6000, jitter_s=0.0005, dropouts=((1000, 1), (3000, 7)))
+    clock = SampleClock(200.0, max_gap_s=60.0)
+    idx = clock.place_all(t)
+    assert idx.size == t.size and np.all(np.diff(idx) >= 1)
+    assert idx[-1] - idx[0] + 1 == t.size + 8  # the 8 missing samples are holes in the count
+    assert clock.counts.dropped == 8
+
+
+def test_stamps_that_give_no_rate_are_a_rate_error():
+    with pytest.raises(RateError):
+        fit_rate(np.full(100, 5.0))
+    with pytest.raises(RateError):
+        fit_rate(np.array([1.0]))
