@@ -7,7 +7,8 @@ stderr. A closed stdout (``| head``) ends the command quietly with status 141, a
 After colcon the same command is ``ros2 run carbody_monitor carbody-monitor``.
 
 One module per command group: :mod:`~carbody_monitor.cli.demo`, :mod:`~carbody_monitor.cli.studies`
-(study, reproduce, advise), :mod:`~carbody_monitor.cli.data` (dataset), :mod:`~carbody_monitor.cli.analyze`,
+(study, reproduce, advise), :mod:`~carbody_monitor.cli.data` (dataset), :mod:`~carbody_monitor.cli.imports`
+(import), :mod:`~carbody_monitor.cli.analyze`,
 :mod:`~carbody_monitor.cli.calibrate`, :mod:`~carbody_monitor.cli.fleet`, :mod:`~carbody_monitor.cli.bag`.
 """
 
@@ -21,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from carbody_monitor import __version__
-from carbody_monitor.cli import analyze, bag, calibrate, data, demo, fleet, studies
+from carbody_monitor.cli import analyze, bag, calibrate, data, demo, fleet, imports, studies
 from carbody_monitor.cli.common import Parser, print_json
 from carbody_monitor.errors import CarbodyMonitorError
 
@@ -36,7 +37,7 @@ EPILOG = (
     "Exit status: 0 done, 2 bad usage or input (one line naming file, field, value and range), 1 internal "
     "error. After colcon build: ros2 run carbody_monitor carbody-monitor ..."
 )
-GROUPS = (demo, studies, data, analyze, calibrate, fleet, bag)  # in the order `--help` lists them
+GROUPS = (demo, studies, data, imports, analyze, calibrate, fleet, bag)  # in the order `--help` lists them
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from carbody_monitor.cli.args import existing_file, integer, output_dir, output_file
+from carbody_monitor.cli.args import existing_file, integer, output_dir, output_file, time_window, topic_role
 from carbody_monitor.cli.common import MAX_JOBS, error, print_json, warn
 from carbody_monitor.offline.results import BagAnalysis, BagFailure
 
@@ -26,17 +26,47 @@ def add(sub: Any) -> None:
     an.add_argument("--car", default=None, help="car of the vehicle config the bags come from (default: the bag's)")
     an.add_argument("--monitored", default=None, metavar="ITEM",
                     help="item carrying the equipment sensor (default: the bag's)")
+    an.add_argument("--topic", action="append", type=topic_role, default=[], metavar="ROLE=TOPIC[:AXIS]",
+                    help="read channel ROLE (floor, center, equipment) from TOPIC (Imu axis x, y or z, default z); "
+                    "repeatable")
+    an.add_argument("--speed-topic", default=None, metavar="TOPIC",
+                    help="speed from std_msgs/Float64, geometry_msgs/TwistStamped or nav_msgs/Odometry")
+    an.add_argument("--window", type=time_window, default=None, metavar="START:END",
+                    help="analyse only START to END seconds after the bag's first message")
+    an.add_argument("--machine", type=existing_file, default=None, metavar="FILE",
+                    help="machine file: items watched without the car model (instead of --vehicle)")
+    an.add_argument("--param", action="append", type=param_setting, default=[], metavar="KEY=VALUE",
+                    help="set an analysis parameter (e.g. resolution_hz=1.0); repeatable")
     an.set_defaults(func=analyze)
 
 
+def param_setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with VALUE read as YAML (a number, a list, text); checked against the declarations later."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} (allowed: KEY=VALUE, e.g. resolution_hz=1.0)")
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise argparse.ArgumentTypeError(f"{text!r}: the value is not a YAML scalar or list") from None
+
+
 def overrides(args: argparse.Namespace) -> dict[str, Any] | None:
-    ov: dict[str, Any] = {}
+    ov: dict[str, Any] = dict(args.param)
     if args.calibration:
         ov["calibration_file"] = str(args.calibration)
     if args.car:
         ov["car"] = args.car
     if args.monitored:
         ov["monitored"] = args.monitored
+    if args.topic:
+        ov["topics"] = tuple(args.topic)
+    if args.speed_topic:
+        ov["speed_topic"] = args.speed_topic
+    if args.machine:
+        ov["machine_config"] = str(args.machine)
     return ov or None
 
 
@@ -51,6 +81,9 @@ def item_line(name: str, e: dict[str, Any]) -> str:
         est = f"unbalance {e['unbalance_gm']:.2f} ± {e['unbalance_std_gm']:.2f} g*m ({e['sensor']})"
     elif e["unbalance_bound_gm"] is not None:
         est = f"not detectable, unbalance < {e['unbalance_bound_gm']:.1f} g*m"
+    elif e["amplitude"]:
+        amp = e["amplitude"].get(e["sensor"], next(iter(e["amplitude"].values())))
+        est = f"1x {e['frequency_hz']:.2f} Hz, {amp:.3g} m/s2 ({e['sensor']}, {e['frequency_evidence']})"
     else:
         est = "no estimate"
     why = e["pending"] or e["why"] or e["message"]
@@ -61,10 +94,16 @@ def analysis_text(ba: BagAnalysis) -> list[str]:
     from carbody_monitor.analysis.report import peak_label
 
     r = ba.to_json()
-    who = f"car {ba.car}" + (f" (id {ba.identity.car_id})" if ba.identity.car_id else "")
+    if ba.report.subject == "machine":
+        who = f"machine {ba.car}"
+    else:
+        who = f"car {ba.car}" + (f" (id {ba.identity.car_id})" if ba.identity.car_id else "")
+        who += f", monitored {ba.monitored}"
+    rate = f"{ba.params.format} at {ba.params.sample_rate_hz:.6g} Hz ({ba.sample_rate_source})"
+    if ba.report.analysis_rate_hz != ba.params.sample_rate_hz:
+        rate += f", analysed at {ba.report.analysis_rate_hz:.6g} Hz"
     lines = [
-        f"bag {ba.bag}: {ba.duration_s:.1f} s, {ba.params.format} at {ba.params.sample_rate_hz:g} Hz "
-        f"({ba.sample_rate_source}); {who}, monitored {ba.monitored}",
+        f"bag {ba.bag}: {ba.duration_s:.1f} s, {rate}; {who}",
         f"  times count from the stream's first sample, {r['stream_start_utc'] or 'unknown'}"
         f" ({ba.report.data_time_s:.1f} s of data analysed)",
         f"  {ba.losses.line()}",
@@ -73,8 +112,19 @@ def analysis_text(ba: BagAnalysis) -> list[str]:
         peaks = ", ".join(
             f"{p['frequency_hz']:.2f} Hz {peak_label(p['source'], p['harmonic'])}" for p in c["peaks"][:5]
         )
-        lines.append(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms_ms2']:.4f} m/s2; peaks: {peaks or 'none'}")
+        lines.append(f"  {topic}: {c['status']}; Wk RMS {c['weighted_rms_ms2']:.4f} m/s2 (whole record "
+                     f"{c['weighted_rms_record_ms2']:.4f}); peaks: {peaks or 'none'}")
+        clock = c.get("clock", {})
+        if clock.get("stamped"):
+            lines.append(f"    stamps: {clock.get('stamps_rate_hz', float('nan')):.6g} Hz fitted, jitter "
+                         f"{1e3 * clock['jitter_s']:.2f} ms, {clock['repeated_stamps']} repeated, "
+                         f"{clock['dropouts']} samples missing")
     lines += [item_line(name, e) for name, e in r["equipment"].items()]
+    for name, tr in r.get("tracks", {}).items():
+        if tr["time_s"]:
+            f = tr["frequency_hz"]
+            lines.append(f"  {name} order track: {len(f)} points, {tr['time_s'][0]:.0f} to {tr['time_s'][-1]:.0f} s, "
+                         f"{min(f):.2f} to {max(f):.2f} Hz")
     return lines
 
 
@@ -84,7 +134,10 @@ def analyze(args: argparse.Namespace) -> int:
     from carbody_monitor.analysis.trend import save_baselines
     from carbody_monitor.offline.analyze import analyze_safe, write_figures
 
-    jobs = [(str(b), args.config, args.vehicle, overrides(args), True) for b in args.bags]
+    if args.machine and args.vehicle:
+        error("--machine and --vehicle: give one (a machine file replaces the car's model)")
+        return 2
+    jobs = [(str(b), args.config, args.vehicle, overrides(args), True, args.window) for b in args.bags]
     if args.jobs > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             results = list(pool.map(analyze_safe, jobs))

@@ -124,3 +124,28 @@ def existing_file(text: str) -> Path:
     if not os.access(p, os.R_OK):
         raise argparse.ArgumentTypeError(f"{p}: not readable")
     return p
+
+
+def topic_role(text: str) -> str:
+    """``ROLE=TOPIC[:AXIS]`` (checked now; kept as text for the ``topics`` parameter)."""
+    from carbody_monitor.contract import parse_topic_role
+
+    try:
+        parse_topic_role(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def time_window(text: str) -> tuple[float, float]:
+    """``START:END`` in seconds, 0 <= START < END (END may be empty: to the end)."""
+    start, sep, end = text.partition(":")
+    allowed = "allowed: START:END seconds with 0 <= START < END, e.g. 60:300 or 60:"
+    try:
+        lo = float(start) if start.strip() else 0.0
+        hi = float(end) if end.strip() else math.inf
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a window ({allowed})") from None
+    if not sep or not (math.isfinite(lo) and 0 <= lo < hi) or math.isnan(hi):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a window ({allowed})")
+    return lo, hi

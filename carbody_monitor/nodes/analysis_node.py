@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -37,13 +39,19 @@ from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.nodes.adaptive import AdaptiveSubscription
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.ros_io import rclpy_qos
+from carbody_monitor.nodes.stamp_hold import StampHold
 from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo
 from carbody_monitor.wire.imu_cdr import decode_batch
-from carbody_monitor.wire.messages import decode_rotor, decode_stream, diagnostics_cdr
+from carbody_monitor.wire.messages import decode_rotor, decode_speed, decode_stream, diagnostics_cdr
 from carbody_monitor.wire.qos import STREAM_INFO_QOS
 from carbody_monitor.wire.report_status import report_statuses, stream_problem_status
 
 RAW_BATCH = 64  #: raw IMU messages decoded at once (32 ms of one 2 kHz sensor)
+SPEED_MSG: dict[str, tuple[Any, str]] = {  # speed types the node reads: (message class, what it takes)
+    contract.FLOAT64: (Float64, "data"),
+    contract.TWIST_STAMPED: (TwistStamped, "|twist.linear|"),
+    contract.ODOMETRY: (Odometry, "|twist.twist.linear|"),
+}
 IDLE_REPORT_S = 0.5  #: steady-clock period of the watchdog that reports data a stopped ROS clock would not
 
 
@@ -67,10 +75,14 @@ class AnalysisNode(Node):
         # on a loaded machine, a best-effort driver is matched too. The queues hold seconds of data.
         depth = max(1000, int(2 * p.sample_rate_hz)) if p.format == "imu" else 1000
         self.batcher = ImuBatcher()
-        self.raw_imu: dict[str, list[bytes]] = {ch: [] for ch in p.channels}
+        mapping = contract.parse_topic_map(p.topics)
+        channels = self.setup.machine.sensors if self.setup.machine is not None else tuple(mapping) or p.channels
+        self.axis = {ch: mapping[ch].axis if ch in mapping else "z" for ch in channels}
+        self.raw_imu: dict[str, list[bytes]] = {ch: [] for ch in channels}
+        self.stamp_hold = StampHold(p.rate_fit_s)  # stamped samples held until their rate is known
         self.adaptive: list[AdaptiveSubscription] = []
-        for ch in p.channels:
-            topic = contract.accel_topic(ch)
+        for ch in channels:
+            topic = mapping[ch].topic if ch in mapping else contract.accel_topic(ch)
             if p.format == "block":  # (msg, info): the message info carries the publication sequence number
                 self._subscribe(Float32MultiArray, topic, functools.partial(self._on_block, ch), depth)
             elif p.imu_decode == "raw":  # bytes queued and decoded 64 at a time (wire/imu_cdr.py)
@@ -80,11 +92,13 @@ class AnalysisNode(Node):
         self.create_subscription(  # raw CDR: decoded by the bag layer's one stream_info decoder
             DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS), raw=True
         )
-        self._subscribe(Float64, contract.SPEED_TOPIC, self._on_speed, 100)
+        self.speed_sub: Any = None
+        if not p.speed_topic:
+            self.speed_sub = self._subscribe(Float64, contract.SPEED_TOPIC, self._on_speed, 100)
         self.rotor_subs: dict[str, Any] = {}
         self._subscribe_rotors()
         self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, 10)
-        self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, contract.psd_topic(ch), 10) for ch in p.channels}
+        self.psd_pubs = {ch: self.create_publisher(Float32MultiArray, contract.psd_topic(ch), 10) for ch in channels}
         self.create_timer(p.report_period_s, self._on_timer)
         # a replay's /clock stops with its last message: a sim-time timer then never fires again and the last
         # data would never be reported. This steady-clock watchdog reports when data came but ROS time stands
@@ -93,12 +107,32 @@ class AnalysisNode(Node):
         self._data_since_report = False
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(IDLE_REPORT_S, self._on_idle, clock=steady)
-        self.create_timer(1.0, lambda: [a.adapt() for a in self.adaptive], clock=steady)
+        self.create_timer(1.0, self._on_graph, clock=steady)
+        who = (f"machine {self.setup.machine.machine}" if self.setup.machine is not None else
+               f"car {self.setup.vehicle.car}, monitored item {self.setup.vehicle.monitored}")
         self.get_logger().info(
-            f"monitoring {', '.join(p.channels)} ({p.format}), car {self.setup.vehicle.car}, monitored item "
-            f"{self.setup.vehicle.monitored}; sample rate from accel/stream_info (else {p.sample_rate_hz:g} Hz "
-            f"after {p.stream_info_timeout_s:g} s)"
+            f"monitoring {', '.join(f'{c} ({self.axis[c]})' for c in channels)} ({p.format}), {who}; sample rate "
+            f"from accel/stream_info (else for stamped samples from {p.rate_fit_s:g} s of their stamps, for "
+            f"blocks {p.sample_rate_hz:g} Hz after {p.stream_info_timeout_s:g} s)"
         )
+
+    def _on_graph(self) -> None:
+        """Once a second: adapt the subscriptions to their publishers' QoS; subscribe ``speed_topic`` once its
+        type is known (std_msgs/Float64, geometry_msgs/TwistStamped or nav_msgs/Odometry)."""
+        for a in self.adaptive:
+            a.adapt()
+        topic = self.binding.value.speed_topic
+        if self.speed_sub is not None or not topic:
+            return
+        name = self.resolve_topic_name(topic)
+        types = dict(self.get_topic_names_and_types()).get(name, [])
+        kind = next((t for t in types if t in SPEED_MSG), None)
+        if kind is not None:
+            msg_type, _ = SPEED_MSG[kind]
+            cb = functools.partial(self._on_speed_raw, kind)
+            self.speed_sub = self._subscribe(msg_type, topic, cb, 100, raw=True, info=False)
+        elif types and not self.stream_problem:
+            self.stream_problem = f"speed_topic {name}: type {', '.join(types)} (allowed: {', '.join(SPEED_MSG)})"
 
     def _subscribe(
         self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool = True
@@ -171,6 +205,8 @@ class AnalysisNode(Node):
         held, self.held = self.held, []
         for ch, data, now, seq, declared in held:
             self._feed(ch, data, now, seq, declared)
+        for ch, t, x, at in self.stamp_hold.release():  # stamped samples held for their rate: the stream says it
+            self.monitor.feed_imu(ch, t, x, at)
 
     def _block_time(self, channel: str, seq: int | None) -> float | None:
         """The stream time of a block's first sample: its description and its publication sequence number.
@@ -201,12 +237,27 @@ class AnalysisNode(Node):
         self._feed(channel, msg.data, now, seq, declared)
 
     def _on_imu(self, channel: str, msg: Imu, info: Any = None) -> None:
-        batch = self.batcher.add(
-            channel, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.linear_acceleration.z
-        )
+        value = getattr(msg.linear_acceleration, self.axis[channel])
+        batch = self.batcher.add(channel, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, value)
         if batch is not None:
-            self.monitor.feed_imu(channel, *batch, self._now())
-            self._data_since_report = True
+            self._feed_imu(channel, np.asarray(batch[0]), np.asarray(batch[1]), self._now())
+
+    def _feed_imu(self, channel: str, stamps: Any, z: Any, now: float) -> None:
+        """Stamped samples: to the monitor, or held until their rate is known (no stream description yet)."""
+        self._data_since_report = True
+        if self.stream or self.stamp_hold.done:
+            self.monitor.feed_imu(channel, stamps, z, now)
+            return
+        fit = self.stamp_hold.add(channel, stamps, z, now)
+        if fit is None:
+            return
+        p = self.binding.value
+        if abs(fit.rate_hz / self.monitor.input_rate_hz - 1) > p.rate_tolerance:
+            self.get_logger().info(f"no accel/stream_info: {fit.text()}; analysing at {fit.rate_hz:.6g} Hz")
+            self.monitor = self.setup.monitor(fit.rate_hz)
+            self._subscribe_rotors()
+        for ch, t, x, at in self.stamp_hold.release():
+            self.monitor.feed_imu(ch, t, x, at)
 
     def _on_imu_raw(self, channel: str, data: bytes, info: Any = None) -> None:
         buf = self.raw_imu[channel]
@@ -219,15 +270,22 @@ class AnalysisNode(Node):
         if not buf:
             return
         self.raw_imu[channel] = []
-        stamps, z, bad = decode_batch(buf)
+        stamps, z, bad = decode_batch(buf, self.axis[channel])
         now = self._now()
         self.monitor.report_malformed(channel, bad, now)
         if z.size:
-            self.monitor.feed_imu(channel, stamps, z, now)
-            self._data_since_report = True
+            self._feed_imu(channel, stamps, z, now)
 
     def _on_speed(self, msg: Float64, info: Any = None) -> None:
         self.monitor.set_speed(msg.data, self._now())
+
+    def _on_speed_raw(self, kind: str, data: bytes, info: Any = None) -> None:
+        try:
+            v, stamp = decode_speed(data, kind)
+        except Exception:  # a malformed speed message is ignored (the speed goes STALE if none is readable)
+            return
+        now = self._now()
+        self.monitor.set_speed(v, stamp if stamp is not None else now, now)
 
     def _on_rotor(self, item: str, data: bytes, info: Any = None) -> None:
         try:
@@ -244,7 +302,7 @@ class AnalysisNode(Node):
         if self.held and not self._waiting(self._now()):
             self._release()
         for ch, stamps, z in self.batcher.drain():
-            self.monitor.feed_imu(ch, stamps, z, self._now())
+            self._feed_imu(ch, np.asarray(stamps), np.asarray(z), self._now())
         for ch in self.raw_imu:
             self._feed_raw(ch)
         now = self.get_clock().now()

@@ -219,9 +219,14 @@ def run_node(
     from rclpy.executors import ExternalShutdownException
     from rclpy.impl.implementation_singleton import rclpy_implementation
 
-    if help_requested(name, doc.splitlines()[0] if doc else "", argv):
-        return 0
-    rclpy.init(args=argv)
+    try:
+        if help_requested(name, doc.splitlines()[0] if doc else "", argv):
+            return 0
+        rclpy.init(args=argv)
+    except rclpy_implementation.RCLError as exc:  # e.g. RCLInvalidROSArgsError: a user's --ros-args
+        print(f"{name}: error: {str(exc).splitlines()[0]} (quote list items holding ':' or '=', e.g. "
+              "-p 'topics:=[\"floor=/imu/data:z\"]')", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:

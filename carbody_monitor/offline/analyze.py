@@ -19,56 +19,96 @@ import numpy as np
 
 from carbody_monitor import contract
 from carbody_monitor.analysis.factory import MonitorSetup, setup_monitor
-from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.monitor import Monitor
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.analysis.report import Report, peak_label
+from carbody_monitor.analysis.timebase import RateFit
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.reader import Bag, RawMessage, open_bag
-from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU
+from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, TopicRole
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.offline.bag_stream import accel_topics, bag_identity, stream_description, topic_of
+from carbody_monitor.offline.bag_stream import bag_identity, stream_description, topic_of
 from carbody_monitor.offline.results import BagAnalysis, BagFailure, SpeedSummary, Trend, TruthRecord
+from carbody_monitor.offline.topics import channel_topics, rotor_topics, speed_topic, stamped_rate
 from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo, parse_truth
-from carbody_monitor.wire.messages import decode_block, decode_diagnostics, decode_float64, decode_imu, decode_rotor
+from carbody_monitor.wire.imu_cdr import decode_batch
+from carbody_monitor.wire.messages import decode_block, decode_diagnostics, decode_float64, decode_rotor, decode_speed
+
+IMU_BATCH = 512  #: per-sample Imu messages decoded together (numpy at fixed offsets)
 
 
 @dataclasses.dataclass
 class _Prepared:
     bag: Bag
-    topics: dict[str, str]  # channel -> topic
+    roles: dict[str, TopicRole]  # channel -> topic and axis
     info: dict[str, StreamInfo]
     params: AnalysisParams
     identity: StreamIdentity
     setup: MonitorSetup
     warnings: list[str]
+    rate_source: str  # stream_info, stamps, custom_data or configuration
+    rate_fit: RateFit | None = None
+
+    @property
+    def topics(self) -> dict[str, str]:
+        return {c: r.topic for c, r in self.roles.items()}
+
+
+def _rate(bag: Bag, roles: dict[str, TopicRole], info: dict[str, StreamInfo], p: AnalysisParams,
+          imu: bool) -> tuple[float | None, str, RateFit | None]:
+    """The channels' one sample rate and where it comes from; channels at different rates are a BagError."""
+    if info:
+        rates = {c: si.sample_rate_hz for c, si in info.items() if c in roles}
+        source = "stream_info"
+        fit = None
+    elif imu:
+        fits = {c: stamped_rate(bag, r.topic) for c, r in roles.items()}
+        rates = {c: f.rate_hz for c, f in fits.items()}
+        source, fit = "stamps", next(iter(fits.values()))
+    else:
+        fs = bag.sample_rate_hz()
+        return fs, ("custom_data" if fs else "configuration"), None
+    if not rates:
+        return None, "configuration", None
+    ref = next(iter(rates.values()))
+    if any(abs(r / ref - 1) > p.rate_tolerance for r in rates.values()):
+        listed = ", ".join(f"{c} {r:.5g} Hz" for c, r in rates.items())
+        raise BagError(f"{bag.path}: the channels run at different rates ({listed}); "
+                       "analyse them separately (--topic ROLE=TOPIC)")
+    return ref, source, fit
 
 
 def prepare(
     path: str, analysis_config: str | None, vehicle_config: str | None, overrides: dict[str, Any] | None
 ) -> _Prepared:
-    """Open the bag and resolve what its analysis is made of (rate, format, channels, vehicle, monitor)."""
+    """Open the bag and resolve what its analysis is made of (topics, rate, format, channels, monitor)."""
     bag = open_bag(path)
     bag.scan()
-    topics = accel_topics(bag)
-    if not topics:
-        raise BagError(f"{path}: no accelerometer topics (.../accel/<channel> of {BLOCK} or {IMU})")
-    warnings = list(bag.warnings)
-    info, stream_ident = stream_description(bag, warnings)
     ov = dict(overrides or {})
     if vehicle_config:
         ov["vehicle_config"] = vehicle_config
-    fs = next(iter(info.values())).sample_rate_hz if info else bag.sample_rate_hz()
+    base = load_analysis_params(analysis_config, overrides=ov)
+    roles = channel_topics(bag, base)
+    warnings = list(bag.warnings)
+    info, stream_ident = stream_description(bag, warnings)
+    imu = {bag.topics[r.topic].msgtype for r in roles.values()} == {IMU}
+    fs, source, fit = _rate(bag, roles, info, base, imu)
     if fs and "sample_rate_hz" not in ov:
         ov["sample_rate_hz"] = fs
-    fmt = {bag.topics[t].msgtype for t in topics.values()}
-    ov.setdefault("format", "imu" if fmt == {IMU} else "block")
-    ov.setdefault("channels", tuple(topics))
+    if source == "configuration":
+        warnings.append(f"the bag does not say its rate: {base.sample_rate_hz:g} Hz of the configuration used")
+    ov.setdefault("format", "imu" if imu else "block")
+    ov.setdefault("channels", tuple(roles))
     params = load_analysis_params(analysis_config, overrides=ov)
     identity, declared = bag_identity(bag, stream_ident, warnings)
     ident = identity or StreamIdentity()
     setup = setup_monitor(params, declared, ident.vehicle_car or None, ident.monitored or None)
-    return _Prepared(bag, topics, info, params, ident, setup, warnings)
+    if setup.machine is not None:
+        missing = [s for s in setup.machine.sensors if s not in roles]
+        if missing:
+            raise BagError(f"{path}: the machine file reads {', '.join(missing)}, which no topic gives "
+                           f"(topics: {', '.join(f'{c}={t}' for c, t in roles.items())}; map one with --topic)")
+    return _Prepared(bag, roles, info, params, ident, setup, warnings, source, fit)
 
 
 class _Feed:
@@ -80,22 +120,24 @@ class _Feed:
         if prep.info:  # the stream's declared start: times count from it however late the recording began
             self.monitor.set_stream_start(min(si.start_time_ns for si in prep.info.values()) * 1e-9)
         bag = prep.bag
-        self.by_topic = {t: c for c, t in prep.topics.items()}
-        self.speed_topic = topic_of(bag, contract.SPEED_TOPIC, FLOAT64)
+        self.by_topic = {r.topic: c for c, r in prep.roles.items()}
+        self.speed_topic = speed_topic(bag, prep.params)
+        self.speed_type = bag.topics[self.speed_topic].msgtype if self.speed_topic else ""
         self.truth_topic = topic_of(bag, contract.TRUTH_TOPIC, DIAG)
-        self.rotor_topics = {t: i for t in bag.topics if (i := contract.item_of_rotor_topic(t))}
+        self.rotor_topics = rotor_topics(bag, self.monitor.items, prep.setup.machine)
         self.trends = {name: Trend() for name in self.monitor.items}
+        self.wk2: dict[str, list[float]] = {c: [] for c in prep.roles}  # Wk RMS² of each full analysed window
         self.truth: list[TruthRecord] = []
         self.speeds = SpeedSummary()
-        self.batcher = ImuBatcher()
+        self.raw: dict[str, list[bytes]] = {c: [] for c in prep.roles}
         self.decode_errors: dict[str, int] = {}
         self.progress = progress
         self.n_msgs = 0
-        self.n_total = sum(bag.topics[t].count for t in prep.topics.values())
+        self.n_total = sum(bag.topics[r.topic].count for r in prep.roles.values())
 
     @property
     def wanted(self) -> list[str]:
-        return [*self.prep.topics.values(), *(t for t in (self.speed_topic, self.truth_topic) if t), *self.rotor_topics]
+        return [*self.by_topic, *(t for t in (self.speed_topic, self.truth_topic) if t), *self.rotor_topics]
 
     def report(self, now: float, final: bool = False) -> Report:
         """The monitor's report at ``now``; each new analysed epoch adds a point to the trends."""
@@ -104,6 +146,9 @@ class _Feed:
         if r.data_time_s > 0 and last != [r.data_time_s]:
             for name, it in r.items.items():
                 self.trends[name].add(r.data_time_s, it)
+            for c, ch in r.channels.items():
+                if c in self.wk2 and ch.segments >= self.prep.params.n_averages and np.isfinite(ch.weighted_rms):
+                    self.wk2[c].append(ch.weighted_rms**2)
         return r
 
     def feed(self, m: RawMessage, now: float) -> None:
@@ -124,23 +169,38 @@ class _Feed:
                 si = self.prep.info.get(ch)
                 t_first = si.block_start_s(seq) if si is not None and seq is not None else None
                 mon.feed_block(ch, x, now, seq=seq, declared_size=declared, t_first=t_first)
-            elif (batch := self.batcher.add(ch, *decode_imu(m.data))) is not None:
-                mon.feed_imu(ch, *batch, now)
+            else:
+                self.raw[ch].append(m.data)
+                if len(self.raw[ch]) >= IMU_BATCH:
+                    self._imu(ch, now)
             if self.progress and self.n_msgs % 20000 == 0:
                 print(f"{self.prep.bag.path}: {100 * self.n_msgs / max(self.n_total, 1):.0f} %", file=sys.stderr)
         elif m.topic == self.speed_topic:
-            v = decode_float64(m.data)
-            mon.set_speed(v, now)
-            self.speeds.add(v, now)
+            v, stamp = decode_speed(m.data, self.speed_type)
+            mon.set_speed(v, stamp if stamp is not None else now, now)
+            self.speeds.add(v, stamp if stamp is not None else now)
         elif m.topic in self.rotor_topics:
-            t_ref, f_ref, _ = decode_rotor(m.data)
+            if m.msgtype == FLOAT64:
+                t_ref, f_ref = now, decode_float64(m.data)
+            else:
+                t_ref, f_ref, _ = decode_rotor(m.data)
             mon.set_rotor_hz(self.rotor_topics[m.topic], f_ref, t_ref)
         elif m.topic == self.truth_topic:
             self.truth.append((now, parse_truth(decode_diagnostics(m.data)[1])))
 
+    def _imu(self, ch: str, now: float) -> None:
+        stamps, x, bad = decode_batch(self.raw[ch], self.prep.roles[ch].axis)
+        self.raw[ch] = []
+        if bad:
+            topic = self.prep.roles[ch].topic
+            self.decode_errors[topic] = self.decode_errors.get(topic, 0) + bad
+        if stamps.size:
+            self.monitor.feed_imu(ch, stamps, x, now)
+
     def drain(self, now: float) -> None:
-        for ch, stamps, zs in self.batcher.drain():
-            self.monitor.feed_imu(ch, stamps, zs, now)
+        for ch in self.raw:
+            if self.raw[ch]:
+                self._imu(ch, now)
 
 
 def analyze_bag(
@@ -149,6 +209,7 @@ def analyze_bag(
     vehicle_config: str | None = None,
     overrides: dict[str, Any] | None = None,
     progress: bool = False,
+    window: tuple[float, float] | None = None,
 ) -> BagAnalysis:
     """Analyse one bag.
 
@@ -160,13 +221,17 @@ def analyze_bag(
         YAML files; by default the packaged analysis config and the vehicle config stored in
         the bag's ``custom_data`` (else the packaged one).
     overrides : dict, optional
-        Analysis parameters to override (e.g. ``sample_rate_hz``, ``car``, ``monitored``).
+        Analysis parameters to override (e.g. ``car``, ``monitored``, ``topics``, ``speed_topic``,
+        ``machine_config``).
+    window : (float, float), optional
+        Analyse only the messages from ``start`` to ``end`` seconds after the bag's first message read.
 
-    The sample rate is the one the stream described (``accel/stream_info`` in the bag), else the
-    bag's ``custom_data`` label, else the analysis configuration's. The vehicle, car and monitored item
-    are what ``vehicle_config``/``overrides`` set, else what the bag says (its ``custom_data``, its stream's
-    identity), else the packaged configuration's. Every time in the result counts from the stream's first
-    sample (``report.stream_start_s``).
+    The sample rate is the one the stream described (``accel/stream_info`` in the bag), else for stamped
+    samples the rate fitted to their stamps, else the bag's ``custom_data`` label, else the analysis
+    configuration's. The vehicle, car and monitored item are what ``vehicle_config``/``overrides`` set, else
+    what the bag says (its ``custom_data``, its stream's identity), else the packaged configuration's. Every
+    time in the result counts from the stream's first sample (``report.stream_start_s``; with a window and
+    no stream description, the window's first sample).
     """
     prep = prepare(path, analysis_config, vehicle_config, overrides)
     feed = _Feed(prep, progress)
@@ -176,7 +241,12 @@ def analyze_bag(
     for m in prep.bag.messages(feed.wanted):
         now = m.log_time_ns * 1e-9
         if t0 is None:
-            t0, next_report = now, now + prep.params.report_period_s
+            t0 = now
+            next_report = now + (window[0] if window else 0.0) + prep.params.report_period_s
+        if window is not None and not (t0 + window[0] <= now < t0 + window[1]):
+            if now >= t0 + window[1]:
+                break
+            continue
         while now >= next_report:
             feed.report(next_report)
             next_report += prep.params.report_period_s
@@ -185,7 +255,23 @@ def analyze_bag(
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = feed.report(now, final=True)
-    return _result(prep, feed, rep, now - t0)
+    _check_long_enough(prep, feed.monitor, rep, window)
+    return _result(prep, feed, rep, now - t0 - (window[0] if window else 0.0))
+
+
+def _check_long_enough(prep: _Prepared, mon: Monitor, rep: Report, window: tuple[float, float] | None) -> None:
+    """A bag too short for one averaged spectrum: a one-line BagError saying how much data it needs."""
+    if any(c.segments for c in rep.channels.values()):
+        return
+    wp = mon.welch_params
+    have = max((c.data_time_s for c in rep.channels.values() if np.isfinite(c.data_time_s)), default=np.nan)
+    have -= rep.stream_start_s or 0.0
+    where = f" in --window {window[0]:g}:{window[1]:g}" if window else ""
+    raise BagError(
+        f"{prep.bag.path}: too short: {max(have, 0.0):.1f} s of data{where}, at least {wp.nperseg / wp.fs:.1f} s "
+        f"needed at {wp.resolution_hz:.3g} Hz resolution ({wp.span_samples / wp.fs:.1f} s for a full average; "
+        "a coarser resolution_hz needs less)"
+    )
 
 
 def _result(prep: _Prepared, feed: _Feed, rep: Report, duration_s: float) -> BagAnalysis:
@@ -199,7 +285,7 @@ def _result(prep: _Prepared, feed: _Feed, rep: Report, duration_s: float) -> Bag
     speeds = feed.speeds
     speed = SpeedSummary(speeds.values_mps, None if speeds.first_s is None else speeds.first_s - start)
     losses = dataclasses.replace(prep.bag.loss_report(), undecodable=dict(feed.decode_errors))
-    source = "stream_info" if prep.info else "custom_data" if prep.bag.sample_rate_hz() else "configuration"
+    source = prep.rate_source
     return BagAnalysis(
         bag=str(prep.bag.path),
         report=rep,
@@ -215,11 +301,12 @@ def _result(prep: _Prepared, feed: _Feed, rep: Report, duration_s: float) -> Bag
         warnings=warnings,
         losses=losses,
         baselines={n: by for n, by in feed.monitor.baselines().items() if by},
+        record_wk_rms={c: float(np.sqrt(np.mean(v))) if v else float("nan") for c, v in feed.wk2.items()},
         custom_data={k: v for k, v in prep.bag.custom_data.items() if k != contract.CustomKey.VEHICLE_CONFIG},
     )
 
 
-def analyze_safe(args: tuple[str, str | None, str | None, dict[str, Any] | None, bool]) -> BagAnalysis | BagFailure:
+def analyze_safe(args: tuple[Any, ...]) -> BagAnalysis | BagFailure:
     """:func:`analyze_bag` for a worker process: a user error comes back as a :class:`BagFailure`."""
     try:
         return analyze_bag(*args)

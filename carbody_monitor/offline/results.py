@@ -71,12 +71,14 @@ class BagAnalysis:
     vehicle_source: str  # where the vehicle configuration came from
     speed: SpeedSummary
     params: AnalysisParams
-    sample_rate_source: str  # stream_info, custom_data or configuration
+    sample_rate_source: str  # stream_info, stamps, custom_data or configuration
     duration_s: float  # of the bag's messages (log time)
     warnings: list[str]
     losses: LossReport
     baselines: dict[str, dict[str, Baseline]]  # learned 1x baselines, item -> sensor
     custom_data: dict[str, str] = dataclasses.field(default_factory=dict)  # the bag's (vehicle YAML aside)
+    record_wk_rms: dict[str, float] = dataclasses.field(default_factory=dict)  # channel -> ISO 2631 Wk RMS of
+    # the whole record (energy mean of its analysed windows), m/s²
 
     @property
     def car(self) -> str:
@@ -113,6 +115,9 @@ class BagAnalysis:
             "data_time_s": doc["data_time_s"],
             "sample_rate_hz": self.params.sample_rate_hz,
             "sample_rate_source": self.sample_rate_source,
+            "analysis_rate_hz": doc["analysis_rate_hz"],
+            "f_max_hz": doc["f_max_hz"],
+            "subject": doc["subject"],
             "format": self.params.format,
             "monitored": self.monitored,
             "car": self.car,
@@ -128,9 +133,13 @@ class BagAnalysis:
             "speed_first_s": self.speed.first_s,
             "warnings": list(self.warnings),
             "lost": self.losses.to_json(),
-            "channels": {self.topics[c]: r for c, r in doc["channels"].items() if c in self.topics},
+            "channels": {
+                self.topics[c]: {**r, "weighted_rms_record_ms2": self.record_wk_rms.get(c, math.nan)}
+                for c, r in doc["channels"].items() if c in self.topics
+            },
             "equipment": doc["equipment"],
             "truth": {k: dict(v) for k, v in self.truth[-1][1].items()} if self.truth else None,
+            "tracks": doc.get("tracks", {}),
         }
         if psd:
             out["frequency_hz"] = doc["frequency_hz"]

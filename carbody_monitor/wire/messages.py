@@ -20,6 +20,7 @@ from carbody_monitor.contract import (
     LEVEL_BYTES,
     LEVEL_NAMES,
     SAMPLES_LABEL,
+    TWIST_STAMPED,
     split_time,
 )
 from carbody_monitor.wire.diagnostics import (
@@ -144,10 +145,21 @@ def decode_block(data: bytes) -> tuple[NDArray[np.float64], int | None]:
     return np.asarray(msg.data, dtype=np.float64), declared
 
 
-def decode_imu(data: bytes) -> tuple[float, float]:
-    """(stamp s, linear_acceleration.z) of an Imu message."""
+def decode_imu(data: bytes, axis: str = "z") -> tuple[float, float]:
+    """(stamp s, linear_acceleration.<axis>) of an Imu message."""
     msg = deserialize(data, IMU)
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, float(msg.linear_acceleration.z)
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, float(getattr(msg.linear_acceleration, axis))
+
+
+def decode_speed(data: bytes, msgtype: str) -> tuple[float, float | None]:
+    """(speed m/s, header stamp s or None) of a speed message: ``std_msgs/Float64`` (the value),
+    ``geometry_msgs/TwistStamped`` (|twist.linear|) or ``nav_msgs/Odometry`` (|twist.twist.linear|)."""
+    if msgtype == FLOAT64:
+        return float(deserialize(data, FLOAT64).data), None
+    msg = deserialize(data, msgtype)
+    lin = msg.twist.linear if msgtype == TWIST_STAMPED else msg.twist.twist.linear
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return float(np.sqrt(lin.x**2 + lin.y**2 + lin.z**2)), (stamp if stamp > 0 else None)
 
 
 def decode_float64(data: bytes) -> float:

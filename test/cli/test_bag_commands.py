@@ -69,7 +69,7 @@ def test_truncated_bag_is_analysed_with_a_warning(growth_bag, tmp_path):
     ("args", "fragment"),
     [
         (["analyze", "/no/such/bag"], "/no/such/bag: no such file"),
-        (["analyze", str(ROSBAG2_BAGS / "talker")], "no accelerometer topics"),
+        (["analyze", str(ROSBAG2_BAGS / "talker")], "no usable topic"),
         (["bag", "info", "/etc/hostname"], "not a bag"),
         (["dataset", "nope", "--out", "/tmp/x"], "invalid choice"),
         (["dataset", "parked", "--out", "/tmp/x", "--duration", "-3"], "allowed: (0, 86400]"),

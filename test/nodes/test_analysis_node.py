@@ -14,8 +14,7 @@ from carbody_monitor.sim.car import CarSimulation
 from carbody_monitor.wire.report_status import task_of
 
 SMALL = (
-    "nperseg:=2048",
-    "noverlap:=1024",
+    "resolution_hz:=1.0",
     "n_averages:=4",
     "baseline_s:=5.0",
     "stale_timeout_s:=2.0",
@@ -112,7 +111,7 @@ def test_block_garbage_is_reported_per_channel_and_the_node_keeps_running(sim_bl
 
 
 def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
-    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[equipment]")
+    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[equipment]", "rate_fit_s:=1.0")
     try:
         with Probe() as probe:
             diag = Diag(probe)
@@ -137,7 +136,7 @@ def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
 
             t = t0 + np.arange(z.size) / 2048.0
             keep = np.ones(z.size, bool)
-            keep[1000:1100] = False  # 100 samples lost
+            keep[1000:1200] = False  # 200 samples lost: 98 ms, more than max_fill_s (a gap, not a dropout)
             t_bad = t.copy()
             t_bad[2000] = t_bad[1990]  # a stamp going back
             send(t_bad[keep], z[keep])
@@ -153,8 +152,8 @@ def test_imu_gaps_reordering_and_rate_mismatch(sim_blocks):
             assert vals["count_out_of_order"] == "1"
             assert diag.level("accel/equipment") == 1
             # stamps at 2000 Hz where 2048 Hz is configured
-            t2 = t[-1] + 1 + np.arange(2000) / 2000.0
-            send(t2, z[:2000])
+            t2 = t[-1] + 1 + np.arange(4000) / 2000.0
+            send(t2, np.resize(z, 4000))
             assert probe.spin_until(lambda: diag.last["accel/equipment"][2].get("count_rate_mismatch", "0") != "0", 15)
             # garbage bytes on the Imu topic (the raw path's slow decoder): counted as malformed, node alive
             for _ in range(3):
@@ -185,14 +184,14 @@ def test_a_4096_hz_simulator_is_analysed_at_its_rate_from_the_first_psd():
             assert probe.spin_until(lambda: analysed(1), 30.0)
             assert float(diag.last["accel/equipment"][2]["sample_rate_hz"]) == 4096.0  # the first analysis
             assert probe.spin_until(lambda: analysed(4), 30.0)  # the first full average
-            assert psds and psds[0] == 2048 // 2 + 1
+            assert psds and psds[0] == 4096 // 2 + 1
             v = diag.last["accel/equipment"][2]
             peaks = {
                 (v[f"peak{i}_source"], v[f"peak{i}_harmonic"]): float(v[f"peak{i}_hz"])
                 for i in range(12)
                 if f"peak{i}_hz" in v
             }
-            # nperseg 2048 at 4096 Hz: 2 Hz bins; on a wrong 2048 Hz grid the 37.5 Hz line would read 18.75 Hz
+            # 1 Hz at 4096 Hz: 4096-sample segments; on a wrong 2048 Hz grid the 37.5 Hz line would read 18.75 Hz
             assert abs(peaks["ventilator_980", "1"] - 37.5) <= 2.0, peaks
             assert abs(peaks["ventilator_980", "2"] - 75.0) <= 2.0, peaks
             assert v["count_rate_mismatch"] == "0"
@@ -200,4 +199,56 @@ def test_a_4096_hz_simulator_is_analysed_at_its_rate_from_the_first_psd():
         if sim is not None:
             stop(sim)
         code, _, err = stop(node)
+    assert code == 0, err
+
+
+def test_a_driver_topic_its_axis_its_stamps_rate_and_an_odometry_speed():
+    """A driver's per-sample Imu on its own topic, no stream_info, at 497 Hz; the speed from nav_msgs/Odometry."""
+    from nav_msgs.msg import Odometry
+
+    proc = start("analysis_node", *SMALL, "format:=imu", 'topics:=["floor=/imu_floor/data:y"]', "rate_fit_s:=2.0",
+                 "speed_topic:=/odom")
+    try:
+        with Probe() as probe:
+            diag = Diag(probe)
+            qos = QoSProfile(depth=5000, reliability=qos_profile_sensor_data.reliability)
+            pub = probe.node.create_publisher(Imu, "/imu_floor/data", qos)
+            odom = probe.node.create_publisher(Odometry, "/odom", 10)
+            assert probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0)
+            fs, n = 497.0, 497 * 12
+            rng = np.random.default_rng(6)
+            t = 2000.0 + np.arange(n) / fs
+            y = 0.08 * np.sin(2 * np.pi * 24.0 * np.arange(n) / fs) + 0.01 * rng.standard_normal(n)
+            for i in range(n):
+                m = Imu()
+                m.header.stamp.sec, m.header.stamp.nanosec = int(t[i]), round((t[i] - int(t[i])) * 1e9)
+                m.linear_acceleration.y, m.linear_acceleration.z = float(y[i]), 9.81
+                pub.publish(m)
+                if i % 100 == 0:
+                    o = Odometry()
+                    o.header.stamp = m.header.stamp
+                    o.twist.twist.linear.x = 25.0
+                    odom.publish(o)
+                    probe.spin_for(0.01)
+
+            def analysed():
+                v = diag.last.get("accel/floor", (0, "", {}))[2]
+                return v.get("sample_rate_hz") and int(v.get("segments", "0")) >= 1
+
+            assert probe.spin_until(analysed, 30.0), diag.last
+            v = diag.last["accel/floor"][2]
+            assert abs(float(v["sample_rate_hz"]) - 497.0) < 0.5  # from the stamps, not the 2048 Hz parameter
+            peaks = [float(v[f"peak{i}_hz"]) for i in range(12) if f"peak{i}_hz" in v]
+            assert any(abs(f - 24.0) < 1.0 for f in peaks), peaks  # the y axis
+            def speed_ok():
+                o = Odometry()
+                o.header.stamp.sec = int(t[-1])
+                o.twist.twist.linear.x = 25.0
+                odom.publish(o)  # a live odometry keeps publishing (the speed goes stale after speed_timeout_s)
+                return diag.level("vehicle/speed") == 0
+
+            assert probe.spin_until(speed_ok, 10.0)
+            assert float(diag.last["vehicle/speed"][2]["speed_mps"]) == 25.0
+    finally:
+        code, _, err = stop(proc)
     assert code == 0, err

@@ -36,7 +36,7 @@ def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing(
         }
         desc = node.describe_parameter("limit_gm")
         assert "g*m" in desc.description and not desc.read_only
-        assert node.describe_parameter("nperseg").read_only
+        assert node.describe_parameter("resolution_hz").read_only
 
         bad = node.set_parameters([Parameter("limit_gm", value=-1.0)])[0]
         assert not bad.successful and "limit_gm" in bad.reason and applied == []
@@ -74,10 +74,10 @@ def test_a_node_in_a_car_namespace_applies_the_shipped_parameter_file(tmp_path):
         with Probe() as probe:
             client = AsyncParameterClient(probe.node, "/car05/analysis_node")
             assert client.wait_for_services(timeout_sec=20.0)
-            future = client.get_parameters(["prominence_db", "nperseg"])
+            future = client.get_parameters(["prominence_db", "resolution_hz"])
             assert probe.spin_until(future.done, 10.0)
-            values = [v.double_value if v.type == 3 else v.integer_value for v in future.result().values]
-            assert values == [13.5, 8192]
+            values = [v.double_value for v in future.result().values]
+            assert values == [13.5, 0.25]
     finally:
         code, _, err = stop(proc)
     assert code == 0, err
