@@ -179,13 +179,15 @@ def test_a_vanished_output_folder_is_an_error_not_silent_loss(tmp_path):
     assert code == 0 and "Traceback" not in err, err
 
 
-def test_kill_9_at_random_moments_always_leaves_a_recoverable_gap_free_bag(tmp_path):
-    """20 recorders killed at random moments (two at a time, each after its own number of flushed blocks)."""
+@pytest.mark.parametrize("rounds", [4, pytest.param(10, marks=pytest.mark.slow)])
+def test_kill_9_at_random_moments_always_leaves_a_recoverable_gap_free_bag(tmp_path, rounds):
+    """Recorders killed at random moments, two at a time, each after its own number of flushed blocks (8 in CI,
+    20 with the slow marker)."""
     rng = random.Random(913)
     sim = start("sim_node", *FAST_SIM, "time_scale:=4.0", "block_size:=256")
     recovered = []
     try:
-        for rnd in range(10):
+        for rnd in range(rounds):
             outs = [tmp_path / f"k{rnd}_{i}" for i in range(2)]
             recs = [start("recorder_node", f"output:={o}", "flush_period_s:=0.5") for o in outs]
             after = [rng.randint(8, 60) for _ in recs]  # floor blocks flushed before the kill
@@ -203,7 +205,7 @@ def test_kill_9_at_random_moments_always_leaves_a_recoverable_gap_free_bag(tmp_p
                 recovered.append(res["messages"])
     finally:
         stop(sim)
-    assert len(recovered) == 20 and min(recovered) > 0
+    assert len(recovered) == 2 * rounds and min(recovered) > 0
 
 
 def _diag(node, name: str, level: int):
