@@ -25,6 +25,7 @@ from carbody_monitor.errors import ConfigError
 
 MAX_DEPTH = 64
 MAX_NODES = 200_000
+MAX_BYTES = 16 * 1024 * 1024  #: a configuration file larger than this is refused before it is read
 
 
 class Loader(yaml.SafeLoader):
@@ -123,15 +124,39 @@ def _malformed(exc: yaml.YAMLError, source: str) -> ConfigError:
     return ConfigError(f"{source}: malformed YAML{where}: {problem}")
 
 
-def read(path: str | Path) -> Any:
-    """:func:`parse` of a file, with one-line errors for a missing or unreadable file."""
+def read_bytes(path: str | Path, limit: int | None = None) -> bytes:
+    """The bytes of a user's file, bounded: a regular file of at most ``limit`` bytes (:data:`MAX_BYTES`);
+    a device (``/dev/zero``), a FIFO or a socket is refused before anything is read (they never end).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file and why.
+    """
+    import os
+    import stat
+
     p = Path(path)
+    cap = MAX_BYTES if limit is None else limit
     try:
-        data = p.read_bytes()
+        st = os.stat(p)
+        if stat.S_ISDIR(st.st_mode):
+            raise ConfigError(f"{p}: is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise ConfigError(f"{p}: not a regular file (a device, FIFO or socket); give a file")
+        if st.st_size > cap:
+            raise ConfigError(f"{p}: {st.st_size} bytes (allowed: at most {cap})")
+        with open(p, "rb") as f:
+            data = f.read(cap + 1)
     except FileNotFoundError:
         raise ConfigError(f"{p}: file not found") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{p}: is a folder, not a YAML file") from None
     except OSError as exc:
-        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
-    return parse(data, str(p))
+        raise ConfigError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    if len(data) > cap:
+        raise ConfigError(f"{p}: more than {cap} bytes; refused")
+    return data
+
+
+def read(path: str | Path) -> Any:
+    """:func:`parse` of a file, with one-line errors for a missing, unreadable or unbounded file."""
+    return parse(read_bytes(path), str(path))

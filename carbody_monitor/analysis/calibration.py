@@ -34,7 +34,7 @@ import yaml
 from carbody_monitor import yaml_input
 from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.contract import GM_TO_KGM
-from carbody_monitor.errors import ConfigError
+from carbody_monitor.errors import ConfigError, write_output
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,7 +145,7 @@ def save(
         },
         **extra,
     }
-    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    write_output(p, yaml.safe_dump(doc, sort_keys=False))
 
 
 def load(path: str | Path, car: str | None = None) -> dict[tuple[str, str], Influence]:

@@ -29,7 +29,9 @@ class AnalysisParams(StreamFallback, VehicleSelection):
         "events", choices=("events", "single"),
         doc="node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor",
     )
-    channels: tuple[str, ...] = param(default_factory=lambda: contract.CHANNELS, doc="accel/<channel>")
+    channels: tuple[str, ...] = param(
+        default_factory=lambda: contract.CHANNELS, choices=contract.CHANNELS, min_items=1, doc="accel/<channel>"
+    )
     topics: tuple[str, ...] = param(
         default_factory=tuple,
         doc="ROLE=TOPIC[:AXIS] per channel, e.g. floor=/imu_floor/data:z (empty: the .../accel/<channel> topics)",

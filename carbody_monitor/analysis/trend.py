@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.errors import ConfigError
+from carbody_monitor.errors import ConfigError, write_output
 
 
 @dataclasses.dataclass
@@ -139,16 +139,17 @@ class SensorTrend:
 def save_baselines(path: str | Path, baselines: dict[str, dict[str, Baseline]]) -> None:
     """Write learned baselines (item → sensor → Baseline) as JSON."""
     doc = {item: {sensor: b.to_json() for sensor, b in by.items()} for item, by in baselines.items()}
-    Path(path).write_text(json.dumps(doc, indent=2))
+    write_output(path, json.dumps(doc, indent=2))
 
 
 def load_baselines(path: str | Path) -> dict[str, dict[str, Baseline]]:
     """Read baselines written by :func:`save_baselines`."""
+    from carbody_monitor.yaml_input import read_bytes
+
     p = Path(path)
+    data = read_bytes(p)  # a regular file of bounded size (one-line ConfigError otherwise)
     try:
-        doc = json.loads(p.read_text())
+        doc = json.loads(data)
         return {item: {s: Baseline.from_json(b) for s, b in by.items()} for item, by in doc.items()}
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: baseline file not found") from None
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ConfigError(f"{p}: malformed baseline file ({exc})") from None

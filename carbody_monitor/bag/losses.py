@@ -11,7 +11,7 @@ class FileLoss:
     """A damaged region of one file of the bag: where, why, and the messages per topic it held."""
 
     file: str
-    offset: int
+    offset: int  # < 0: not a region of a file but a count that does not match (see describe)
     length: int
     reason: str
     topics: dict[str, int]
@@ -27,6 +27,8 @@ class FileLoss:
             held = "lost an unknown number of messages (no index)"
         else:
             held = f"lost {self.total} messages ({what})"
+        if self.offset < 0:  # no region of a file: a count that does not match (metadata.yaml against the files)
+            return f"{self.file}: {self.reason}; {held}"
         return f"{self.file}: bytes {self.offset}..{self.offset + self.length}: {self.reason}; {held}"
 
     def to_json(self) -> dict[str, Any]:

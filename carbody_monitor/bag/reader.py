@@ -78,13 +78,57 @@ class Bag:
                 raise BagError(f"{self.path}: not a bag (expected a rosbag2 folder or an .mcap file)")
             self.files = [self.path]
         else:
-            self.files = self._files_from_metadata() or sorted(self.path.glob("*.mcap"), key=_natural_key)
+            try:
+                files = self._files_from_metadata() or sorted(self.path.glob("*.mcap"), key=_natural_key)
+            except OSError as exc:  # a folder that cannot be listed (mode 000), a name too long
+                raise BagError(f"{self.path}: cannot be read ({exc.strerror or exc})") from None
+            self.files = self._once(files)
             if not self.files:
                 raise BagError(f"{self.path}: not a bag (no .mcap file and no usable metadata.yaml)")
         self.topics: dict[str, TopicMeta] = {}
         self.custom_data: dict[str, str] = dict(self._info().get("custom_data") or {})
         self._custom_from_yaml = bool(self.custom_data)  # metadata.yaml is final; else the records, last wins
         self._scan_done = False
+
+    def _once(self, files: list[Path]) -> list[Path]:
+        """Each file once: metadata.yaml listing a file twice, or a symlink beside the file it points to,
+        would read every message twice. A file that cannot be opened is a BagError naming it."""
+        seen: dict[tuple[int, int], Path] = {}
+        out = []
+        for f in files:
+            try:
+                st = f.stat()
+            except OSError as exc:
+                raise BagError(f"{f}: cannot be read ({exc.strerror or exc})") from None
+            key = (st.st_dev, st.st_ino)
+            if key in seen:
+                self.warnings.append(f"{f}: the same file as {seen[key].name} (listed twice or a link); read once")
+                continue
+            seen[key] = f
+            out.append(f)
+        return out
+
+    def declared_counts(self) -> dict[str, int]:
+        """Messages per topic that metadata.yaml says the bag holds ({} without a usable metadata.yaml)."""
+        out: dict[str, int] = {}
+        for t in self._info().get("topics_with_message_count") or []:
+            try:
+                out[str(t["topic_metadata"]["name"])] = int(t["message_count"])
+            except (KeyError, TypeError, ValueError):
+                continue
+        return out
+
+    def _check_counts(self, counts: dict[str, int], want: set[str] | None) -> None:
+        """What was read against what metadata.yaml declares: a shortfall that no damaged region explains is a
+        loss (a file truncated at a chunk boundary reads cleanly, and only the count tells)."""
+        lost = self.lost_by_topic()
+        for k, (topic, declared) in enumerate(sorted(self.declared_counts().items())):
+            if want is not None and topic not in want:
+                continue
+            missing = declared - counts.get(topic, 0) - lost.get(topic, 0)
+            if missing > 0:
+                reason = f"metadata.yaml counts {declared} messages of {topic}, the files hold {counts.get(topic, 0)}"
+                self._loss(Path("metadata.yaml"), Loss(-1 - k, 0, reason, topics={topic: missing}))
 
     # ------------------------------------------------------------------ metadata
     def _info(self) -> dict[str, Any]:
@@ -212,6 +256,7 @@ class Bag:
         if not_mcap and len(not_mcap) == len(self.files):
             why = not_mcap[0]
             raise BagError(why if len(not_mcap) == 1 else f"{self.path}: no file is an MCAP file ({why})")
+        self._check_counts(counts, want)
         if want is None:
             for name, n in counts.items():
                 self.topics[name].count = n

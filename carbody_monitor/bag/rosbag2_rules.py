@@ -34,6 +34,7 @@ from mcap.records import Metadata
 # rmw/src/qos_string_conversions.c (the names rmw_qos_*_policy_from_str accepts), plus "unknown", which
 # rosbag2's own encoder writes for *_UNKNOWN (qos.cpp; the history of a discovered publisher is unknown). Any
 # other string silently becomes *_UNKNOWN too, so a typo is a bag rosbag2 cannot replay as recorded.
+from carbody_monitor import yaml_input
 from carbody_monitor.bag.rosbag2_yaml import META_KEY, RECORD, Decoder, compose
 
 
@@ -41,7 +42,7 @@ def check_metadata_yaml(path: Path) -> tuple[list[str], dict[str, object] | None
     """``metadata.yaml`` as ``MetadataIo::read_metadata`` decodes it: (problems, decoded fields)."""
     problems: list[str] = []
     try:
-        text = path.read_bytes()
+        text = yaml_input.read_bytes(path)
     except OSError as exc:
         return [f"{path}: unreadable ({exc.strerror})"], None
     node = compose(text, str(path), problems)

@@ -128,6 +128,24 @@ def analysis_text(ba: BagAnalysis) -> list[str]:
     return lines
 
 
+def figure_stems(bags: list[str]) -> list[str]:
+    """A figure name per bag, never the same twice: the bag's name, with its folders' names before it (then a
+    number) where two bags share a name (``a/run`` and ``b/run``: ``a_run``, ``b_run``)."""
+    paths = [Path(b).resolve() for b in bags]
+    stems = [p.name for p in paths]
+    for depth in range(1, 4):
+        dup = {s for s in stems if stems.count(s) > 1}
+        if not dup:
+            return stems
+        stems = [("_".join(p.parts[-1 - depth :]) if s in dup else s) for s, p in zip(stems, paths, strict=True)]
+    seen: dict[str, int] = {}
+    out = []
+    for s in stems:
+        seen[s] = seen.get(s, 0) + 1
+        out.append(s if seen[s] == 1 else f"{s}_{seen[s]}")
+    return out
+
+
 def analyze(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
@@ -151,8 +169,8 @@ def analyze(args: argparse.Namespace) -> int:
         for w in r.warnings:
             warn(f"{r.bag}: {w}")
     if args.out:
-        for r in done:
-            for fig in write_figures(r, Path(args.out)):
+        for r, stem in zip(done, figure_stems([r.bag for r in done]), strict=True):
+            for fig in write_figures(r, Path(args.out), stem):
                 print(f"figure: {fig}", file=sys.stderr)
     if args.save_baseline:
         if len(done) != 1:

@@ -39,6 +39,22 @@ def integer(lo: int, hi: int) -> Callable[[str], int]:
     return lambda text: int(conv(text))
 
 
+def _path_checked(convert: Callable[[str], Path]) -> Callable[[str], Path]:
+    """A path argument whose check itself fails on the system (a name over NAME_MAX or PATH_MAX, a symlink
+    loop, a folder that cannot be listed) is refused like any other bad value: one line, exit 2."""
+
+    def checked(text: str) -> Path:
+        try:
+            return convert(text)
+        except OSError as exc:
+            why = exc.strerror or type(exc).__name__
+            raise argparse.ArgumentTypeError(f"{text[:80]}{'...' if len(text) > 80 else ''}: {why}") from None
+
+    checked.__name__ = convert.__name__
+    checked.__doc__ = convert.__doc__
+    return checked
+
+
 def _writable_parent(p: Path) -> Path:
     parent = p.parent if str(p.parent) else Path(".")
     while not parent.exists():  # the nearest existing ancestor decides whether it can be created
@@ -50,6 +66,7 @@ def _writable_parent(p: Path) -> Path:
     return parent
 
 
+@_path_checked
 def output_dir(text: str) -> Path:
     """A folder to write into: an existing writable folder, or one that is created now."""
     p = Path(text)
@@ -75,6 +92,7 @@ def _create(p: Path, keep: bool) -> Path:
     return p
 
 
+@_path_checked
 def new_folder(text: str) -> Path:
     """A folder that will be created by the command (a bag): must not exist, or be an empty folder."""
     p = Path(text)
@@ -87,6 +105,7 @@ def new_folder(text: str) -> Path:
     return _create(p, keep=False)
 
 
+@_path_checked
 def output_file(text: str) -> Path:
     """A file to write (replaced if it exists): not a folder, in a writable folder."""
     p = Path(text)
@@ -108,6 +127,7 @@ def output_file(text: str) -> Path:
     return p
 
 
+@_path_checked
 def existing_path(text: str) -> Path:
     """A file or folder that must exist (a bag)."""
     p = Path(text)
@@ -116,6 +136,7 @@ def existing_path(text: str) -> Path:
     return p
 
 
+@_path_checked
 def existing_file(text: str) -> Path:
     """A file that must exist and be readable."""
     p = Path(text)

@@ -8,7 +8,17 @@ from pathlib import Path
 from typing import Any
 
 from carbody_monitor.cli.args import existing_path, integer, number, output_dir
-from carbody_monitor.cli.common import Parser, print_json
+from carbody_monitor.cli.common import MAX_JOBS, Parser, print_json
+
+
+def scheduler_address(text: str) -> str:
+    """``local``, ``serial`` or a Dask scheduler address ``[tcp://]HOST:PORT`` (checked before any work)."""
+    import re
+
+    address = r"(tcp|tls|inproc|ucx)://[^\s:/]+(:\d{1,5})?/?|[^\s:/]+:\d{1,5}"
+    if text in ("local", "serial") or re.fullmatch(address, text):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r} (allowed: local, serial or a scheduler address tcp://HOST:PORT)")
 
 
 def add(sub: Any) -> None:
@@ -16,10 +26,12 @@ def add(sub: Any) -> None:
     fsub = fl.add_subparsers(dest="fleet_command", required=True, parser_class=Parser)
     fa = fsub.add_parser("analyze", help="every bag of ARCHIVE into the Parquet store (new bags only)")
     fa.add_argument("archive", type=existing_path, metavar="ARCHIVE", help="folder of bags (any depth)")
-    fa.add_argument("--out", required=True, metavar="STORE", help="Parquet store folder (created, or added to)")
-    fa.add_argument("--scheduler", default="local",
+    fa.add_argument("--out", required=True, type=output_dir, metavar="STORE",
+                    help="Parquet store folder (created, or added to)")
+    fa.add_argument("--scheduler", default="local", type=scheduler_address,
                     help="local (an in-process Dask LocalCluster, default), tcp://HOST:8786, or serial")
-    fa.add_argument("--workers", type=integer(1, 256), default=2, help="local cluster worker processes (2)")
+    fa.add_argument("--workers", type=integer(1, MAX_JOBS), default=2,
+                    help=f"local cluster worker processes, 1 to {MAX_JOBS} (2)")
     fa.add_argument("--config", default=None, help="analysis YAML (ROS parameter file, default: packaged)")
     fa.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     fr = fsub.add_parser("report", help="rankings, time to limit, outliers, maintenance list (DuckDB)")
@@ -38,11 +50,11 @@ def fleet(args: argparse.Namespace) -> int:
 
 
 def analyze(args: argparse.Namespace) -> int:
-    from carbody_monitor.fleet.run import analyze_fleet
+    from carbody_monitor.fleet.run import analyze_fleet, shown
 
     run = analyze_fleet(args.archive, args.out, scheduler=args.scheduler, workers=args.workers, config=args.config)
     for e in run.errors:
-        print(f"fleet analyze: {e['bag']}: {e['error']}", file=sys.stderr)
+        print(f"fleet analyze: {shown(e['bag'])}: {e['error']}", file=sys.stderr)
     if args.json:
         print_json(run.to_json())
     else:

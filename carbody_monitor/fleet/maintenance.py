@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor.errors import CarbodyMonitorError
+from carbody_monitor.fleet.store import parts_of
 
 ROBUST_Z = 3.5
 MOUNT_OFF = 0.15
@@ -114,7 +115,7 @@ FAULTS_SQL = """
 def _connect(store: str | Path) -> Any:
     import duckdb
 
-    parts = sorted(Path(store).glob("part-*.parquet"))
+    parts = parts_of(store)
     if not parts:
         raise CarbodyMonitorError(f"{store}: no fleet store here (run carbody-monitor fleet analyze first)")
     con = duckdb.connect()
@@ -253,7 +254,7 @@ def figures(doc: dict[str, Any], store: str | Path, out: Path, top: int = 6) -> 
     ax.set_title("fleet ranking by estimated unbalance")
     ax.legend(fontsize=8)
     paths = [_save(fig, out / "fleet_ranking.png")]
-    parts = sorted(Path(store).glob("part-*.parquet"))
+    parts = parts_of(store)
     con = duckdb.connect()
     fig, ax = plt.subplots(figsize=(9, 5))
     growers = [r for r in doc["items"] if isinstance(r["growth_gm_per_1000h"], float)]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -25,18 +26,49 @@ from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.fleet.rows import analyze_many, analyze_one
 from carbody_monitor.fleet.store import stored_bags, write_part
 
+SCHEDULER_TIMEOUT_S = 10.0  #: a scheduler address that does not answer within this is an error
 
-def find_bags(archive: str | Path) -> list[Path]:
-    """Every rosbag2 bag folder (``metadata.yaml``) and loose ``.mcap`` file under ``archive``, sorted."""
+
+def shown(p: str | Path) -> str:
+    """A path as text that can always be printed and stored: bytes that are not UTF-8 as ``\\xNN``."""
+    return os.fsencode(str(p)).decode("utf-8", "backslashreplace")
+
+
+def find_bags(archive: str | Path, problems: list[dict[str, str]] | None = None) -> list[Path]:
+    """Every rosbag2 bag folder (``metadata.yaml``) and loose ``.mcap`` file under ``archive``, sorted.
+
+    A folder that cannot be listed (mode 000) and a name that is not UTF-8 are not skipped silently: each is
+    added to ``problems`` ({bag, error}) and reported with the run.
+    """
     root = Path(archive)
     if not root.is_dir():
         raise CarbodyMonitorError(f"{root}: not an archive folder")
-    folders = sorted(p.parent for p in root.rglob("metadata.yaml"))
+    found = problems if problems is not None else []
+
+    def unreadable(exc: OSError) -> None:
+        found.append({"bag": shown(exc.filename or root), "error": f"cannot be read ({exc.strerror})"})
+
+    metas, mcaps = [], []
+    for dirpath, dirnames, filenames in os.walk(root, onerror=unreadable):
+        dirnames.sort()
+        here = Path(dirpath)
+        for name in sorted(filenames):
+            path = here / name
+            try:
+                str(path).encode("utf-8")
+            except UnicodeEncodeError:
+                if name == "metadata.yaml" or name.endswith(".mcap") or "metadata.yaml" in filenames:
+                    found.append({"bag": shown(path), "error": "name is not UTF-8 text; rename it to analyse it"})
+                continue
+            if name == "metadata.yaml":
+                metas.append(path)
+            elif name.endswith(".mcap"):
+                mcaps.append(path)
+    folders = sorted({p.parent for p in metas})
     inside = set(folders)
-    loose = sorted(p for p in root.rglob("*.mcap") if p.parent not in inside and not any(
-        q in inside for q in p.parents))
+    loose = sorted(p for p in mcaps if p.parent not in inside and not any(q in inside for q in p.parents))
     # a folder of .mcap files without metadata.yaml (a crashed recording) is one bag too
-    crashed = sorted({p.parent for p in loose if len(list(p.parent.glob("*.mcap"))) > 1})
+    crashed = sorted({p.parent for p in loose if sum(1 for q in loose if q.parent == p.parent) > 1})
     return folders + crashed + [p for p in loose if p.parent not in crashed]
 
 
@@ -79,7 +111,10 @@ def _run(
             )
             client = Client(cluster)
         else:
-            client = Client(scheduler, timeout=30)
+            try:
+                client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise CarbodyMonitorError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers)
             size = max(1, math.ceil(len(paths) / (8 * n_workers)))
@@ -114,11 +149,12 @@ def analyze_fleet(
     root = Path(archive).resolve()
     out = Path(store)
     out.mkdir(parents=True, exist_ok=True)
-    bags = find_bags(root)
+    skipped: list[dict[str, str]] = []
+    bags = find_bags(root, skipped)
     done = stored_bags(out)
     todo = [str(b) for b in bags if str(b.relative_to(root)) not in done]
     say = progress or (lambda i, n, p: print(f"fleet analyze: {i}/{n} {p}", file=sys.stderr, flush=True))
     rows = _run(todo, str(root), scheduler, workers, say, config) if todo else []
     part = write_part(out, rows) if rows else None
-    errors = [{"bag": r["bag"], "error": r["error"]} for r in rows if r["status"] == "ERROR"]
+    errors = skipped + [{"bag": r["bag"], "error": r["error"]} for r in rows if r["status"] == "ERROR"]
     return FleetRun(len(bags), len(todo), len(rows), errors, part, time.perf_counter() - t0, scheduler)

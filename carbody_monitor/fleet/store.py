@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from carbody_monitor.contract import ItemKey
+from carbody_monitor.errors import CarbodyMonitorError
 
 #: the columns of the store, in order, with their Arrow types
 SCHEMA: tuple[tuple[str, str], ...] = (
@@ -69,19 +70,58 @@ def same_rows(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
     )
 
 
+def arrow_type(kind: str) -> Any:
+    """The Arrow type of a :data:`SCHEMA` kind."""
+    import pyarrow as pa
+
+    return getattr(pa, "bool_" if kind == "bool" else kind)()
+
+
 def table(rows: list[dict[str, Any]]) -> Any:
     import pyarrow as pa
 
-    fields = [pa.field(n, getattr(pa, "bool_" if k == "bool" else k)()) for n, k in SCHEMA]
+    fields = [pa.field(n, arrow_type(k)) for n, k in SCHEMA]
     cols = {n: [r.get(n) for r in rows] for n, _ in SCHEMA}
     return pa.table(cols, schema=pa.schema(fields))
+
+
+class StoreError(CarbodyMonitorError):
+    """A store part that is no Parquet file of the store's schema (one line naming it)."""
+
+
+def parts_of(store: str | Path) -> list[Path]:
+    """The store's parts, each checked to be a Parquet file with the store's columns.
+
+    Raises
+    ------
+    StoreError
+        Naming the first part that is empty, truncated, not Parquet or of another schema.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    parts = sorted(Path(store).glob("part-*.parquet"))
+    want = {name: arrow_type(kind) for name, kind in SCHEMA}
+    for p in parts:
+        try:
+            schema = pq.read_schema(p)
+        except (OSError, pa.ArrowException) as exc:
+            why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise StoreError(f"{p}: not a readable Parquet part ({why}); move it out of the store") from None
+        have = {f.name: f.type for f in schema}
+        missing = [n for n in want if n not in have]
+        wrong = [f"{n} is {have[n]}, not {t}" for n, t in want.items() if n in have and have[n] != t]
+        if missing or wrong:
+            problems = ([f"missing columns {', '.join(missing[:5])}"] if missing else []) + wrong[:3]
+            raise StoreError(f"{p}: not a part of a fleet store ({'; '.join(problems)})")
+    return parts
 
 
 def stored_bags(store: str | Path) -> set[str]:
     """The bags a store already holds."""
     import pyarrow.parquet as pq
 
-    parts = sorted(Path(store).glob("part-*.parquet"))
+    parts = parts_of(store)
     done: set[str] = set()
     for p in parts:
         done.update(pq.read_table(p, columns=["bag"]).column("bag").to_pylist())
@@ -93,7 +133,7 @@ def read_store(store: str | Path) -> Any:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    parts = sorted(Path(store).glob("part-*.parquet"))
+    parts = parts_of(store)
     if not parts:
         return table([])
     t = pa.concat_tables([pq.read_table(p) for p in parts])

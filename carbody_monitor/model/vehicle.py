@@ -278,6 +278,9 @@ class VehicleConfig:
         if car not in self.cars:
             raise ConfigError(f"{self.source}: car = {car!r} is not one of {', '.join(self.cars)}")
         mon = monitored or self.cars[car][0].name
+        names = [e.name for e in self.cars[car]]
+        if mon not in names:
+            raise ConfigError(f"{self.source}: item {mon!r} is not fitted to car {car!r} (items: {', '.join(names)})")
         return dataclasses.replace(self, car=car, monitored=mon)
 
     def with_equipment(self, items: tuple[Equipment, ...]) -> VehicleConfig:

@@ -11,6 +11,7 @@ own times, so it reaches the same peaks, states and estimates as ``analysis_node
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ from carbody_monitor.wire.imu_cdr import decode_batch
 from carbody_monitor.wire.messages import decode_block, decode_diagnostics, decode_float64, decode_rotor, decode_speed
 
 IMU_BATCH = 512  #: per-sample Imu messages decoded together (numpy at fixed offsets)
+MAX_CATCHUP = 100  #: reports made at most between two messages (data between them cannot change more often)
 
 
 @dataclasses.dataclass
@@ -238,8 +240,10 @@ def analyze_bag(
     t0: float | None = None
     next_report = 0.0
     now = 0.0
+    t_last = -math.inf
     for m in prep.bag.messages(feed.wanted):
         now = m.log_time_ns * 1e-9
+        t_last = max(t_last, now)
         if t0 is None:
             t0 = now
             next_report = now + (window[0] if window else 0.0) + prep.params.report_period_s
@@ -247,16 +251,25 @@ def analyze_bag(
             if now >= t0 + window[1]:
                 break
             continue
-        while now >= next_report:
-            feed.report(next_report)
-            next_report += prep.params.report_period_s
+        if now >= next_report:
+            next_report = _reports_until(feed, next_report, now, prep.params.report_period_s)
         feed.feed(m, now)
     feed.drain(now)
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = feed.report(now, final=True)
     _check_long_enough(prep, feed.monitor, rep, window)
-    return _result(prep, feed, rep, now - t0 - (window[0] if window else 0.0))
+    duration = min(t_last, t0 + window[1]) - t0 - window[0] if window else t_last - t0
+    return _result(prep, feed, rep, max(duration, 0.0))
+
+
+def _reports_until(feed: _Feed, next_report: float, now: float, period: float) -> float:
+    """The reports due before ``now`` (one per ``period``), at most ``MAX_CATCHUP`` of them: a jump of the log
+    time (a message stamped 2^64 - 1 ns) is one report, not billions. Returns the next report's time."""
+    due = math.floor((now - next_report) / period) + 1
+    for k in range(min(due, MAX_CATCHUP)):
+        feed.report(next_report + k * period)
+    return next_report + due * period
 
 
 def _check_long_enough(prep: _Prepared, mon: Monitor, rep: Report, window: tuple[float, float] | None) -> None:
@@ -314,11 +327,12 @@ def analyze_safe(args: tuple[Any, ...]) -> BagAnalysis | BagFailure:
         return BagFailure(args[0], str(exc))
 
 
-def write_figures(result: BagAnalysis, out: Path) -> list[Path]:
-    """PSDs with labelled peaks and the 1× trends with alarm states of one analysed bag."""
+def write_figures(result: BagAnalysis, out: Path, stem: str | None = None) -> list[Path]:
+    """PSDs with labelled peaks and the 1× trends with alarm states of one analysed bag (files ``<stem>_*``,
+    default the bag's name)."""
     from carbody_monitor.plots.figures import psd_figure, trend_figure
 
-    stem = Path(result.bag).name
+    stem = stem or Path(result.bag).name
     rep = result.report
     sel = rep.f_hz <= 200
     psd = {result.topics[c]: ch.psd[sel] for c, ch in rep.channels.items() if ch.psd is not None}

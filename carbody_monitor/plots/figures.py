@@ -24,10 +24,16 @@ def _pyplot() -> Any:
 
 def _save(fig: Any, path: Path) -> Path:
     """Lay out, write as PNG (creating the folder) and release a figure."""
+    from carbody_monitor.errors import OutputError
+
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    _pyplot().close(fig)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+    finally:
+        _pyplot().close(fig)
     return path
 
 

@@ -8,63 +8,16 @@ index that can count it), and only the chunks the damage touched lose anything.
 from __future__ import annotations
 
 import json
-import mmap
 import random
 import shutil
-import signal
 from pathlib import Path
 
 import pytest
 import yaml
+from fuzzutil import run
 from testpaths import ROOT
 
-from carbody_monitor import cli
-from carbody_monitor.bag.mcap_scan import read_summary
-from carbody_monitor.offline.dataset import write_dataset
-
 SEED = 20261214
-HANG_GUARD_S = 120  #: only against a hang: what bounds a run is what it reads, never a clock
-
-
-def _hung(signum, frame):
-    raise AssertionError(f"a run did not end within {HANG_GUARD_S} s (a hang)")
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    old = signal.signal(signal.SIGALRM, _hung)
-    signal.alarm(HANG_GUARD_S)
-    try:
-        code = cli.main(list(argv))
-    except SystemExit as exc:  # argparse usage errors
-        code = int(exc.code or 0)
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-    out, err = capsys.readouterr()
-    assert code in (0, 2), (argv, code, err)
-    assert "Traceback" not in err and "internal error" not in err, (argv, err)
-    return code, out, err
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    """A 6 s bag, uncompressed chunks of ~1.5 s, and the message count of each chunk."""
-    bag = write_dataset("validation-initial", tmp_path_factory.mktemp("fz") / "small", duration_s=6.0, seed=5,
-                        compression="none")
-    f = next(bag.glob("*.mcap"))
-    with open(f, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-        summary = read_summary(mm)
-        assert summary is not None and summary.statistics is not None
-        chunks = []
-        for ci in summary.chunk_indexes:
-            n = 0
-            for off in ci.message_index_offsets.values():
-                length = int.from_bytes(mm[off + 1 : off + 9], "little")
-                n += (length - 6) // 16
-            chunks.append((ci.chunk_start_offset, ci.chunk_start_offset + 9 + ci.chunk_length - 9, n))
-        total = summary.statistics.message_count
-    assert sum(c[2] for c in chunks) == total and len(chunks) >= 3
-    return bag, f.name, chunks, total
 
 
 def _mutant(small, tmp_path: Path, name: str) -> Path:
