@@ -40,7 +40,7 @@ def test_truncation_at_and_around_every_chunk_boundary_counts_what_is_lost(small
             (dst / fname).write_bytes(data[:cut])
             info = json.loads(run(capsys, "bag", "info", str(dst), "--json")[1])
             assert info["message_count"] + info["lost"]["messages"] == total, (k, cut, info["lost"])
-            code, out, err = run(capsys, "bag", "recover", str(dst), str(tmp_path / f"r{k}_{cut}"), "--json")
+            code, out, _ = run(capsys, "bag", "recover", str(dst), str(tmp_path / f"r{k}_{cut}"), "--json")
             if code == 0:
                 rec = json.loads(out)
                 assert rec["lost"]["messages"] == total - rec["messages"]  # never "lost: nothing" when short
