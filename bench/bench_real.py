@@ -165,10 +165,14 @@ def cwru(d: Path, tmp: Path) -> list[dict[str, Any]]:
         labels = [f"{p['frequency_hz']:.2f} Hz {p['source']} {p['harmonic']}x"
                   for c in drv["channels"].values() for p in c["peaks"] if p["source"] == "motor"]
         ei = imp["equipment"]["motor"]
+        b = e["detectors"]["bearing"]
         out.append({
             "file": name, "rate_hz": fs, "analysis_rate_hz": drv["analysis_rate_hz"], "one_x_hz": e["frequency_hz"],
             "one_x_error_hz": e["frequency_hz"] - SHAFT_HZ, "import_one_x_hz": ei["frequency_hz"],
             "harmonics_labelled": labels, "worst": worst(drv),
+            "bearing_defect": b.get("defect"), "bearing_frequency_hz": b.get("frequency_hz"),
+            "bearing_band_hz": b.get("band_hz"), "bearing_kurtosis": b.get("kurtosis"),
+            "import_bearing_defect": ei["detectors"]["bearing"].get("defect"),
         })
     return out
 
@@ -233,9 +237,12 @@ def main() -> int:
     print(f"tram ESP32: rate {e['rate_hz']:.4f} Hz ({e['rate_source']}), worst state {e['worst']}, "
           f"Wk RMS ride {e['wk_rms_ride']:.4f} m/s2; driver == import: {e['same']}")
     for c in res["cwru"]:
+        band = c["bearing_band_hz"] or [math.nan, math.nan]
         print(f"CWRU {c['file']} at {c['rate_hz']} Hz (analysed at {c['analysis_rate_hz']:g} Hz): 1x "
               f"{c['one_x_hz']:.3f} Hz ({c['one_x_error_hz']:+.3f} Hz from {SHAFT_HZ:.3f}), import "
-              f"{c['import_one_x_hz']:.3f} Hz; labelled: {', '.join(c['harmonics_labelled'])}")
+              f"{c['import_one_x_hz']:.3f} Hz; labelled: {', '.join(c['harmonics_labelled'])}; bearing: "
+              f"{c['bearing_defect']} at {c['bearing_frequency_hz']:.2f} Hz (envelope {band[0]:.0f}-{band[1]:.0f} Hz,"
+              f" kurtosis {c['bearing_kurtosis']:.1f}; import: {c['import_bearing_defect']})")
     print(f"washer: rate {w['rate_hz']:.4f} Hz ({w['rate_source']}; median interval says "
           f"{w['median_interval_rate_hz']:.1f} Hz), {w['channel']['repeated_stamps']} repeated stamps, "
           f"{w['channel']['dropouts']} samples missing; track {w['track_points']} points from "

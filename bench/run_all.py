@@ -126,6 +126,27 @@ def main() -> int:
     if pl:
         rows.append(("player: publish-time error, median", f"{pl['median_error_ms']:.3f} ms", "recorded timing", "",
                      "< 1 ms"))
+    be = run("bench_bearing.py")
+    if be:
+        rows += [
+            ("bearing: envelope channel, 12 kHz", f"{be['ours_s']:.2f} s", f"hilbert+rfft {be['baseline_s']:.2f} s",
+             f"{be['ratio']:.2f}", "<= 3x"),
+            ("bearing: share of one core at real time", f"{be['core_share_percent']:.2f} %", "", "", "<= 10 %"),
+        ]
+    rl = run("bench_real.py")
+    if rl and "skipped" not in rl:
+        ph = rl["tram_phone"]
+        rows.append(("real: tram phone rate from stamps", f"{ph['rate_hz']:.4f} Hz",
+                     f"median {ph['median_interval_rate_hz']:.2f} Hz", f"{ph['rate_error_percent']:+.3f} %",
+                     "within 0.5 %"))
+        rows.append(("real: tram rides, worst state", f"{ph['worst']}/{rl['tram_esp32']['worst']}", "", "", "OK"))
+        for c in rl["cwru"]:
+            rows.append((f"real: CWRU {c['file']} 1x", f"{c['one_x_hz']:.3f} Hz", "29.950 Hz",
+                         f"{c['one_x_error_hz']:+.3f}", "within 0.2 Hz"))
+            rows.append((f"real: CWRU {c['file']} bearing", str(c["bearing_defect"]), "", "", "named as seeded"))
+        for q in rl["washer"]["plateaus"]:
+            rows.append((f"real: washer {q['hz']} Hz plateau tracked", f"{q['within_0.3_hz_percent']:.0f} %", "",
+                         "", ">= 90 % within 0.3 Hz"))
     k = run("soak.py")
     if k:
         rows.append(

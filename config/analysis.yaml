@@ -10,7 +10,7 @@
     format: block                       # accelerometer message format (allowed: one of block, imu)
     imu_decode: raw                     # imu format: raw CDR decoded in numpy batches (raw), or one rclpy message each (typed, the old path) (allowed: one of raw, typed)
     executor: events                    # node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor (allowed: one of events, single)
-    # accel/<channel>
+    # accel/<channel> (allowed: one of floor, center, equipment)
     channels: [floor, center, equipment]
     topics: []                          # ROLE=TOPIC[:AXIS] per channel, e.g. floor=/imu_floor/data:z (empty: the .../accel/<channel> topics)
     speed_topic: ""                     # speed topic: std_msgs/Float64, geometry_msgs/TwistStamped or nav_msgs/Odometry ('' = vehicle/speed)
@@ -46,6 +46,10 @@
     mount_baseline_s: 300.0             # data seconds to learn the mount frequency [s] (allowed: >= 0 and <= 1e+06)
     mount_change: 0.05                  # mount frequency change from its baseline that is a WARN (fraction) (allowed: > 0 and <= 1), live
     mount_broken: 0.3                   # mount frequency change from its baseline that is an ERROR (allowed: > 0 and <= 1), live
+    bearing_window_s: 5.0               # bearing envelope analysis: window length (full-rate samples) [s] (allowed: > 0.5 and <= 120)
+    bearing_averages: 8                 # bearing envelope spectra averaged (windows) (allowed: >= 1 and <= 1000)
+    bearing_slip: 0.015                 # bearing defect frequency searched within this fraction (slip) (allowed: > 0 and <= 0.1)
+    bearing_error_ratio: 4.0            # defect line grown this much over its level when first named: ERROR (allowed: > 1 and <= 1000), live
     speed_bin_kmh: 25.0                 # speed bin of the floor baseline [km/h] (allowed: > 0 and <= 500)
     flat_threshold: 1.0e-06             # peak-to-peak range below which a block is flat (dead sensor) [m/s^2] (allowed: >= 0)
     stale_timeout_s: 3.0                # no data for this long: STALE [s] (allowed: > 0 and <= 3600)

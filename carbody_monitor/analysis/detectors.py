@@ -26,6 +26,7 @@ from typing import ClassVar, Protocol
 
 from scipy.stats import norm
 
+from carbody_monitor.analysis.bearing import BearingEvidence
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.report import Verdict
 from carbody_monitor.analysis.trend import Baseline, SensorTrend
@@ -43,6 +44,7 @@ class Observation:
     speed_kmh: float | None
     estimate: UnbalanceEstimate | None
     learn_from: float | None = None  # data time the baselines' learning window starts (s); None: the first update
+    bearing: BearingEvidence | None = None  # the envelope's latest evidence (items with a bearing geometry)
 
 
 class Hold:
@@ -189,8 +191,72 @@ class LimitDetector:
         return Verdict(self.level, reason, values, evidence, pending)
 
 
+class BearingDetector:
+    """A rolling-bearing defect named from the envelope (:mod:`carbody_monitor.analysis.bearing`).
+
+    WARN when a defect has been named for ``min_duration_s`` of data; ERROR when its envelope line has grown
+    ``bearing_error_ratio`` times over its level when first named (the learned baseline), for as long; back
+    to OK when no defect has been named for as long. Items without a bearing geometry stay OK, ``defect``
+    None.
+    """
+
+    name: ClassVar[str] = "bearing"
+
+    def __init__(self, p: AnalysisParams, sensors: tuple[str, ...], binned: tuple[str, ...] = (FLOOR,)) -> None:
+        self.level = OK
+        self.defect: str | None = None
+        self.first_ratio: float | None = None
+        self.retune(p)
+
+    def retune(self, p: AnalysisParams) -> None:
+        self.p = p
+        self._on, self._off, self._grown = Hold(p.min_duration_s), Hold(p.min_duration_s), Hold(p.min_duration_s)
+
+    def update(self, obs: Observation) -> Verdict:
+        ev = obs.bearing
+        if ev is None:
+            return Verdict(self.level, self._reason(None), {"defect": None, "frequency_hz": math.nan,
+                                                              "band_hz": None, "kurtosis": math.nan})
+        named = ev.defect is not None
+        on, off = self._on(named, obs.t), self._off(not named, obs.t)
+        grown_now = (named and self.first_ratio is not None
+                     and ev.line_ratio >= self.p.bearing_error_ratio * self.first_ratio)
+        grown = self._grown(grown_now, obs.t)
+        if self.level == OK and on:
+            self.level, self.defect, self.first_ratio = WARN, ev.defect, ev.line_ratio
+        elif self.level != OK and off:
+            self.level = OK
+        if grown:
+            self.level = ERROR
+        if named and self.level != OK:
+            self.defect = ev.defect
+        evidence, pending = self.level, ""
+        if named and self.level == OK:
+            evidence, pending = WARN, f"{_defect_text(ev.defect)} defect named {self._on.needs(obs.t, WARN)}"
+        elif grown_now and self.level != ERROR:
+            evidence, pending = ERROR, f"bearing defect line grown {self._grown.needs(obs.t, ERROR)}"
+        elif not named and self.level != OK:
+            evidence, pending = OK, f"no bearing defect named {self._off.needs(obs.t, OK)}"
+        values = ev.values() | {"first_line_ratio": self.first_ratio if self.first_ratio else math.nan}
+        return Verdict(self.level, self._reason(ev), values, evidence, pending)
+
+    def _reason(self, ev: BearingEvidence | None) -> str:
+        if self.level == OK or self.defect is None:
+            return ""
+        where = f" at {ev.frequency_hz:.1f} Hz (envelope of {ev.band_hz[0]:.0f}-{ev.band_hz[1]:.0f} Hz)" if (
+            ev is not None and math.isfinite(ev.frequency_hz)) else ""
+        grown = ", grown" if self.level == ERROR else ""
+        return f"bearing {_defect_text(self.defect)} defect{where}{grown}"
+
+
+def _defect_text(defect: str | None) -> str:
+    return (defect or "").replace("_", " ")
+
+
 #: The registered detectors, run in this order for every item.
-DETECTORS: tuple[type[GrowthDetector] | type[LimitDetector], ...] = (GrowthDetector, LimitDetector)
+DETECTORS: tuple[type[GrowthDetector] | type[LimitDetector] | type[BearingDetector], ...] = (
+    GrowthDetector, LimitDetector, BearingDetector,
+)
 
 
 class ItemJudge:

@@ -98,9 +98,9 @@ def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
     """True when samples stick at the block's highest or lowest value in runs (a saturated sensor).
 
     A healthy signal reaches its extremes once; a clipped one sits on them for several consecutive samples,
-    repeatedly — longer than it sits on any value in between (a quantised sensor, a phone's 0.014 m/s² steps,
-    repeats every value it is quiet at, its extremes no more than the rest). Highest and lowest, not the
-    largest magnitude: a sensor with gravity on its axis clips at one side only.
+    repeatedly (two runs at least) — longer than it sits on any value in between (a quantised sensor, a
+    phone's 0.014 m/s² steps, repeats every value it is quiet at, its extremes no more than the rest).
+    Highest and lowest, not the largest magnitude: a sensor with gravity on its axis clips at one side only.
     """
     if x.size < 16 or not np.all(np.isfinite(x)):
         return False
@@ -111,8 +111,10 @@ def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
     if np.count_nonzero(at) < max(min_run, int(min_fraction * x.size)):
         return False
     edges = np.diff(np.concatenate([[0], at.astype(np.int8), [0]]))
-    longest = int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())  # at an extreme
+    runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)  # runs at an extreme
+    stuck = runs[runs >= min_run]
     values, lengths = _longest_runs(x)
     inside = (values < hi) & (values > lo)
     others = int(lengths[inside].max()) if np.any(inside) else 0
-    return bool(longest >= min_run and longest > 2 * others)
+    # repeatedly (two runs at least: one slow crest of a quantised signal is flat for a few samples once)
+    return bool(stuck.size >= 2 and int(stuck.max()) > 2 * others)

@@ -34,6 +34,7 @@ from carbody_monitor.analysis.timebase import RateError, RateFit, Run, SampleClo
 
 Array = NDArray[np.float64]
 RATE_WINDOW_S = 30.0  #: blocks: the received rate is compared with the sample rate over windows this long
+CLIP_SAMPLES = 1024  #: clipping is judged on at least this many samples at a time
 MIN_FIT_S = 1.0  #: a record shorter than rate_fit_s has its rate fitted at its end if at least this long (s)
 RawHook = Callable[[str, Array, int, float], None]  # (channel, samples, input index of the first, input rate)
 
@@ -83,6 +84,7 @@ class ChannelInput:
         self._fit_t: list[Array] = []  # stamps of the current rate window
         self._clock_offset = 0  # data-clock index minus the sample clock's index
         self._last_x = math.nan  # the last sample accepted (a dropout is filled from it)
+        self._clip_buf: list[Array] = []  # samples not yet judged for clipping
 
     @property
     def started(self) -> bool:
@@ -127,8 +129,7 @@ class ChannelInput:
             self._restart()
             return
         h.flat = is_flat(x, self.p.flat_threshold)
-        if is_clipped(x):
-            h.report("clipped", now)
+        self._clip_check(x, now)
         for hook in self.raw_hooks:
             hook(self.name, x, self.index, self.fs)
         self.index += x.size
@@ -145,6 +146,19 @@ class ChannelInput:
         if self.rate_fit is not None:
             doc["stamps_rate_hz"] = self.rate_fit.rate_hz
         return doc
+
+    def _clip_check(self, x: Array, now: float) -> None:
+        """Clipping judged on at least ``CLIP_SAMPLES`` at a time: stamped samples come in pieces of 64, where
+        one slow crest of a quantised signal looks like a flat top."""
+        if x.size >= CLIP_SAMPLES and not self._clip_buf:
+            if is_clipped(x):
+                self.health.report("clipped", now)
+            return
+        self._clip_buf.append(x)
+        if sum(b.size for b in self._clip_buf) >= CLIP_SAMPLES:
+            joined, self._clip_buf = np.concatenate(self._clip_buf), []
+            if is_clipped(joined):
+                self.health.report("clipped", now)
 
     # ------------------------------------------------------------------ blocks
     def feed_block(

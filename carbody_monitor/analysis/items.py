@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.bearing import BearingEvidence
 from carbody_monitor.analysis.detectors import ItemJudge, Observation
 from carbody_monitor.analysis.line_test import DetectionParams, LineTest, detect_line, welch_dof
 from carbody_monitor.analysis.params import AnalysisParams
@@ -63,6 +64,7 @@ class ItemWatch:
     sensor_used: str = ""  # the sensor the estimate (or the bound) comes from
     why: str = ""  # which sensor is used and why
     judged: str = FLOOR  # the sensor the item is judged on
+    bearing: BearingEvidence | None = None  # the envelope's latest evidence (a bearing geometry given)
 
     def drift_window(self, p: AnalysisParams, resolution_hz: float) -> float:
         return max(p.drift_fraction * self.f_nominal, 2 * resolution_hz)
@@ -136,7 +138,9 @@ class ItemWatch:
 
     def observe(self, t: float, speed_kmh: float | None, learn_from: float | None = None) -> None:
         """Judge the item on what :meth:`measure` found, at data time ``t`` (baselines learned from ``learn_from``)."""
-        self.judge.update(Observation(t, self.judged, self.amplitude, speed_kmh, self.estimate, learn_from))
+        self.judge.update(
+            Observation(t, self.judged, self.amplitude, speed_kmh, self.estimate, learn_from, self.bearing)
+        )
 
     # ------------------------------------------------------------------ report
     def message(self, sensor: str, error_level: float) -> str:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from carbody_monitor import contract
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.model.bearing import BearingSpec
 from carbody_monitor.schema import build, load_yaml, param
 
 
@@ -44,6 +45,7 @@ class MachineItem:
         doc="[low, high] band the 1x is searched in (default: nominal +/- drift_fraction)",
     )
     slew_hz_per_s: float = param(2.0, unit="Hz/s", gt=0, le=1000, doc="fastest change of the 1x (order tracking)")
+    bearing: BearingSpec | None = param(None, doc="its rolling bearing: geometry or defect orders (envelope analysis)")
     description: str = param("", doc="free text")
 
     def __post_init__(self) -> None:

@@ -80,7 +80,7 @@ class MachineItemWatch(ItemWatch):
             self.f_ref = f  # no nominal speed: the first one measured
         scale = (self.f_ref / f) ** 2 if math.isfinite(f) and f > 0 and math.isfinite(self.f_ref) else 1.0
         self.normalised = {s: a * scale for s, a in self.amplitude.items()}
-        self.judge.update(Observation(t, self.judged, self.normalised, None, None, learn_from))
+        self.judge.update(Observation(t, self.judged, self.normalised, None, None, learn_from, self.bearing))
 
 
 def order_trackers(

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.bearing_watch import BearingWatch
 from carbody_monitor.analysis.catalogue import Catalogue
 from carbody_monitor.analysis.epochs import DataClock, Snapshot, analysis_grid
 from carbody_monitor.analysis.ingest import ChannelInput
@@ -116,6 +117,10 @@ class Monitor:
         self.trackers: dict[str, OrderTracker] = order_trackers(self.items, wp, self.p, self.rotor_refs)
         for c in subject.channels(self.p):
             self._input(c)
+        self.bearings = {  # an envelope watch per item with a bearing geometry, on its sensor's full rate
+            n: BearingWatch(n, s, spec, self.p, self.items[n].f_nominal).attach(self._input(s), self.clock)
+            for n, (s, spec) in subject.bearings().items()
+        }
         for name, by in (baselines or {}).items():
             if name in self.items:
                 self.items[name].judge.growth.load_baselines(by)
@@ -269,6 +274,8 @@ class Monitor:
         for it in self.items.values():
             sensors = self.sensors_of(it.name)
             it.measure(full, sensors, self.test, res, self.estimator, it.name == self.monitored)
+            if it.name in self.bearings:
+                it.bearing = self.bearings[it.name].at(t_end, it.frequency_hz)
             it.observe(t_end, speed_kmh, self._learn_from())
 
     def _update_mount(self, epoch: int) -> None:

@@ -106,6 +106,17 @@ class AnalysisParams(StreamFallback, VehicleSelection):
     mount_broken: float = param(
         0.30, unit="-", gt=0, le=1, doc="mount frequency change from its baseline that is an ERROR", live=True
     )
+    bearing_window_s: float = param(
+        5.0, unit="s", gt=0.5, le=120, doc="bearing envelope analysis: window length (full-rate samples)"
+    )
+    bearing_averages: int = param(8, ge=1, le=1000, doc="bearing envelope spectra averaged (windows)")
+    bearing_slip: float = param(
+        0.015, unit="-", gt=0, le=0.1, doc="bearing defect frequency searched within this fraction (slip)"
+    )
+    bearing_error_ratio: float = param(
+        4.0, unit="-", gt=1, le=1000, doc="defect line grown this much over its level when first named: ERROR",
+        live=True,
+    )
     speed_bin_kmh: float = param(25.0, unit="km/h", gt=0, le=500, doc="speed bin of the floor baseline")
     flat_threshold: float = param(
         1e-6, unit="m/s^2", ge=0, doc="peak-to-peak range below which a block is flat (dead sensor)"

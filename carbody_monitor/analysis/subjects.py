@@ -30,6 +30,7 @@ from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.analysis.unbalance import Influence, UnbalanceEstimator
 from carbody_monitor.contract import EQUIPMENT, FLOOR, ITEM_SENSORS
+from carbody_monitor.model.bearing import BearingSpec
 from carbody_monitor.model.vehicle import VehicleConfig
 
 Array = NDArray[np.float64]
@@ -58,6 +59,8 @@ class Subject(Protocol):
     def item_watch(self, w: Watched, p: AnalysisParams) -> ItemWatch: ...
 
     def channels(self, p: AnalysisParams) -> tuple[str, ...]: ...
+
+    def bearings(self) -> dict[str, tuple[str, BearingSpec]]: ...
 
 
 class CarSubject:
@@ -90,6 +93,16 @@ class CarSubject:
 
     def channels(self, p: AnalysisParams) -> tuple[str, ...]:
         return p.channels
+
+    def bearings(self) -> dict[str, tuple[str, BearingSpec]]:
+        """Item → (its own sensor, its bearing) for the watched items with a bearing geometry: the monitored
+        item on the equipment sensor (the floor is too far from a bearing's kHz impacts)."""
+        out = {}
+        for w in self.watched:
+            e = next((q for q in self.vehicle.equipment if q.name == w.name), None)
+            if e is not None and e.bearing is not None and w.name == self.monitored:
+                out[w.name] = (EQUIPMENT, e.bearing)
+        return out
 
     def mount(self, p: AnalysisParams, f: Array, welch: WelchParams) -> MountTracker | None:
         mon = self.vehicle.monitored_item
@@ -152,6 +165,9 @@ class MachineSubject:
 
     def channels(self, p: AnalysisParams) -> tuple[str, ...]:
         return self.machine.sensors
+
+    def bearings(self) -> dict[str, tuple[str, BearingSpec]]:
+        return {n: (it.sensor, it.bearing) for n, it in self.machine.items.items() if it.bearing is not None}
 
     def mount(self, p: AnalysisParams, f: Array, welch: WelchParams) -> MountTracker | None:
         return None

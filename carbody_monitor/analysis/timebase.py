@@ -93,6 +93,7 @@ def _line(k: Array, t: Array) -> tuple[float, float, float]:
     return a, b, s
 
 
+MAX_REFITS = 5  #: sample clock and line refitted at most this often (twice is usual)
 HEAD_SAMPLES = 200_000  #: a record's rate is fitted to (at most) its first this many stamps
 
 
@@ -109,18 +110,35 @@ def fit_rate(stamps: Any) -> RateFit:
         raise RateError(f"{t.size} stamps: at least 8 finite ones are needed to fit a rate")
     if t[-1] <= t[0]:
         raise RateError(f"stamps do not advance ({t[0]:.6f} s to {t[-1]:.6f} s)")
-    repeated = int(np.count_nonzero(np.diff(t) == 0))
-    k = np.arange(t.size, dtype=float)
-    a, b, s = _line(k, t - t[0])
-    dropped = 0
-    for _ in range(2):  # the count corrected for the dropouts the first line shows, then the line again
-        clock = SampleClock(1.0 / a)
-        idx = clock.place_all(t)
-        dropped = int(idx[-1] - (t.size - 1))
-        if dropped == 0:
-            break
-        a, b, s = _line(idx.astype(float), t - t[0])
+    d = np.diff(t)
+    repeated = int(np.count_nonzero(d == 0))
+    positive = d[d > 0]
+    # two first periods: the bare count (a line over it reads 10 % slow when 10 % were lost) and the median
+    # interval (robust to loss, but a logger's whole-ms rounding biases it); from each the sample clock finds
+    # the dropouts, the line over the corrected count gives the rate, again until the count stays put
+    starts = [float(t[-1] - t[0]) / (t.size - 1)]  # the bare count: right when nothing was lost
+    if positive.size:
+        starts.append(float(np.median(positive)))  # right when much was lost (but biased by ms rounding)
+    fits = [_refit(t, a0) for a0 in starts]
+    # the true rate leaves only the jitter; a wrong one leaves the saw-tooth of miscounted samples
+    a, b, s, dropped = min(fits, key=lambda f: (round(f[2] * 1e7), f[3]))
     return RateFit(1.0 / a, b + float(t[0]), s, int(t.size), repeated, dropped)
+
+
+def _refit(t: Array, a: float) -> tuple[float, float, float, int]:
+    """From the period ``a`` (s): place the samples (dropouts found), fit the line again, until the count stays."""
+    b, s, dropped = 0.0, math.inf, 0
+    previous: int | None = None
+    for _ in range(MAX_REFITS):
+        if not (math.isfinite(a) and a > 0):
+            return math.inf, 0.0, math.inf, 0
+        idx = SampleClock(1.0 / a).place_all(t)
+        dropped = int(idx[-1] - (t.size - 1))
+        a, b, s = _line(idx.astype(float), t - t[0])
+        if dropped == previous:
+            break
+        previous = dropped
+    return a, b, s, dropped
 
 
 @dataclasses.dataclass(frozen=True)

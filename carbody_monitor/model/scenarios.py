@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.model.bearing import BearingSpec
 from carbody_monitor.model.vehicle import VehicleConfig
 
 
@@ -35,12 +36,19 @@ class Scenario:
     unbalance_points: tuple[tuple[float, float], ...] = ()  # (t s, g·m) of the monitored item; () = config
     unbalance_overrides: tuple[tuple[str, float], ...] = ()  # (item, g·m) fixed for the run
     mount_k_n_per_m: float | None = None  # monitored item's mount stiffness override
+    bearing: BearingSpec | None = None  # the monitored item's bearing (its geometry in the run's vehicle)
+    bearing_defect: str = ""  # outer_race, inner_race, rolling_element, cage: a defect in it
+    bearing_points: tuple[tuple[float, float], ...] = ()  # (t s, m/s² per impact) of the defect
 
     def speed_kmh(self, t: float) -> float:
         return _interp(self.speed_points, t)
 
     def unbalance_gm(self, t: float) -> float | None:
         return _interp(self.unbalance_points, t) if self.unbalance_points else None
+
+    def bearing_ms2(self, t: float) -> float:
+        """The defect's impact amplitude at ``t`` (m/s²; 0 before it appears)."""
+        return max(_interp(self.bearing_points, t), 0.0) if self.bearing_points else 0.0
 
     def scaled(self, duration_s: float) -> Scenario:
         """The same scenario stretched or shrunk in time to ``duration_s``."""
@@ -50,6 +58,7 @@ class Scenario:
             duration_s=duration_s,
             speed_points=tuple((t * k, v) for t, v in self.speed_points),
             unbalance_points=tuple((t * k, u) for t, u in self.unbalance_points),
+            bearing_points=tuple((t * k, a) for t, a in self.bearing_points),
         )
 
     def vehicle(self, base: VehicleConfig) -> VehicleConfig:
@@ -66,9 +75,15 @@ class Scenario:
                     changes["k_mount_n_per_m"] = self.mount_k_n_per_m
                 if self.unbalance_points:
                     changes["unbalance_gm"] = self.unbalance_points[0][1]
+                if self.bearing is not None:
+                    changes["bearing"] = self.bearing
             items.append(e.with_(**changes) if changes else e)
         return cfg.with_equipment(tuple(items))
 
+
+#: The ventilator's fan bearing in the bearing scenario: a deep-groove ball bearing of the 6310 size
+#: (8 balls of 22.2 mm on a 77.5 mm pitch circle).
+VENTILATOR_BEARING = BearingSpec(elements=8, element_diameter_m=0.0222, pitch_diameter_m=0.0775)
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
@@ -149,6 +164,18 @@ SCENARIOS: dict[str, Scenario] = {
             "ventilator_980",
             60.0,
             ((0.0, 0.0),),
+        ),
+        Scenario(
+            "bearing-defect-growth",
+            "the 980 kg ventilator at 300 km/h: an outer-race defect of its fan bearing appears at 120 s and grows "
+            "(record at 10-25 kHz: dataset --sample-rate 12000)",
+            "validation",
+            "ventilator_980",
+            600.0,
+            ((0.0, 300.0),),
+            bearing=VENTILATOR_BEARING,
+            bearing_defect="outer_race",
+            bearing_points=((0.0, 0.0), (120.0, 0.0), (120.01, 0.3), (600.0, 3.0)),
         ),
     )
 }

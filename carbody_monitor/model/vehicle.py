@@ -13,6 +13,7 @@ from typing import Any
 
 from carbody_monitor.contract import GM_TO_KGM
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.model.bearing import BearingSpec
 from carbody_monitor.model.spectra import SPECTRA
 from carbody_monitor.schema import param
 
@@ -86,6 +87,7 @@ class Equipment:
     phase_deg: float = param(0.0, unit="deg", ge=-360, le=360, doc="phase of the 1x force")
     harmonic2_ratio: float = param(0.0, unit="-", ge=0, le=10, doc="2x force amplitude / 1x")
     harmonic2_phase_deg: float = param(0.0, unit="deg", ge=-360, le=360, doc="phase of the 2x force")
+    bearing: BearingSpec | None = param(None, doc="its rolling bearing: geometry or defect orders (envelope analysis)")
     note: str = param("", doc="source of the values or the assumptions made")
 
     def __post_init__(self) -> None:

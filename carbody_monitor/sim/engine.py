@@ -20,10 +20,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor import contract
-from carbody_monitor.contract import CHANNELS, StreamKey
+from carbody_monitor.contract import CHANNELS, EQUIPMENT, StreamKey
 from carbody_monitor.model.config import load_vehicle_config
 from carbody_monitor.model.scenarios import Scenario, scenario
 from carbody_monitor.model.vehicle import VehicleConfig
+from carbody_monitor.sim.bearing_fault import BearingFault
 from carbody_monitor.sim.car import CarSimulation, SensorNoise
 from carbody_monitor.sim.params import SimParams
 
@@ -105,6 +106,26 @@ class SimEngine:
         self.u_ref = self.vehicle.monitored_item.unbalance_gm  # g·m at t_ref
         self.t_ref = 0.0
         self.growth = p.growth_gm_per_h
+        self.bearing = self._bearing_fault()
+
+    def _bearing_fault(self) -> BearingFault | None:
+        """The monitored item's bearing defect (SimParams' or the scenario's), when its bearing is declared."""
+        defect = self.p.bearing_defect or (self.scenario.bearing_defect if self.scenario else "")
+        item = self.vehicle.monitored_item
+        if not defect or item.bearing is None or item.rotor_frequency is None:
+            return None
+        orders = item.bearing.defect_orders()
+        shaft = item.rotor_frequency
+        f = orders[defect] * shaft * (2.0 if defect == "rolling_element" else 1.0)
+        mod = {"inner_race": shaft, "rolling_element": orders["cage"] * shaft}.get(defect, 0.0)
+        resonance = min(self.p.bearing_resonance_hz, 0.4 * self.p.sample_rate_hz)
+        return BearingFault(self.p.sample_rate_hz, f, mod, resonance, seed=self.p.seed + 7)
+
+    def bearing_at(self, t: float) -> float:
+        """The defect's impact amplitude at ``t`` (m/s²): the scenario's, else the parameter's."""
+        if self.scenario is not None and self.scenario.bearing_points and not self.p.bearing_amplitude_ms2:
+            return self.scenario.bearing_ms2(t)
+        return self.p.bearing_amplitude_ms2
 
     @property
     def block_seconds(self) -> float:
@@ -154,6 +175,8 @@ class SimEngine:
         r = self.sim.synth.rotors.get(self.vehicle.monitored)
         rotor = (float(r.f_hz), float(r.angle)) if r is not None else None  # the angle of the first sample
         chans = self.sim.step(self.p.block_size)
+        if self.bearing is not None:
+            chans[EQUIPMENT] = chans[EQUIPMENT] + self.bearing.block(self.p.block_size, self.bearing_at(t0))
         v_end = self.sim.speed_kmh
         speeds = tuple(
             (t, (v_start + (v_end - v_start) * (t - t0) / (t1 - t0)) * contract.KMH)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from carbody_monitor import contract
+from carbody_monitor.model.bearing import DEFECTS
 from carbody_monitor.model.scenarios import SCENARIOS
 from carbody_monitor.model.spectra import SPECTRA
 from carbody_monitor.paths import config_path
@@ -30,7 +31,7 @@ class SimParams(IdentityParams):
     car: str = param("", doc="car of the vehicle config ('' = the scenario's or the config's)")
     monitored: str = param("", doc="item carrying the equipment sensor ('' = the scenario's or the config's)")
     format: str = param("block", choices=contract.FORMATS, doc="accelerometer message format")
-    sample_rate_hz: float = param(contract.SAMPLE_RATE_HZ, unit="Hz", ge=64, le=20000, doc="accelerometer sample rate")
+    sample_rate_hz: float = param(contract.SAMPLE_RATE_HZ, unit="Hz", ge=64, le=25000, doc="accelerometer sample rate")
     block_size: int = param(contract.BLOCK_SIZE, ge=1, le=65536, doc="samples per block message")
     seed: int = param(1, ge=0, le=2**31 - 1, doc="seed of track and sensor noise")
     track_spectrum: str = param("", choices=("", *SPECTRA), doc="track spectrum ('' = the vehicle config's)")
@@ -58,6 +59,15 @@ class SimParams(IdentityParams):
         contract.GRAVITY_MS2, unit="m/s^2", ge=0, le=20, doc="gravity added to imu z (as real sensors read)"
     )
     frame_prefix: str = param("", doc="prefix of the sensor frame ids (e.g. car05/)")
+    bearing_defect: str = param(
+        "", choices=("", *DEFECTS), doc="a defect of the monitored item's bearing ('' = the scenario's or none)"
+    )
+    bearing_amplitude_ms2: float = param(
+        0.0, unit="m/s^2", ge=0, le=1000, doc="bearing defect: peak of each impact's response (manual mode)", live=True
+    )
+    bearing_resonance_hz: float = param(
+        3000.0, unit="Hz", gt=0, le=12000, doc="housing resonance the impacts ring (at most 0.4 x the sample rate used)"
+    )
     wait_for_subscribers: int = param(
         0, ge=0, le=100, doc="start the stream once this many subscribers matched every accelerometer topic (0 = now)"
     )

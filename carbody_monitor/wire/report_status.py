@@ -13,12 +13,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from carbody_monitor import contract
 from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report
 from carbody_monitor.contract import ChannelKey, ItemKey
 from carbody_monitor.wire.diagnostics import Status, fmt
 
+
+def _value(x: Any) -> str:
+    """A verdict value as text: none as '', a band as 'lo-hi', numbers as fmt."""
+    if x is None:
+        return ""
+    if isinstance(x, (list, tuple)):
+        return "-".join(fmt(v) for v in x)
+    return x if isinstance(x, str) else fmt(x)
 
 def status_prefix(namespace: str, node: str = "analysis_node") -> str:
     """``car05/analysis_node: `` for namespace ``/car05`` (``analysis_node: `` in the root namespace)."""
@@ -91,7 +100,11 @@ def item_statuses(prefix: str, namespace: str, name: str, it: ItemReport, rep: R
     }
     for det, v in it.verdicts.items():
         vals[f"{det}_level"] = v.level
-        vals.update({k: fmt(x) for k, x in v.values.items()})
+        if det == "bearing":  # its own namespace: its frequency_hz is the defect line's, not the item's 1x
+            vals.update({f"bearing_{k}": _value(x) for k, x in v.values.items()})
+            vals["bearing_reason"] = v.reason
+        else:
+            vals.update({k: fmt(x) for k, x in v.values.items()})
     vals.update({f"amplitude_{s}_ms2": fmt(a) for s, a in it.amplitude.items()})
     if it.estimate is not None:
         vals.update(

@@ -9,3 +9,8 @@ items:
     rotor_rpm: 1797          # nominal at 0 hp (slip varies with load: 1772, 1750, 1730 r/min at 1-3 hp)
     harmonics: [1, 2, 3, 4]
     description: induction motor shaft, drive-end bearing SKF 6205-2RS JEM
+    bearing:                 # SKF 6205-2RS JEM deep-groove ball bearing (drive end)
+      elements: 9
+      element_diameter_m: 0.0079400   # 0.3126 in
+      pitch_diameter_m: 0.0390398     # 1.537 in
+      contact_angle_deg: 0.0

@@ -76,4 +76,4 @@ def test_live_retune_changes_the_limit():
 
 def test_registry_names_are_unique():
     names = [d.name for d in DETECTORS]
-    assert len(set(names)) == len(names) == 2
+    assert len(set(names)) == len(names) == 3 and "bearing" in names

@@ -79,3 +79,30 @@ def test_a_speed_change_alone_is_no_growth_the_normalised_amplitude_stays(tmp_pa
     assert it.amplitude["equipment"] == pytest.approx(0.01 * (25 / 15) ** 2, rel=0.2)
     assert it.normalised["equipment"] == pytest.approx(0.01, rel=0.2)
     assert it.status == "OK", it.message
+
+
+def test_a_machine_file_bearing_is_watched_on_the_full_rate_and_named(tmp_path):
+    from carbody_monitor.model.bearing import BearingSpec
+    from carbody_monitor.sim.bearing_fault import BearingFault
+
+    text = RIG + ("    bearing: {elements: 9, element_diameter_m: 0.00794, pitch_diameter_m: 0.03904}\n")
+    text = text.replace("motor: {sensor: equipment, rotor_rpm: 1797, harmonics: [1, 2, 3]}",
+                        "motor:\n    sensor: equipment\n    rotor_rpm: 1797\n    harmonics: [1, 2, 3]")
+    p = load_analysis_params(overrides={"machine_config": str(machine_file(tmp_path, text)), "resolution_hz": 1.0,
+                                        "analysis_interval_s": 1.0})
+    fs = 12000.0
+    mon = setup_monitor(p).monitor(fs)
+    assert mon.grid.q == 3 and "motor" in mon.bearings  # the PSD at 4 kHz, the envelope at 12 kHz
+    orders = BearingSpec(elements=9, element_diameter_m=0.00794, pitch_diameter_m=0.03904).defect_orders()
+    fault = BearingFault(fs, orders["inner_race"] * 29.95, 29.95, 4200.0, seed=2)
+    x = rig_signal(fs, 30.0)
+    x += fault.block(x.size, 0.5)
+    block = 2048
+    for k in range(x.size // block):
+        mon.feed_block("equipment", x[k * block : (k + 1) * block], (k + 1) * block / fs, seq=k + 1,
+                       t_first=k * block / fs)
+        rep = mon.update((k + 1) * block / fs)
+    v = rep.items["motor"].verdicts["bearing"]
+    assert v.values["defect"] == "inner_race" and v.level == "WARN", v
+    assert abs(v.values["frequency_hz"] / (orders["inner_race"] * 29.95) - 1) < 0.01
+    assert "bearing inner race defect" in rep.items["motor"].message

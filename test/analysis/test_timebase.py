@@ -44,3 +44,14 @@ def test_stamps_that_give_no_rate_are_a_rate_error():
         fit_rate(np.full(100, 5.0))
     with pytest.raises(RateError):
         fit_rate(np.array([1.0]))
+
+
+@pytest.mark.parametrize("loss", [0.1, 0.3, 0.45])
+def test_random_and_burst_losses_of_a_best_effort_stream_do_not_bias_the_rate(loss):
+    rng = np.random.default_rng(11)
+    t = 2000 + np.arange(1500) / 497.0 + np.abs(rng.normal(0, 2e-4, 1500))
+    assert fit_rate(t[rng.random(t.size) > loss]).rate_hz == pytest.approx(497.0, rel=1e-4)
+    burst = np.ones(t.size, bool)
+    burst[300:600] = False
+    fit = fit_rate(t[burst])
+    assert fit.rate_hz == pytest.approx(497.0, rel=1e-4) and fit.dropped == 300

@@ -13,11 +13,12 @@ def _hung(signum, frame):
     raise AssertionError(f"a run did not end within {HANG_GUARD_S} s (a hang)")
 
 
-def run(capsys, *argv: str) -> tuple[int, str, str]:
+def run(capsys, *argv: object) -> tuple[int, str, str]:
+    """The command in-process (arguments as text): its exit status, stdout and stderr; never a traceback."""
     old = signal.signal(signal.SIGALRM, _hung)
     signal.alarm(HANG_GUARD_S)
     try:
-        code = cli.main(list(argv))
+        code = cli.main([str(a) for a in argv])
     except SystemExit as exc:  # argparse usage errors
         code = int(exc.code or 0)
     finally:

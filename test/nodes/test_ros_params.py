@@ -33,6 +33,7 @@ def test_validate_on_set_apply_post_set_and_a_refusal_elsewhere_changes_nothing(
             "false_detection",
             "mount_change",
             "mount_broken",
+            "bearing_error_ratio",
         }
         desc = node.describe_parameter("limit_gm")
         assert "g*m" in desc.description and not desc.read_only

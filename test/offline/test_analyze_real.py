@@ -4,21 +4,13 @@ import json
 
 import numpy as np
 import pytest
+from fuzzutil import run
 
-from carbody_monitor import cli
 from carbody_monitor.contract import FLOAT64, ODOMETRY, TWIST_STAMPED
 from carbody_monitor.offline.driver_bag import write_driver_bag
 
 FS = 497.3  # an odd rate: the stamps must say it
 
-
-def run(capsys, *argv):
-    try:
-        code = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def driver(tmp_path, seconds=60.0, speed_type=FLOAT64, name="drv", equal_stamps=False, seed=3):

@@ -4,22 +4,13 @@ import json
 
 import numpy as np
 import pytest
+from fuzzutil import run
 from scipy.io import wavfile
 
-from carbody_monitor import cli
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.rosbag2_rules import check_bag
 from carbody_monitor.offline.importer import G, parse_channel
 from carbody_monitor.wire.messages import decode_block
-
-
-def run(capsys, *argv):
-    try:
-        code = cli.main([str(a) for a in argv])
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def phone_csv(path, seconds=40.0, seed=1):
