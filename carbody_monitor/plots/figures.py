@@ -10,11 +10,24 @@ from typing import Any
 
 import numpy as np
 
+from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.studies.parameter_studies import StudyResult
 
 
+class MissingLibraryError(CarbodyMonitorError):
+    """An optional library a feature needs is not installed (one line naming what to install)."""
+
+
 def _pyplot() -> Any:
-    import matplotlib
+    """matplotlib's pyplot on the Agg backend; without matplotlib a one-line error naming what to install
+    (a colcon/rosdep install of ROS 2 has only what package.xml names)."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise MissingLibraryError(
+            "figures need matplotlib, which is not installed: pip install 'carbody_monitor[plot]' "
+            "or apt install python3-matplotlib (rosdep key python3-matplotlib)"
+        ) from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
