@@ -238,11 +238,13 @@ def main() -> int:
           f"Wk RMS ride {e['wk_rms_ride']:.4f} m/s2; driver == import: {e['same']}")
     for c in res["cwru"]:
         band = c["bearing_band_hz"] or [math.nan, math.nan]
+        f_b = c["bearing_frequency_hz"] if c["bearing_frequency_hz"] is not None else math.nan
+        k_b = c["bearing_kurtosis"] if c["bearing_kurtosis"] is not None else math.nan
         print(f"CWRU {c['file']} at {c['rate_hz']} Hz (analysed at {c['analysis_rate_hz']:g} Hz): 1x "
               f"{c['one_x_hz']:.3f} Hz ({c['one_x_error_hz']:+.3f} Hz from {SHAFT_HZ:.3f}), import "
               f"{c['import_one_x_hz']:.3f} Hz; labelled: {', '.join(c['harmonics_labelled'])}; bearing: "
-              f"{c['bearing_defect']} at {c['bearing_frequency_hz']:.2f} Hz (envelope {band[0]:.0f}-{band[1]:.0f} Hz,"
-              f" kurtosis {c['bearing_kurtosis']:.1f}; import: {c['import_bearing_defect']})")
+              f"{c['bearing_defect']} at {f_b:.2f} Hz (envelope {band[0]:.0f}-{band[1]:.0f} Hz,"
+              f" kurtosis {k_b:.1f}; import: {c['import_bearing_defect']})")
     print(f"washer: rate {w['rate_hz']:.4f} Hz ({w['rate_source']}; median interval says "
           f"{w['median_interval_rate_hz']:.1f} Hz), {w['channel']['repeated_stamps']} repeated stamps, "
           f"{w['channel']['dropouts']} samples missing; track {w['track_points']} points from "
