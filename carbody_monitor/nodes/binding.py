@@ -216,7 +216,7 @@ def run_node(
     executor to spin the node with (default: rclpy's).
     """
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation
 
     try:
@@ -230,10 +230,15 @@ def run_node(
     node = None
     code = 0
     try:
+        # rclpy's default executor is built before the node exists: a signal that lands while an Executor is
+        # being constructed leaves a half-made object whose __del__ prints a traceback ('_sigint_gc'); once
+        # the node's publishers are up, a supervisor may signal at any moment
+        default = SingleThreadedExecutor()
         node = factory()
         ex = executor(node) if executor is not None else None
         if ex is None:
-            rclpy.spin(node)
+            default.add_node(node)
+            default.spin()
         else:  # the events executor's spin() does not see the context shut down by a signal: spin in slices
             ex.add_node(node)
             while rclpy.ok():
