@@ -74,9 +74,10 @@ def _complex_kurtosis(c: NDArray[np.complex128]) -> float:
 
 def kurtogram(
     spectrum: NDArray[np.complex128], fs: float, min_width_hz: float = 0.0, max_lo_hz: float | None = None
-) -> tuple[list[Band], NDArray[np.complex128] | None]:
+) -> tuple[list[Band], Band | None, NDArray[np.complex128] | None]:
     """Spectral kurtosis of every band of the tree (widths fs/4 ... fs/12, at least ``min_width_hz``, starting
-    at or below ``max_lo_hz``), and the complex envelope of the band of highest kurtosis (at the band's rate).
+    at or below ``max_lo_hz``); the band of highest (finite) kurtosis and its complex envelope (at the band's
+    rate), None when no band has one.
 
     ``spectrum`` is the rFFT of the window (length n // 2 + 1).
     """
@@ -84,7 +85,8 @@ def kurtogram(
     nyq = fs / 2
     hz_per_bin = fs / (2 * (nbins - 1))
     out: list[Band] = []
-    best: NDArray[np.complex128] | None = None
+    best: Band | None = None
+    best_c: NDArray[np.complex128] | None = None
     for d in DIVISORS:
         width = fs / d
         if width < min_width_hz:
@@ -97,9 +99,9 @@ def kurtogram(
             c = sfft.ifft(spectrum[a:b])
             band = Band(a * hz_per_bin, b * hz_per_bin, _complex_kurtosis(c))
             out.append(band)
-            if math.isfinite(band.kurtosis) and (best is None or band.kurtosis > max(o.kurtosis for o in out[:-1])):
-                best = c
-    return out, best
+            if math.isfinite(band.kurtosis) and (best is None or band.kurtosis > best.kurtosis):
+                best, best_c = band, c
+    return out, best, best_c
 
 
 def analyse_window(
@@ -116,9 +118,8 @@ def analyse_window(
     n = x.size
     xc = x - float(np.mean(x))
     spec = sfft.rfft(xc)
-    bands, c = kurtogram(spec, fs, min_width_hz, max_lo_hz)
-    finite = [b for b in bands if math.isfinite(b.kurtosis)]
-    band = max(finite, key=lambda b: b.kurtosis) if finite else Band(0.0, fs / 2, math.nan)
+    _, best, c = kurtogram(spec, fs, min_width_hz, max_lo_hz)
+    band = best if best is not None else Band(0.0, fs / 2, math.nan)
     if c is None:
         c = sfft.ifft(spec[1:-1]) if spec.size > 2 else np.zeros(8, dtype=np.complex128)
     env = np.abs(c) ** 2

@@ -65,6 +65,7 @@ class ItemWatch:
     why: str = ""  # which sensor is used and why
     judged: str = FLOOR  # the sensor the item is judged on
     bearing: BearingEvidence | None = None  # the envelope's latest evidence (a bearing geometry given)
+    normalised: dict[str, float] = dataclasses.field(default_factory=dict)  # machines: A·(f_ref/f)², m/s²
 
     def drift_window(self, p: AnalysisParams, resolution_hz: float) -> float:
         return max(p.drift_fraction * self.f_nominal, 2 * resolution_hz)
@@ -187,5 +188,5 @@ class ItemWatch:
             self.name, status, msg, self.frequency_hz, sensor, dict(self.amplitude), judge.growth.ratios(),
             self.estimate, rel(judge.first_warn_s), rel(judge.first_error_s), dict(judge.verdicts), self.evidence,
             self.bound_gm, self.why, dict(self.tests), mount, confirmed=not pending, pending=pending,
-            evidence_status=judge.evidence, normalised=dict(getattr(self, "normalised", {})),
+            evidence_status=judge.evidence, normalised=dict(self.normalised),
         )

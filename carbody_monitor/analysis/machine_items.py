@@ -38,7 +38,6 @@ class MachineItemWatch(ItemWatch):
     span_s: float = 0.0  # data covered by the averaged PSD (s)
     f_ref: float = math.nan  # the speed amplitudes are normalised to (Hz)
     spread_hz: float = 0.0  # half the range of the track over the averaged PSD's span
-    normalised: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         nominal = self.item.nominal_hz if self.item is not None else None

@@ -11,6 +11,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 
 def number(lo: float, hi: float, *, integer: bool = False, lo_open: bool = False) -> Callable[[str], float]:
@@ -147,14 +148,23 @@ def existing_file(text: str) -> Path:
     return p
 
 
+def parsed(parse: Callable[[str], Any]) -> Callable[[str], Any]:
+    """An argument type from a parser that raises ValueError with a one-line message naming what is allowed."""
+
+    def convert(text: str) -> Any:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return convert
+
+
 def topic_role(text: str) -> str:
     """``ROLE=TOPIC[:AXIS]`` (checked now; kept as text for the ``topics`` parameter)."""
     from carbody_monitor.contract import parse_topic_role
 
-    try:
-        parse_topic_role(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    parsed(parse_topic_role)(text)
     return text
 
 

@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from typing import Any
 
-from carbody_monitor.cli.args import existing_file, new_folder, number
+from carbody_monitor.cli.args import existing_file, new_folder, number, parsed
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 SPEED_UNITS = {"m/s": 1.0, "km/h": 1 / 3.6}
-
-
-def _typed(parse: Callable[[str], Any]) -> Callable[[str], Any]:
-    def convert(text: str) -> Any:
-        try:
-            return parse(text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    return convert
 
 
 def add(sub: Any) -> None:
@@ -29,18 +18,18 @@ def add(sub: Any) -> None:
     im = sub.add_parser("import", help="write a data logger's CSV, NPZ or WAV file as a bag")
     im.add_argument("file", type=existing_file, metavar="FILE", help=".csv (any delimiter), .npz or .wav")
     im.add_argument("--out", type=new_folder, required=True, help="bag folder to create")
-    im.add_argument("--channel", action="append", type=_typed(parse_channel), default=[], required=True,
+    im.add_argument("--channel", action="append", type=parsed(parse_channel), default=[], required=True,
                     metavar="ROLE=COLUMN[:UNIT]",
                     help="ROLE floor, center or equipment; COLUMN a header name or 0-based index; UNIT g, mg, "
                     "m/s2 (default) or a scale per count such as 0.061mg; repeatable")
     clock = im.add_mutually_exclusive_group()
     clock.add_argument("--sample-rate", type=number(1, 1e6), default=None, metavar="HZ",
                        help="uniform samples at HZ (a WAV file says its own)")
-    clock.add_argument("--time-column", type=_typed(lambda t: parse_column_unit(t, TIME_UNITS, "--time-column")),
+    clock.add_argument("--time-column", type=parsed(lambda t: parse_column_unit(t, TIME_UNITS, "--time-column")),
                        default=None, metavar="NAME[:s|ms]", help="each sample's time stamp (default s)")
-    clock.add_argument("--dt-column", type=_typed(lambda t: parse_column_unit(t, TIME_UNITS, "--dt-column")),
+    clock.add_argument("--dt-column", type=parsed(lambda t: parse_column_unit(t, TIME_UNITS, "--dt-column")),
                        default=None, metavar="NAME[:s|ms]", help="time since the previous sample (default s)")
-    im.add_argument("--speed-column", type=_typed(lambda t: parse_column_unit(t, SPEED_UNITS, "--speed-column")),
+    im.add_argument("--speed-column", type=parsed(lambda t: parse_column_unit(t, SPEED_UNITS, "--speed-column")),
                     default=None, metavar="NAME[:m/s|km/h]", help="vehicle speed (default m/s)")
     im.add_argument("--rpm-column", default=None, metavar="NAME",
                     help="shaft speed in r/min, written as the reference rotor/NAME")

@@ -13,6 +13,7 @@ The rows go to the store (:mod:`carbody_monitor.fleet.store`), one Parquet part 
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import os
@@ -68,7 +69,8 @@ def find_bags(archive: str | Path, problems: list[dict[str, str]] | None = None)
     inside = set(folders)
     loose = sorted(p for p in mcaps if p.parent not in inside and not any(q in inside for q in p.parents))
     # a folder of .mcap files without metadata.yaml (a crashed recording) is one bag too
-    crashed = sorted({p.parent for p in loose if sum(1 for q in loose if q.parent == p.parent) > 1})
+    per_folder = collections.Counter(p.parent for p in loose)
+    crashed = sorted(d for d, n in per_folder.items() if n > 1)
     return folders + crashed + [p for p in loose if p.parent not in crashed]
 
 

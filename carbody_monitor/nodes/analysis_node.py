@@ -47,10 +47,10 @@ from carbody_monitor.wire.qos import STREAM_INFO_QOS
 from carbody_monitor.wire.report_status import report_statuses, stream_problem_status
 
 RAW_BATCH = 64  #: raw IMU messages decoded at once (32 ms of one 2 kHz sensor)
-SPEED_MSG: dict[str, tuple[Any, str]] = {  # speed types the node reads: (message class, what it takes)
-    contract.FLOAT64: (Float64, "data"),
-    contract.TWIST_STAMPED: (TwistStamped, "|twist.linear|"),
-    contract.ODOMETRY: (Odometry, "|twist.twist.linear|"),
+SPEED_MSG: dict[str, Any] = {  # the speed types the node reads (decoded by wire.messages.decode_speed)
+    contract.FLOAT64: Float64,
+    contract.TWIST_STAMPED: TwistStamped,
+    contract.ODOMETRY: Odometry,
 }
 IDLE_REPORT_S = 0.5  #: steady-clock period of the watchdog that reports data a stopped ROS clock would not
 
@@ -128,7 +128,7 @@ class AnalysisNode(Node):
         types = dict(self.get_topic_names_and_types()).get(name, [])
         kind = next((t for t in types if t in SPEED_MSG), None)
         if kind is not None:
-            msg_type, _ = SPEED_MSG[kind]
+            msg_type = SPEED_MSG[kind]
             cb = functools.partial(self._on_speed_raw, kind)
             self.speed_sub = self._subscribe(msg_type, topic, cb, 100, raw=True, info=False)
         elif types and not self.stream_problem:

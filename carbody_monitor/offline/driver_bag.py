@@ -20,6 +20,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from carbody_monitor.contract import FLOAT64, IMU, ODOMETRY, TWIST_STAMPED
 from carbody_monitor.wire.imu_cdr import encode_batch
+from carbody_monitor.wire.messages import float64_cdr
 from carbody_monitor.wire.types import serialize, typestore
 
 Array = NDArray[np.float64]
@@ -30,7 +31,7 @@ def speed_cdr(t_s: float, v_mps: float, msgtype: str) -> bytes:
     """A speed message of ``msgtype``: Float64 (the value), TwistStamped or Odometry (v along x, stamped)."""
     t = typestore().types
     if msgtype == FLOAT64:
-        return serialize(t[FLOAT64](data=v_mps), FLOAT64)
+        return float64_cdr(v_mps)
     sec = int(t_s // 1)
     hdr = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t_s - sec) * 1e9)
                                                                           % 1_000_000_000), frame_id="base_link")

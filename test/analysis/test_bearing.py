@@ -63,10 +63,10 @@ def watch(p=None):
 def test_the_kurtogram_picks_the_band_the_impacts_ring():
     fault = BearingFault(FS, ORDERS["outer_race"] * SHAFT, 0.0, 4200.0, seed=3)
     x = Machine(1).block(60000) + fault.block(60000, 0.4)
-    bands, _ = kurtogram(np.fft.rfft(x - x.mean()), FS)
-    best = max(bands, key=lambda b: b.kurtosis)
+    bands, best, _ = kurtogram(np.fft.rfft(x - x.mean()), FS)
+    assert best == max(bands, key=lambda b: b.kurtosis)
     assert best.lo_hz <= 4200.0 <= best.hi_hz and best.kurtosis > 1.0
-    healthy, _ = kurtogram(np.fft.rfft(Machine(2).block(60000)), FS)
+    healthy, _, _ = kurtogram(np.fft.rfft(Machine(2).block(60000)), FS)
     assert max(b.kurtosis for b in healthy) < 0.3  # Gaussian forcing: no impulsiveness anywhere
 
 
