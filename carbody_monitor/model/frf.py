@@ -30,7 +30,8 @@ def _solve(model: StructuralModel, f_hz: Array, rhs: CArray) -> CArray:
     ``Z(ω) = K − ω²M + iωC + Σ k_j(ω)·g_j g_jᵀ`` with the Maxwell dampers' complex stiffnesses ``k_j(ω)``.
     """
     w = 2 * np.pi * f_hz
-    Z = model.K[None] - (w**2)[:, None, None] * model.M[None] + (1j * w)[:, None, None] * model.C[None]
+    Z: CArray = (model.K[None] - (w**2)[:, None, None] * model.M[None]).astype(complex)
+    Z += (1j * w)[:, None, None] * model.C[None]
     for d in model.maxwell:
         Z = Z + d.stiffness(w)[:, None, None] * np.outer(d.g, d.g)[None]
     return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return,return-value]
