@@ -160,8 +160,18 @@ class SpectrumStage:
             return True
         return ((end - self.wp.span_samples) // self.wp.hop) % self._every == 0
 
+    def _next_due(self, count: int) -> int:
+        """The number (1-based) of the first segment after the ``count`` completed whose snapshot is due."""
+        c = count + 1
+        if c <= self.p.n_averages:
+            return c
+        # segment c ends at seg0 + (c - 1)·hop + nperseg; (end - span) // hop = seg0/hop + c - n_averages
+        r = (self._seg0 // self.wp.hop + c - self.p.n_averages) % self._every
+        return c + (self._every - r) % self._every
+
     def _feed(self, x: Array) -> None:
-        """Feed analysis samples that start at ``self.index``, one segment boundary at a time."""
+        """Feed analysis samples that start at ``self.index``, one due snapshot at a time: the segments
+        between two snapshots are computed together (one batched FFT), not one at a call."""
         hop = self.wp.hop
         if self._seg0 < 0:  # (re)start: the first segment begins at the next multiple of the hop
             skip = (-self.index) % hop
@@ -172,15 +182,16 @@ class SpectrumStage:
             self.index += skip
             self._seg0 = self.index
         while x.size:
-            count = self.welch.segments_total
-            next_end = self._seg0 + count * hop + self.wp.nperseg  # end of the next segment to complete
-            n = max(1, min(x.size, next_end - self.index))
-            done = self.welch.feed(x[:n])
+            due = self._next_due(self.welch.segments_total)
+            due_end = self._seg0 + (due - 1) * hop + self.wp.nperseg  # end of the next segment analysed
+            n = max(1, min(x.size, due_end - self.index))
             self.index += n
+            self.welch.feed(x[:n], defer=self.index < due_end)
             x = x[n:]
-            if done and self._due(self.welch.segments_total, next_end):
-                t_end = (self.clock.origin_s or 0.0) + next_end / self.wp.fs
-                self.pending.append(Snapshot(next_end, self.welch.psd(), self.welch.n_segments, t_end))
+            if self.index == due_end:
+                assert self.welch.segments_total == due and self._due(due, due_end)
+                t_end = (self.clock.origin_s or 0.0) + due_end / self.wp.fs
+                self.pending.append(Snapshot(due_end, self.welch.psd(), self.welch.n_segments, t_end))
 
     def take_pending(self) -> list[Snapshot]:
         """The snapshots waiting for analysis, oldest first, once."""

@@ -9,6 +9,7 @@ driver's clock does without harming the analysis (a filled dropout, a repeated s
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -94,7 +95,11 @@ def _longest_runs(x: Array) -> tuple[Array, Array]:
     return x[starts], lengths
 
 
-def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
+MIN_CLIP_RUN = 3  #: samples at an extreme in a row that count as a run
+MIN_CLIP_FRACTION = 0.005  #: share of samples at the extremes below which a block is not clipped
+
+
+def is_clipped(x: Array, min_run: int = MIN_CLIP_RUN, min_fraction: float = MIN_CLIP_FRACTION) -> bool:
     """True when samples stick at the block's highest or lowest value in runs (a saturated sensor).
 
     A healthy signal reaches its extremes once; a clipped one sits on them for several consecutive samples,
@@ -102,14 +107,15 @@ def is_clipped(x: Array, min_run: int = 3, min_fraction: float = 0.005) -> bool:
     phone's 0.014 m/s² steps, repeats every value it is quiet at, its extremes no more than the rest).
     Highest and lowest, not the largest magnitude: a sensor with gravity on its axis clips at one side only.
     """
-    if x.size < 16 or not np.all(np.isfinite(x)):
+    if x.size < 16:
         return False
     hi, lo = float(np.max(x)), float(np.min(x))
-    if hi == lo:
+    if hi == lo or not (math.isfinite(hi) and math.isfinite(lo)):  # max/min carry any nan or inf
+        return False
+    # a healthy block reaches each extreme once: counted first, the runs looked for only when it does not
+    if np.count_nonzero(x == hi) + np.count_nonzero(x == lo) < max(min_run, int(min_fraction * x.size)):
         return False
     at = (x >= hi) | (x <= lo)
-    if np.count_nonzero(at) < max(min_run, int(min_fraction * x.size)):
-        return False
     edges = np.diff(np.concatenate([[0], at.astype(np.int8), [0]]))
     runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)  # runs at an extreme
     stuck = runs[runs >= min_run]

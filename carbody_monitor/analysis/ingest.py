@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.block_run import feed_run
 from carbody_monitor.analysis.epochs import DataClock, SpectrumStage
 from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
@@ -123,7 +124,7 @@ class ChannelInput:
     def _accept(self, x: Array, now: float) -> None:
         h = self.health
         assert self.index is not None
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(float(np.sum(x))) and not np.all(np.isfinite(x)):  # a finite sum: every sample is
             h.report("nonfinite", now, int(np.count_nonzero(~np.isfinite(x))))
             self.index += x.size  # the data clock keeps running across the dropped block
             self._restart()
@@ -204,25 +205,10 @@ class ChannelInput:
 
     def feed_blocks(self, blocks: Array, nows: Array, seqs: Any) -> int:
         """The stream's next blocks of one size (rows of ``blocks``, received at ``nows``, sequence numbers ``seqs``)
-        as :meth:`feed_block` takes each, the samples analysed in one piece; how many it took (0: a gap, a size
-        or a non-finite sample, the stream's first block — the caller feeds them one by one)."""
-        (k, n), last, seq = blocks.shape, self.last_seq, np.asarray(seqs, dtype=np.int64)
-        if (k == 0 or self.index is None or last is None or seq.size != k or seq[0] != last + 1
-                or np.any(np.diff(seq) != 1) or (self.p.expected_block_size and n != self.p.expected_block_size)
-                or not np.all(np.isfinite(blocks))):
-            return 0
-        h = self.health
-        for j in range(k):  # arrivals, the rate, clipping and the hooks block by block (cheap: no spectra)
-            h.received(float(nows[j]), n)
-            self._check_block_rate(float(nows[j]))
-            self._clip_check(blocks[j], float(nows[j]))
-            for hook in self.raw_hooks:
-                hook(self.name, blocks[j], self.index + j * n, self.fs)
-        self.last_seq, h.flat = int(seq[-1]), is_flat(blocks[-1], self.p.flat_threshold)  # as the last block's
-        self.index += k * n
-        self._last_x = float(blocks[-1, -1])
-        self.stage.feed(blocks.reshape(-1))
-        return k
+        as :meth:`feed_block` takes each, checked and analysed as one run (:func:`~carbody_monitor.analysis.
+        block_run.feed_run`); how many it took (0: a gap, a size or a non-finite sample, the stream's first
+        block — the caller feeds them one by one)."""
+        return feed_run(self, blocks, nows, seqs, CLIP_SAMPLES, RATE_WINDOW_S)
 
     def _check_block_rate(self, now: float) -> None:
         """Blocks: compare the samples received with the elapsed time over windows of RATE_WINDOW_S."""

@@ -63,6 +63,12 @@ def _threshold(p: float, dof1: float, dof2: float) -> float:
     return float(fdist.isf(p, dof1, dof2))
 
 
+@functools.lru_cache(maxsize=256)
+def _chi2_lower(dof: float) -> float:
+    """The 5 % quantile of a χ²_ν/ν density estimate (cached: a handful of ν per monitor)."""
+    return float(chi2.ppf(0.05, dof) / dof)
+
+
 @functools.lru_cache(maxsize=32)
 def bin_fraction(window: str, nperseg: int, offset: float) -> float:
     """Share of a tone's mean square that lands in its nearest bin, at ``offset`` bins from its centre."""
@@ -160,6 +166,6 @@ def detect_line(
     if detected and p_tone > 0:
         rel = 0.5 * math.sqrt((2 * p_tone * p_noise + p_noise**2) * 2 / dof) / p_tone
     g_min = bin_fraction(window, nperseg, 0.5)
-    q_lo = float(chi2.ppf(0.05, dof) / dof)
+    q_lo = _chi2_lower(dof)
     ub = math.sqrt(2 * df * max(peak - q_lo * level, 0.0) / g_min)
     return LineTest(freq, detected, ratio, threshold, level, amp, rel, max(ub, amp), dof)

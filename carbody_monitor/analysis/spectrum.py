@@ -144,11 +144,15 @@ class StreamingWelch:
             return 0
         return (self._count - 1) * self.p.hop + self.p.nperseg
 
-    def feed(self, x: Array) -> int:
-        """Add samples; returns how many new segments were completed."""
+    def feed(self, x: Array, defer: bool = False) -> int:
+        """Add samples; returns how many new segments were completed.
+
+        ``defer``: only hold the samples; their segments are computed, all in one batched FFT, at the next
+        call without it (a caller that needs the PSD only at some segment ends).
+        """
         x = np.asarray(x, dtype=float)
         self.samples_in += x.size
-        if self._pending.size + self._tail_n + x.size < self.p.nperseg:
+        if defer or self._pending.size + self._tail_n + x.size < self.p.nperseg:
             # no segment yet: keep the block (joining it to the pending samples at every 64-sample run of a
             # stamped stream copied up to a segment per run: gigabytes an hour)
             self._tail.append(x.copy())

@@ -1,0 +1,62 @@
+"""A run of blocks fed at once (``ChannelInput.feed_blocks``) reports what feeding them one by one reports."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from carbody_monitor.analysis.block_run import clipped_rows
+from carbody_monitor.analysis.health import is_clipped
+from carbody_monitor.analysis.ingest import ChannelInput
+from carbody_monitor.analysis.params import load_analysis_params
+from carbody_monitor.analysis.spectrum import WelchParams
+
+
+def _blocks(n: int, k: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0.0, 0.1, (k, n)) + 9.81
+    flat = x.reshape(-1)
+    a = flat.size // 3
+    flat[a : a + 4096] = np.clip(flat[a : a + 4096], 9.7, 9.9)  # a saturated stretch
+    return x
+
+
+def _channel(fs: float) -> ChannelInput:
+    p = load_analysis_params()
+    return ChannelInput("floor", WelchParams(fs, 1024, 512, 8), p)
+
+
+def _state(ch: ChannelInput) -> tuple:
+    h = ch.health
+    return (dict(h.counts), dict(h.last_time), dict(h.notes), h.received_samples, h.last_rx, h.flat, ch.rate_ref,
+            ch.index, ch.last_seq, sum(b.size for b in ch._clip_buf), ch.stage.welch.segments_total)
+
+
+@pytest.mark.parametrize("n", [100, 256, 1024, 2048])
+@pytest.mark.parametrize("rate_scale", [1.0, 1.2])  # 1.2: blocks arriving 20 % too fast (rate_mismatch)
+def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: float) -> None:
+    fs, k = 1024.0, 600
+    x = _blocks(n, k, seed=n)
+    nows = (np.arange(k) + 1) * n / fs / rate_scale
+    one, run = _channel(fs), _channel(fs)
+    for j in range(3):  # both started the same way, the run one with samples held for clipping
+        one.feed_block(x[j], float(nows[j]), seq=j)
+        run.feed_block(x[j], float(nows[j]), seq=j)
+    for j in range(3, k):
+        one.feed_block(x[j], float(nows[j]), seq=j)
+    taken = 0
+    for lo in range(3, k, 97):  # runs of 97 blocks
+        hi = min(lo + 97, k)
+        taken += run.feed_blocks(x[lo:hi], nows[lo:hi], np.arange(lo, hi))
+    assert taken == k - 3
+    assert _state(run) == _state(one)
+    assert one.health.counts["clipped"] >= 1
+    assert (one.health.counts["rate_mismatch"] > 0) == (rate_scale != 1.0)
+    np.testing.assert_array_equal(run.stage.welch.psd(), one.stage.welch.psd())
+
+
+def test_clipped_rows_is_is_clipped_of_each_row() -> None:
+    x = _blocks(1024, 60, seed=3)
+    x[10, 100:110] = x[10].max()  # one long run at the top: not twice
+    assert clipped_rows(x).tolist() == [is_clipped(r) for r in x]
+    assert clipped_rows(x).any()
