@@ -23,6 +23,7 @@ from carbody_monitor.contract import (
     TWIST_STAMPED,
     split_time,
 )
+from carbody_monitor.wire.diag_cdr import read_diagnostics
 from carbody_monitor.wire.diagnostics import (
     Status,
     StreamIdentity,
@@ -109,7 +110,12 @@ def diagnostics_cdr(t_s: float, statuses: list[Status], frame_id: str = "") -> b
 
 
 def decode_diagnostics(data: bytes | memoryview) -> tuple[float, list[Status]]:
-    """(stamp s, statuses) of a DiagnosticArray."""
+    """(stamp s, statuses) of a DiagnosticArray (read from its bytes; rosbags for any other encoding)."""
+    fast = read_diagnostics(data)
+    if fast is not None:
+        stamp_s, rows = fast
+        return stamp_s, [Status(name, LEVEL_NAMES.get(level, "ERROR"), message, hw, values)
+                         for level, name, message, hw, values in rows]
     msg = deserialize(data, DIAG)
     stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
     return stamp, [

@@ -1,0 +1,72 @@
+"""``diagnostic_msgs/DiagnosticArray`` read straight from its CDR bytes.
+
+Why our own reader: rosbags' generic deserializer builds a Python object per header, status and key–value
+pair — 280 µs for one simulator truth message, a second of every recorded hour at 1 Hz — where walking the
+bytes takes a tenth of that. Only little-endian plain CDR (the encapsulation header ``00 01 00 00`` every ROS 2
+middleware writes) is read here; anything else, or any inconsistency, returns None and the caller uses
+rosbags, whose errors stay the ones a user sees. Layout (OMG CDR 1.0, alignment counted after the 4-byte
+encapsulation header; ROS 2 ``string`` = uint32 length including the NUL, the bytes, the NUL)::
+
+    Header   int32 sec, uint32 nanosec, string frame_id
+    status   uint32 count, then per DiagnosticStatus: byte level, string name, string message,
+             string hardware_id, uint32 count, then per KeyValue: string key, string value
+"""
+
+from __future__ import annotations
+
+import struct
+
+CDR_LE = b"\x00\x01\x00\x00"
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+class _Cursor:
+    __slots__ = ("buf", "pos")
+
+    def __init__(self, buf: bytes) -> None:
+        self.buf, self.pos = buf, 4
+
+    def u32(self) -> int:
+        self.pos += (-(self.pos - 4)) % 4
+        (v,) = _U32.unpack_from(self.buf, self.pos)
+        self.pos += 4
+        return int(v)
+
+    def string(self) -> str:
+        n = self.u32()
+        if n < 1 or self.pos + n > len(self.buf) or self.buf[self.pos + n - 1] != 0:
+            raise ValueError("string")
+        s = self.buf[self.pos : self.pos + n - 1].decode()
+        self.pos += n
+        return s
+
+
+def read_diagnostics(data: bytes | memoryview) -> tuple[float, list[tuple[int, str, str, str, dict[str, str]]]] | None:
+    """(stamp s, [(level byte, name, message, hardware_id, values)]) of a DiagnosticArray, None when it is not
+    plain little-endian CDR or does not read cleanly to its end (the caller then uses the general decoder)."""
+    buf = bytes(data)
+    if buf[:4] != CDR_LE or len(buf) < 16:
+        return None
+    try:
+        sec, nsec = _STAMP.unpack_from(buf, 4)
+        c = _Cursor(buf)
+        c.pos = 12
+        c.string()  # frame_id
+        out = []
+        for _ in range(c.u32()):
+            if c.pos >= len(buf):
+                return None
+            level = buf[c.pos]
+            c.pos += 1
+            name, message, hw = c.string(), c.string(), c.string()
+            values = {}
+            for _ in range(c.u32()):
+                key = c.string()
+                values[key] = c.string()
+            out.append((level, name, message, hw, values))
+    except (struct.error, ValueError, UnicodeDecodeError):
+        return None
+    if len(buf) - c.pos > 3:  # CDR pads to 4 at most: more left over is not this message
+        return None
+    return sec + nsec * 1e-9, out

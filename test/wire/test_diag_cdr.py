@@ -1,0 +1,46 @@
+"""The DiagnosticArray byte reader gives what rosbags' deserializer gives, and declines what it cannot read."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from carbody_monitor.contract import DIAG
+from carbody_monitor.wire.diag_cdr import read_diagnostics
+from carbody_monitor.wire.diagnostics import Status
+from carbody_monitor.wire.messages import diagnostics_cdr
+from carbody_monitor.wire.types import deserialize
+
+
+def _rosbags(data: bytes) -> tuple[float, list]:
+    msg = deserialize(data, DIAG)
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, [
+        (int(s.level), s.name, s.message, s.hardware_id, {kv.key: kv.value for kv in s.values}) for s in msg.status]
+
+
+def _random_array(rng: np.random.Generator) -> bytes:
+    def text() -> str:  # every length mod 4 (the alignment of what follows), some beyond ASCII
+        return "".join(rng.choice(list("abcé/_ 0°")) for _ in range(int(rng.integers(0, 9))))
+    statuses = [Status(text(), str(rng.choice(["OK", "WARN", "ERROR", "STALE"])), text(), text(),
+                       {text() + str(j): text() for j in range(int(rng.integers(0, 4)))})
+                for _ in range(int(rng.integers(0, 4)))]
+    return diagnostics_cdr(float(rng.uniform(0, 2e9)), statuses, frame_id=text())
+
+
+def test_reads_what_rosbags_reads() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        data = _random_array(rng)
+        got = read_diagnostics(data)
+        assert got is not None
+        want = _rosbags(data)
+        assert got[0] == pytest.approx(want[0], abs=1e-9)
+        assert got[1] == want[1]
+
+
+def test_declines_other_encodings_and_damaged_bytes() -> None:
+    data = diagnostics_cdr(1.5, [Status("a", "OK", "m", "h", {"k": "v"})])
+    assert read_diagnostics(b"\x01\x01" + data[2:]) is None  # big-endian header
+    assert read_diagnostics(data + b"\x00" * 8) is None  # more than padding after the message
+    for cut in range(len(data) - 3):
+        assert read_diagnostics(data[:cut]) is None  # truncated anywhere
