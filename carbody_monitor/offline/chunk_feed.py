@@ -20,9 +20,11 @@ import numpy as np
 
 from carbody_monitor.bag.chunks import ChunkBatch, ChunkError, Fixed, chunk_batches
 from carbody_monitor.bag.reader import RawMessage
-from carbody_monitor.contract import BLOCK, FLOAT64_ARRAY
+from carbody_monitor.contract import BLOCK, FLOAT64, FLOAT64_ARRAY
 from carbody_monitor.wire.imu_cdr import decode_batch, decode_fixed
 from carbody_monitor.wire.messages import decode_block, decode_rotor
+
+CDR_HEADER = np.frombuffer(b"\x00\x01\x00\x00", np.uint8)  #: little-endian plain CDR
 
 
 def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
@@ -35,11 +37,16 @@ def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
             return None
         iters.append(it)
     state = _State(prep.params.report_period_s, window)
+    ended = False  # past the window's end: the rest is not read (nor counted against metadata.yaml)
     for it in iters:
         for batch in it:
             if state.feed_batch(batch, feed, reports_until):
+                ended = True
                 break
-    prep.bag._check_counts(state.counts, set(feed.wanted))  # what metadata.yaml declares, as the reader does
+        if ended:
+            break
+    if not ended:
+        prep.bag._check_counts(state.counts, set(feed.wanted))  # what metadata.yaml declares, as the reader does
     return state.t0, state.now, state.t_last
 
 
@@ -69,33 +76,36 @@ class _State:
             self.t0 = b.first_ns * 1e-9
             self.next_report = self.t0 + (self.window[0] if self.window else 0.0) + self.period
         lo_w, hi_w = (self.t0 + self.window[0], self.t0 + self.window[1]) if self.window else (-math.inf, math.inf)
-        fed = {t: np.zeros(v.size, bool) for t, v in times.items()}
-        fed_other = np.zeros(len(other), bool)
         other_t = np.asarray(other)
+        cur = dict.fromkeys(times, 0)  # each topic's times are sorted (chunk_batches): a cursor per topic
+        cur_other = 0
         while True:
             # everything before the next report, inside the window, not fed yet
             for t, v in times.items():
-                sel = ~fed[t] & (v < self.next_report) & (v >= lo_w) & (v < hi_w)
-                fed[t] |= (v < self.next_report)
-                if sel.any():
-                    self._feed_fixed(feed, t, b.fixed[t], sel, v)
-            sel = ~fed_other & (other_t < self.next_report)
-            for k in np.flatnonzero(sel):
+                hi = int(np.searchsorted(v, self.next_report, "left"))
+                if hi > cur[t]:
+                    span = v[cur[t]:hi]
+                    idx = cur[t] + np.flatnonzero((span >= lo_w) & (span < hi_w))
+                    if idx.size:
+                        self._feed_fixed(feed, t, b.fixed[t], idx, v)
+                    cur[t] = hi
+            hi = int(np.searchsorted(other_t, self.next_report, "left"))
+            for k in range(cur_other, hi):
                 if lo_w <= other[k] < hi_w:
                     self.now = other[k]
                     feed.feed(b.other[k], self.now)
-            fed_other |= sel
-            rest = [v[~fed[t]] for t, v in times.items()] + [other_t[~fed_other]]
-            rest_t = np.concatenate(rest) if rest else np.empty(0)
-            if not rest_t.size:
+            cur_other = hi
+            rest = [float(v[cur[t]]) for t, v in times.items() if cur[t] < v.size]
+            if cur_other < other_t.size:
+                rest.append(float(other_t[cur_other]))
+            if not rest:
                 return False
-            e = float(rest_t.min())  # the next message at or after the report: the reports due before it
+            e = min(rest)  # the next message at or after the report: the reports due before it
             if e >= hi_w:
                 return True
             self.next_report = reports_until(feed, self.next_report, e, self.period)
 
-    def _feed_fixed(self, feed: Any, topic: str, f: Fixed, sel: np.ndarray, t_s: np.ndarray) -> None:
-        idx = np.flatnonzero(sel)
+    def _feed_fixed(self, feed: Any, topic: str, f: Fixed, idx: np.ndarray, t_s: np.ndarray) -> None:
         sub = Fixed(f.log_time_ns[idx], f.sequence[idx], f.records, f.starts[idx], f.size)
         if topic not in feed.by_topic:  # speed, rotor references, truth: as messages, in log-time order
             self._feed_small(feed, topic, sub, t_s[idx])
@@ -131,6 +141,13 @@ class _State:
                 fast_rotor = np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0])
             except ValueError:
                 fast_rotor = False
+        if topic == feed.speed_topic and kind == FLOAT64 and sub.size == 12 and bool(np.all(rows[:, :4] == CDR_HEADER)):
+            speeds = rows[:, 4:12].copy().view("<f8")[:, 0]  # std_msgs/Float64: the CDR header and the value
+            for k in range(rows.shape[0]):  # as _Feed.feed does with each message's value
+                self.now = float(t_s[k])
+                feed.monitor.set_speed(float(speeds[k]), self.now, self.now)
+                feed.speeds.add(float(speeds[k]), self.now)
+            return
         for k in range(rows.shape[0]):
             self.now = float(t_s[k])
             if fast_rotor and tail is not None and np.all(np.isfinite(tail[k])) and tail[k, 1] > 0:

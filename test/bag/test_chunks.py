@@ -52,21 +52,22 @@ def test_the_chunks_hold_every_message_the_reader_reads_with_its_bytes_times_and
         assert len(got[topic]) == len(want[topic])
 
 
-def _analyze(path, fast):
+def _analyze(path, fast, window=None):
     orig = offline_analyze.feed_chunks
     if not fast:
         offline_analyze.feed_chunks = lambda *a, **k: None
     try:
-        return offline_analyze.analyze_bag(str(path))
+        return offline_analyze.analyze_bag(str(path), window=window)
     finally:
         offline_analyze.feed_chunks = orig
 
 
-@pytest.mark.parametrize("name", ["imu", "block", "parked"])
+@pytest.mark.parametrize("name", ["imu", "block", "parked", "imu-window", "block-window"])
 def test_analyze_through_the_chunks_is_the_message_readers_answer(imu_bag, name):
     bag = {"imu": imu_bag, "block": ROOT / "bags" / "unbalance-growth",
-           "parked": ROOT / "bags" / "parked-before-cleaning"}[name]
-    a, b = _analyze(bag, True), _analyze(bag, False)
+           "parked": ROOT / "bags" / "parked-before-cleaning"}[name.split("-")[0]]
+    window = (7.3, 33.1) if name.endswith("window") else None
+    a, b = _analyze(bag, True, window), _analyze(bag, False, window)
     ja = json.dumps(a.to_json(trends=True), sort_keys=True, default=str)
     jb = json.dumps(b.to_json(trends=True), sort_keys=True, default=str)
     assert ja == jb
