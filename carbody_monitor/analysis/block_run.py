@@ -48,7 +48,7 @@ def feed_run(ch: ChannelInput, blocks: Array, nows: Array, seqs: Any, clip_sampl
     n_before = h.received_samples
     _rate_windows(ch, nows, n_before, n, rate_window_s)
     h.received(float(nows[-1]), k * n)
-    _clipping(ch, blocks, nows, clip_samples)
+    clip_pieces(ch, blocks, nows, clip_samples)
     for j in range(k) if ch.raw_hooks else ():
         for hook in ch.raw_hooks:
             hook(ch.name, blocks[j], ch.index + j * n, ch.fs)
@@ -81,7 +81,7 @@ def _rate_windows(ch: ChannelInput, nows: Array, n_before: int, n: int, window_s
         j0 = j + 1
 
 
-def _clipping(ch: ChannelInput, blocks: Array, nows: Array, clip_samples: int) -> None:
+def clip_pieces(ch: ChannelInput, blocks: Array, nows: Array, clip_samples: int) -> None:
     """Clipping on the groups the block-by-block check judges: the samples held from before and the blocks up to
     the first that brings at least ``clip_samples``, then every ``ceil(clip_samples / n)`` blocks; the rest held."""
     k, n = blocks.shape

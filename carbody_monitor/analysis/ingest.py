@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.block_run import feed_run
+from carbody_monitor.analysis.block_run import clip_pieces, feed_run
 from carbody_monitor.analysis.epochs import DataClock, SpectrumStage
 from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
@@ -121,16 +121,28 @@ class ChannelInput:
         assert self.index is not None
         self.stage.restart(self.index)
 
-    def _accept(self, x: Array, now: float) -> None:
+    def _accept(self, x: Array, now: float, steps: int = 1) -> None:
+        """Samples that continue the data clock; ``steps`` equal pieces of them as they came (a sample clock's
+        placement steps: each is judged as if it came alone, the samples go to the spectrum in one piece)."""
         h = self.health
         assert self.index is not None
         if not math.isfinite(float(np.sum(x))) and not np.all(np.isfinite(x)):  # a finite sum: every sample is
+            if steps > 1:  # the pieces one by one: only those with a non-finite sample are dropped
+                n = x.size // steps
+                for i in range(steps):
+                    self._accept(x[i * n : (i + 1) * n], now)
+                return
             h.report("nonfinite", now, int(np.count_nonzero(~np.isfinite(x))))
             self.index += x.size  # the data clock keeps running across the dropped block
             self._restart()
             return
-        h.flat = is_flat(x, self.p.flat_threshold)
-        self._clip_check(x, now)
+        if steps > 1:
+            pieces = x.reshape(steps, x.size // steps)
+            h.flat = is_flat(pieces[-1], self.p.flat_threshold)  # as the last piece's
+            clip_pieces(self, pieces, np.full(steps, now), CLIP_SAMPLES)
+        else:
+            h.flat = is_flat(x, self.p.flat_threshold)
+            self._clip_check(x, now)
         for hook in self.raw_hooks:
             hook(self.name, x, self.index, self.fs)
         self.index += x.size
@@ -280,7 +292,7 @@ class ChannelInput:
                     h.report("gap", now, hole)
                     self.index += hole
                     self._restart()
-            self._accept(r.x, now)
+            self._accept(r.x, now, r.steps)
         if counts.repeated > h.counts["repeated_stamp"]:
             h.report("repeated_stamp", now, counts.repeated - h.counts["repeated_stamp"])
 

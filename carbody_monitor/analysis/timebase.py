@@ -160,6 +160,7 @@ class Run:
     x: Array
     t_first: float
     jump: bool = False
+    steps: int = 1  # placement steps of equal length it holds (the clip check sees each as it came)
 
 
 @dataclasses.dataclass
@@ -253,24 +254,56 @@ class SampleClock:
             base = self._t - (self._t_ref + (self._next + np.arange(m)) * self.period)
             runmin = minimum_filter1d(np.concatenate([base, np.full(w - 1, np.inf)]), size=w, mode="constant",
                                       cval=np.inf)[w // 2 : w // 2 + m]
-            pos, hole = 0, False
-            while m - pos and (final or m - pos >= CHUNK + w - 1):
-                n = min(CHUNK, m - pos)
-                lead = base[pos : pos + n] - self._phase
-                low = runmin[pos : pos + n] - self._phase
-                over = np.flatnonzero(low > 0.5 * self.period)
-                j = int(over[0]) if over.size else n
-                if j:
-                    self._emit(runs, pos, j, lead[:j], low[:j])
-                pos += j
-                if over.size:
-                    self._hole(float(low[j]))
-                    hole = True
-                    break
+            pos, hole = self._steps(runs, base, runmin, final)
             self._t, self._x = self._t[pos:], self._x[pos:]
             if not hole:
                 break
         return runs
+
+    def _steps(self, runs: list[Run], base: Array, runmin: Array, final: bool) -> tuple[int, bool]:
+        """Place the held samples chunk by chunk; (samples placed, whether a hole ended it).
+
+        The chunks without a hole are followed in one loop over two numbers each — the minimum and the maximum
+        of the look-ahead minima, ``min(runmin − phase) = min(runmin) − phase`` exactly — and placed as one run
+        of their steps, with the jitter of each step summed as the step-by-step loop sums it; the chunk with a
+        hole, and the stream's last partial chunk, are placed sample by sample below.
+        """
+        m, w, half = base.size, self.window, 0.5 * self.period
+        k_all = m // CHUNK if final else max(0, (m - w + 1) // CHUNK)
+        k, phase, phases = 0, self._phase, []
+        if k_all:
+            r2 = runmin[: k_all * CHUNK].reshape(k_all, CHUNK)
+            mins, maxs = r2.min(axis=1).tolist(), r2.max(axis=1).tolist()
+            while k < k_all and not maxs[k] - phase > half:
+                phases.append(phase)
+                phase += mins[k] - phase  # the lower envelope, as the step-by-step loop follows it
+                k += 1
+        if k:
+            ph = np.asarray(phases)
+            low = np.minimum(np.asarray(mins[:k]) - ph, 0.0)
+            jitter = (base[: k * CHUNK].reshape(k, CHUNK) - ph[:, None]) - low[:, None]
+            c = self.counts
+            for s in np.sum(jitter**2, axis=1).tolist():
+                c.jitter_sum2 += s
+            c.samples += k * CHUNK
+            runs.append(Run(self._next, self._x[: k * CHUNK].copy(), float(self._t[0]), self._jump, k))
+            self._jump = False
+            self._next += k * CHUNK
+            self._phase = phase
+        pos = k * CHUNK
+        while m - pos and (final or m - pos >= CHUNK + w - 1):
+            n = min(CHUNK, m - pos)
+            lead = base[pos : pos + n] - self._phase
+            low_n = runmin[pos : pos + n] - self._phase
+            over = np.flatnonzero(low_n > half)
+            j = int(over[0]) if over.size else n
+            if j:
+                self._emit(runs, pos, j, lead[:j], low_n[:j])
+            pos += j
+            if over.size:
+                self._hole(float(low_n[j]))
+                return pos, True
+        return pos, False
 
     def _emit(self, runs: list[Run], pos: int, j: int, lead: Array, low: Array) -> None:
         c = self.counts

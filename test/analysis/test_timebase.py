@@ -55,3 +55,68 @@ def test_random_and_burst_losses_of_a_best_effort_stream_do_not_bias_the_rate(lo
     burst[300:600] = False
     fit = fit_rate(t[burst])
     assert fit.rate_hz == pytest.approx(497.0, rel=1e-4) and fit.dropped == 300
+
+
+def _reference_placement(t: np.ndarray, fs: float, max_gap_s: float = 60.0) -> tuple[np.ndarray, int, int, int]:
+    """The sample clock of the module doc, sample by sample over the whole record: chunks of CHUNK from the start
+    (and after each hole), the lower envelope followed chunk by chunk, a hole where the look-ahead minimum of the
+    lead exceeds half a period. (clock index of each sample, dropouts, dropped, jumps)."""
+    from carbody_monitor.analysis.timebase import CHUNK, LOOKAHEAD_S, MIN_LOOKAHEAD
+
+    period, w = 1.0 / fs, max(MIN_LOOKAHEAD, round(LOOKAHEAD_S * fs))
+    idx = np.empty(t.size, np.int64)
+    nxt, t_ref, phase, pos = 0, None, 0.0, 0
+    drops = dropped = jumps = 0
+    while pos < t.size:
+        if t_ref is None:
+            t_ref, phase = t[pos] - nxt * period, 0.0
+        i = pos
+        while i < min(pos + CHUNK, t.size):
+            low = min(t[k] - (t_ref + (nxt + k - pos) * period) for k in range(i, min(i + w, t.size))) - phase
+            if low > 0.5 * period:
+                break
+            i += 1
+        j = i - pos
+        leads = [min(t[k] - (t_ref + (nxt + k - pos) * period) for k in range(q, min(q + w, t.size))) - phase
+                 for q in range(pos, pos + j)]
+        idx[pos : pos + j] = nxt + np.arange(j)
+        if j:
+            phase += min(leads)
+        nxt += j
+        pos += j
+        if j < CHUNK and pos < t.size:  # a hole before sample pos
+            lead = min(t[k] - (t_ref + (nxt + k - pos) * period) for k in range(pos, min(pos + w, t.size))) - phase
+            if lead > max_gap_s:
+                jumps += 1
+                t_ref = None
+            else:
+                d = max(1, round(lead * fs))
+                drops, dropped, nxt = drops + 1, dropped + d, nxt + d
+    return idx, drops, dropped, jumps
+
+
+@pytest.mark.parametrize("case", ["jitter", "holes", "jump"])
+def test_the_sample_clock_places_as_the_step_by_step_rule_whatever_the_batches(case):
+    rng = np.random.default_rng({"jitter": 1, "holes": 2, "jump": 3}[case])
+    fs = 512.0
+    t = np.arange(3000) / fs + rng.exponential(0.3 / fs, 3000)
+    if case == "holes":
+        t = np.delete(t, [700, 701, 702, 1900])
+    if case == "jump":
+        t[2000:] += 100.0
+    want, drops, dropped, jumps = _reference_placement(t, fs)
+    for batch in (1, 64, 999, t.size):
+        clock = SampleClock(fs)
+        runs = []
+        for lo in range(0, t.size, batch):
+            runs += clock.push(t[lo : lo + batch], np.arange(lo, min(lo + batch, t.size), dtype=float))
+        runs += clock.flush()
+        got = np.empty(t.size, np.int64)
+        for r in runs:
+            got[r.x.astype(np.int64)] = r.first + np.arange(r.x.size)
+            assert r.x.size % r.steps == 0
+        first_of_jump = [int(r.x[0]) for r in runs if r.jump]
+        assert np.array_equal(got, want)
+        c = clock.counts
+        assert (c.dropouts, c.dropped, c.jumps) == (drops, dropped, jumps), batch
+        assert first_of_jump == ([2000] if case == "jump" else [])
