@@ -61,6 +61,10 @@ class Fixed:
         """Bytes ``at`` to ``at + width`` of every message's data: (messages, width)."""
         return self.records[self.starts[:, None] + np.arange(at, at + width)]  # type: ignore[no-any-return]
 
+    def scalar(self, at: int, dtype: str) -> NDArray[Any]:
+        """The ``dtype`` value at byte ``at`` of every message's data: one gather of one element a message."""
+        return scalars(self.records, self.starts + at, dtype)
+
     def rows(self) -> NDArray[np.uint8]:
         """Every message's data: (messages, size)."""
         return self.column(0, self.size)
@@ -110,6 +114,7 @@ def _batches(path: Path, summary: Any, chans: dict[int, Any], schema: dict[int, 
             fh.seek(ci.chunk_start_offset)
             raw = fh.read(ci.chunk_length + ci.message_index_length)
             records = _records(raw, ci, path)
+            rec = np.frombuffer(records, np.uint8)
             fixed: dict[str, Fixed] = {}
             other: list[RawMessage] = []
             first = (np.iinfo(np.int64).max, 0)  # (offset, log time) of the first stored wanted message
@@ -124,18 +129,21 @@ def _batches(path: Path, summary: Any, chans: dict[int, Any], schema: dict[int, 
                     first = min(first, (int(idx["offset"][k]), int(idx["log_time"][k])))
                 idx = idx[np.argsort(idx["log_time"], kind="stable")]
                 off = idx["offset"].astype(np.int64)
-                lengths = _gather(records, off + 1, 8).view("<u8")[:, 0]
+                if off.size and (int(off.min()) < 0 or int(off.max()) + MESSAGE_HEADER > rec.size):
+                    raise ChunkError(f"{path}: a message index of channel {cid} points outside its chunk")
+                lengths = scalars(rec, off + 1, "<u8")
                 topic, kind = chans[cid].topic, schema[cid]
                 if off.size >= min_fixed and np.all(lengths == lengths[0]):
                     n = int(lengths[0]) - (MESSAGE_HEADER - 9)
-                    head = _gather(records, off + 9, MESSAGE_HEADER - 9)
-                    fixed[topic] = Fixed(head[:, 6:14].copy().view("<u8")[:, 0], head[:, 2:6].copy().view("<u4")[:, 0],
-                                         np.frombuffer(records, np.uint8), off + MESSAGE_HEADER, n)
+                    if n < 0 or int(off.max()) + MESSAGE_HEADER + n > rec.size:
+                        raise ChunkError(f"{path}: a message of channel {cid} reaches past its chunk")
+                    fixed[topic] = Fixed(scalars(rec, off + 15, "<u8"), scalars(rec, off + 11, "<u4"), rec,
+                                         off + MESSAGE_HEADER, n)
                 else:
                     for o, ln in zip(off.tolist(), lengths.tolist(), strict=True):
-                        rec = records[o + 9:o + 9 + ln]
-                        other.append(RawMessage(topic, kind, u64(rec, 6), u64(rec, 14),
-                                                int.from_bytes(rec[2:6], "little"), bytes(rec[22:])))
+                        r = records[o + 9:o + 9 + ln]
+                        other.append(RawMessage(topic, kind, u64(r, 6), u64(r, 14),
+                                                int.from_bytes(r[2:6], "little"), bytes(r[22:])))
             other.sort(key=lambda m: m.log_time_ns)
             yield ChunkBatch(fixed, other, first[1])
 
@@ -154,9 +162,11 @@ def _records(raw: bytes, ci: Any, path: Path) -> memoryview:
     return memoryview(data)
 
 
-def _gather(buf: memoryview, starts: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
-    """Rows of ``width`` bytes from ``buf`` at each of ``starts`` (one row per start)."""
-    arr = np.frombuffer(buf, np.uint8)
-    if width <= 0:
-        return np.empty((starts.size, 0), np.uint8)
-    return arr[starts[:, None] + np.arange(width)]  # type: ignore[no-any-return]
+def scalars(rec: NDArray[np.uint8], starts: NDArray[np.int64], dtype: str) -> NDArray[Any]:
+    """The ``dtype`` values at byte offsets ``starts`` of ``rec`` (any alignment): ``rec`` seen as overlapping
+    values, one at every byte (stride 1), and gathered — not ``itemsize`` bytes gathered per value."""
+    dt = np.dtype(dtype)
+    if rec.size < dt.itemsize:
+        return np.empty(0, dt)
+    every = np.ndarray((rec.size - dt.itemsize + 1,), dt, rec, 0, (1,))
+    return every[starts]  # type: ignore[no-any-return]  # out of range: IndexError (offsets checked by the caller)

@@ -35,6 +35,7 @@ from carbody_monitor.wire.types import serialize, typestore
 Array = NDArray[np.float64]
 
 CDR_LE = b"\x00\x01\x00\x00"
+CDR_LE_U4 = int.from_bytes(CDR_LE, "little")  #: the encapsulation header read as one little-endian uint32
 AXIS_OFFSET = {"x": -16, "y": -8, "z": 0}  #: bytes from linear_acceleration.z
 
 
@@ -90,16 +91,15 @@ def decode_fixed(fixed: Any, axis: str = "z") -> tuple[NDArray[np.float64], NDAr
     n = fixed.starts.size
     if n == 0 or fixed.size < 16:
         return None
-    head = fixed.column(0, 16)
-    if not (np.all(head[:, :4] == np.frombuffer(CDR_LE, np.uint8)) and np.all(head[:, 12:16] == head[0, 12:16])):
+    enc, fls = fixed.scalar(0, "<u4"), fixed.scalar(12, "<u4")
+    if not (np.all(enc == CDR_LE_U4) and np.all(fls == fls[0])):
         return None
-    fl = int(head[0, 12:16].view("<u4")[0])
-    off = layout(fl) + AXIS_OFFSET[axis]
+    off = layout(int(fls[0])) + AXIS_OFFSET[axis]
     if off + 8 > fixed.size:
         return None
-    sec = head[:, 4:8].copy().view("<i4")[:, 0].astype(np.float64)
-    nsec = head[:, 8:12].copy().view("<u4")[:, 0].astype(np.float64)
-    z = fixed.column(off, 8).view("<f8")[:, 0].astype(np.float64)
+    sec = fixed.scalar(4, "<i4").astype(np.float64)
+    nsec = fixed.scalar(8, "<u4").astype(np.float64)
+    z = fixed.scalar(off, "<f8").astype(np.float64)
     return sec + nsec * 1e-9, z, 0
 
 
