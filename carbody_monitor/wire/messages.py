@@ -23,7 +23,7 @@ from carbody_monitor.contract import (
     TWIST_STAMPED,
     split_time,
 )
-from carbody_monitor.wire.diag_cdr import read_diagnostics
+from carbody_monitor.wire.cdr_read import read_block, read_diagnostics
 from carbody_monitor.wire.diagnostics import (
     Status,
     StreamIdentity,
@@ -145,7 +145,11 @@ def decode_stream(data: bytes | memoryview) -> tuple[dict[str, StreamInfo], Stre
 
 
 def decode_block(data: bytes) -> tuple[NDArray[np.float64], int | None]:
-    """Samples of a block message and the size its layout declares."""
+    """Samples of a block message and the size its layout declares (read from its bytes; rosbags for any other
+    encoding)."""
+    fast = read_block(data)
+    if fast is not None:
+        return fast
     msg = deserialize(data, BLOCK)
     declared = int(msg.layout.dim[0].size) if msg.layout.dim else None
     return np.asarray(msg.data, dtype=np.float64), declared

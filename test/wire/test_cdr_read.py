@@ -1,14 +1,15 @@
-"""The DiagnosticArray byte reader gives what rosbags' deserializer gives, and declines what it cannot read."""
+"""The DiagnosticArray and block byte readers give what rosbags' deserializer gives, and decline what they cannot
+read."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from carbody_monitor.contract import DIAG
-from carbody_monitor.wire.diag_cdr import read_diagnostics
+from carbody_monitor.contract import BLOCK, DIAG
+from carbody_monitor.wire.cdr_read import read_block, read_diagnostics
 from carbody_monitor.wire.diagnostics import Status
-from carbody_monitor.wire.messages import diagnostics_cdr
+from carbody_monitor.wire.messages import block_cdr, diagnostics_cdr
 from carbody_monitor.wire.types import deserialize
 
 
@@ -44,3 +45,17 @@ def test_declines_other_encodings_and_damaged_bytes() -> None:
     assert read_diagnostics(data + b"\x00" * 8) is None  # more than padding after the message
     for cut in range(len(data) - 3):
         assert read_diagnostics(data[:cut]) is None  # truncated anywhere
+
+
+def test_blocks_read_as_rosbags_reads_them() -> None:
+    rng = np.random.default_rng(12)
+    for n in (0, 1, 3, 256, 2048):
+        data = block_cdr(rng.standard_normal(n).astype(np.float32))
+        got = read_block(data)
+        msg = deserialize(data, BLOCK)
+        assert got is not None
+        assert np.array_equal(got[0], np.asarray(msg.data, dtype=np.float64))
+        assert got[1] == int(msg.layout.dim[0].size) == n
+    data = block_cdr(np.ones(8, np.float32))
+    assert read_block(data[:-4]) is None and read_block(data + bytes(4)) is None
+    assert read_block(b"\x01\x01" + data[2:]) is None

@@ -1,8 +1,9 @@
-"""``diagnostic_msgs/DiagnosticArray`` read straight from its CDR bytes.
+"""``diagnostic_msgs/DiagnosticArray`` and ``std_msgs/Float32MultiArray`` read straight from their CDR bytes.
 
 Why our own reader: rosbags' generic deserializer builds a Python object per header, status and key–value
 pair — 280 µs for one simulator truth message, a second of every recorded hour at 1 Hz — where walking the
-bytes takes a tenth of that. Only little-endian plain CDR (the encapsulation header ``00 01 00 00`` every ROS 2
+bytes takes a tenth of that (a block: its layout, then its samples as one numpy view). Only little-endian
+plain CDR (the encapsulation header ``00 01 00 00`` every ROS 2
 middleware writes) is read here; anything else, or any inconsistency, returns None and the caller uses
 rosbags, whose errors stay the ones a user sees. Layout (OMG CDR 1.0, alignment counted after the 4-byte
 encapsulation header; ROS 2 ``string`` = uint32 length including the NUL, the bytes, the NUL)::
@@ -10,11 +11,18 @@ encapsulation header; ROS 2 ``string`` = uint32 length including the NUL, the by
     Header   int32 sec, uint32 nanosec, string frame_id
     status   uint32 count, then per DiagnosticStatus: byte level, string name, string message,
              string hardware_id, uint32 count, then per KeyValue: string key, string value
+
+    layout   uint32 count, then per MultiArrayDimension: string label, uint32 size, uint32 stride;
+             uint32 data_offset
+    data     uint32 count, then count float32
 """
 
 from __future__ import annotations
 
 import struct
+
+import numpy as np
+from numpy.typing import NDArray
 
 CDR_LE = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
@@ -70,3 +78,26 @@ def read_diagnostics(data: bytes | memoryview) -> tuple[float, list[tuple[int, s
     if len(buf) - c.pos > 3:  # CDR pads to 4 at most: more left over is not this message
         return None
     return sec + nsec * 1e-9, out
+
+
+def read_block(data: bytes | memoryview) -> tuple[NDArray[np.float64], int | None] | None:
+    """(samples, the size the layout's first dimension declares or None) of a Float32MultiArray; None when it is
+    not plain little-endian CDR or does not read cleanly to its end."""
+    buf = bytes(data)
+    if buf[:4] != CDR_LE or len(buf) < 16:
+        return None
+    try:
+        c = _Cursor(buf)
+        declared = None
+        for k in range(c.u32()):
+            c.string()  # label
+            size = c.u32()
+            c.u32()  # stride
+            declared = size if k == 0 else declared
+        c.u32()  # data_offset
+        n = c.u32()
+    except (struct.error, ValueError, UnicodeDecodeError):
+        return None
+    if n < 0 or c.pos + 4 * n > len(buf) or len(buf) - (c.pos + 4 * n) > 3:
+        return None
+    return np.frombuffer(buf, "<f4", n, c.pos).astype(np.float64), declared
