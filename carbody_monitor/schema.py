@@ -10,12 +10,14 @@ rejecting unknown keys, wrong types and values out of range with a
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
@@ -166,7 +168,7 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: {path or '<top>'} must be a mapping, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cast(type, cls))
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
@@ -187,14 +189,37 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
         raise ConfigError(f"{source}: {path or '<top>'}: {exc}") from exc
 
 
+_FILES: dict[tuple[str, int, int], dict[str, Any]] = {}  #: mappings read, by (path, mtime ns, size)
+
+
+@functools.lru_cache(maxsize=256)
+def _hints(cls: type) -> dict[str, Any]:
+    """The resolved annotations of a settings class (resolving them compiles each one: once per class)."""
+    return typing.get_type_hints(cls)
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML file into a mapping, with one-line errors (see :mod:`carbody_monitor.yaml_input`)."""
+    """Read a YAML file into a mapping, with one-line errors (see :mod:`carbody_monitor.yaml_input`).
+
+    A file read before and not changed since (same modification time and size) is not parsed again: a copy of
+    its mapping is returned (the fleet reads the same parameter files for every bag)."""
     p = Path(path)
+    try:
+        st = p.stat()
+        key: tuple[str, int, int] | None = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None  # yaml_input.read names the problem
+    if key is not None and key in _FILES:
+        return copy.deepcopy(_FILES[key])
     data = yaml_input.read(p)
     if data is None:
-        return {}
+        data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
+    if key is not None:
+        if len(_FILES) >= 64:
+            _FILES.pop(next(iter(_FILES)))
+        _FILES[key] = copy.deepcopy(data)
     return data
 
 

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from carbody_monitor.model.assembly import Output, StructuralModel, assemble, carbody, equipment
+from carbody_monitor.model.assembly import Output, StructuralModel, assemble_shared, carbody, equipment
 from carbody_monitor.model.frf import force_frf
 from carbody_monitor.model.vehicle import Equipment, VehicleConfig
 
@@ -110,7 +110,7 @@ class UnbalanceEstimator:
 
     def __init__(self, vehicle: VehicleConfig, calibration: dict[tuple[str, str], Influence] | None = None) -> None:
         self.vehicle = vehicle
-        self.model = assemble(vehicle.vehicle, vehicle.equipment)
+        self.model = assemble_shared(vehicle.vehicle, tuple(vehicle.equipment))
         self.x_floor = vehicle.monitored_item.x_m
         self.calibration = dict(calibration or {})
         self._mounts: dict[str, tuple[float, float]] = {}  # item -> identified (stiffness N/m, rel std)
@@ -141,11 +141,11 @@ class UnbalanceEstimator:
         if item not in self._models:
             mount = self._mounts.get(item)
             nominal = _perturbed(self.vehicle, item, "", 0.0, mount)
-            models = {("", 0): assemble(nominal.vehicle, nominal.equipment)}
+            models = {("", 0): assemble_shared(nominal.vehicle, tuple(nominal.equipment))}
             for which in PARAMETERS:
                 for k in (-1, 1):
                     cfg = _perturbed(self.vehicle, item, which, float(k), mount)
-                    models[(which, k)] = assemble(cfg.vehicle, cfg.equipment)
+                    models[(which, k)] = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
             self._models[item] = models
         return self._models[item]
 
@@ -154,7 +154,7 @@ class UnbalanceEstimator:
         models = self._variants(item)
         if key not in models:
             cfg = _perturbed(self.vehicle, item, "", 0.0, (stiffness_n_per_m, 0.0))
-            models[key] = assemble(cfg.vehicle, cfg.equipment)
+            models[key] = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
         return models[key]
 
     def gain(self, item: str, sensor: str, f_hz: float) -> tuple[float, float]:

@@ -13,6 +13,7 @@ written once. A rigidly mounted item adds its mass to the car body as a point ma
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 
@@ -314,3 +315,16 @@ def uncoupled_frequencies(model: StructuralModel) -> UncoupledFrequencies:
         bogie_bounce=f(K[nb, nb], M[nb, nb]),
         bogie_pitch=f(K[nb + 1, nb + 1], M[nb + 1, nb + 1]),
     )
+
+
+@functools.lru_cache(maxsize=256)
+def assemble_shared(vehicle: VehicleParams, items: tuple[Equipment, ...] = ()) -> StructuralModel:
+    """:func:`assemble`, once per distinct ``(vehicle, items)`` in a process — the fleet analyses hundreds of bags
+    of one series of cars, each of which checks and perturbs the same configuration — its arrays read-only, since
+    every caller shares the one model."""
+    model = assemble(vehicle, items)
+    for f in dataclasses.fields(model):
+        value = getattr(model, f.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return model

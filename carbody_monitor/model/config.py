@@ -16,7 +16,7 @@ import scipy.linalg
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
-from carbody_monitor.model.assembly import assemble
+from carbody_monitor.model.assembly import assemble_shared
 from carbody_monitor.model.statespace import natural_frequencies
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
@@ -51,7 +51,7 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
     """
     try:
         with np.errstate(all="raise"):
-            model = assemble(cfg.vehicle, cfg.equipment)
+            model = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
             # a body no spring holds has a zero-frequency mode and no static solution: the undamped
             # eigenvalues of (K, M) must all be positive (a scale-free test, unlike cond(A))
             w2 = scipy.linalg.eigh(model.K, model.M, eigvals_only=True)
@@ -69,16 +69,30 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
     return cfg
 
 
+_FROM_TEXT: dict[str, VehicleConfig] = {}  #: configurations read from YAML text, by the text (a fleet's bags share one)
+
+
 def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
-    """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data)."""
+    """Parse and validate a vehicle configuration given as YAML text (e.g. from a bag's custom_data).
+
+    A text read before in this process is not parsed again: its configuration is returned with ``source``
+    (every bag of a fleet archive embeds the same few texts). A text that fails is never kept, so each source
+    gets its own error.
+    """
     if not isinstance(text, str):
         raise ConfigError(f"{source}: must be YAML text, got {type(text).__name__}")
+    if text in _FROM_TEXT:
+        return dataclasses.replace(_FROM_TEXT[text], source=source)
     data = yaml_input.parse(text, source)
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: top level must be a mapping, got {type(data).__name__}")
     data = resolve_cars(data, source)
     data["source"] = source
-    return check_assembles(build(VehicleConfig, data, source=source))
+    cfg = check_assembles(build(VehicleConfig, data, source=source))
+    if len(_FROM_TEXT) >= 64:
+        _FROM_TEXT.pop(next(iter(_FROM_TEXT)))
+    _FROM_TEXT[text] = cfg
+    return cfg
 
 
 def vehicle_digest(yaml_text: str) -> str:

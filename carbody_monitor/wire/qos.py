@@ -7,6 +7,7 @@ Metadata version 9 (Jazzy) writes enum names (``keep_last``, ``reliable``, ``vol
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import yaml
@@ -85,8 +86,20 @@ def parse_profiles(text: Any) -> list[Qos]:
     """Profiles from an ``offered_qos_profiles`` value (YAML string or list; numbers or names).
 
     A value that is not a list of profiles (a damaged channel record) gives no profiles: the QoS is what a
-    player falls back on, never a reason not to read the messages.
+    player falls back on, never a reason not to read the messages. A string read before is not parsed again
+    (every bag of a recorder repeats the same few).
     """
+    if isinstance(text, str):
+        return list(_profiles_of_text(text))
+    return _profiles(text)
+
+
+@functools.lru_cache(maxsize=256)
+def _profiles_of_text(text: str) -> tuple[Qos, ...]:
+    return tuple(_profiles(text))
+
+
+def _profiles(text: Any) -> list[Qos]:
     try:
         data = yaml_input.parse(text, "offered_qos_profiles") if isinstance(text, str) else text
     except ConfigError:
