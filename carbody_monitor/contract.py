@@ -257,7 +257,7 @@ class CustomKey:
 
 # ---------------------------------------------------------------- defaults and constants
 SAMPLE_RATE_HZ = 2048.0  #: accelerometer sample rate, Hz
-BLOCK_SIZE = 256  #: samples per block message
+BLOCK_SIZE = 2048  #: samples per block message (1 s at 2048 Hz: stored as few messages as a second allows)
 SPEED_RATE_HZ = 10.0  #: vehicle/speed rate, Hz
 TRUTH_RATE_HZ = 1.0  #: sim/truth rate, Hz
 STREAM_INFO_PERIOD_S = 1.0  #: stream_info is republished this often (and latched)

@@ -12,7 +12,7 @@
     monitored: ""                       # item carrying the equipment sensor ('' = the scenario's or the config's)
     format: block                       # accelerometer message format (allowed: one of block, imu)
     sample_rate_hz: 2048.0              # accelerometer sample rate [Hz] (allowed: >= 64 and <= 25000)
-    block_size: 256                     # samples per block message (allowed: >= 1 and <= 65536)
+    block_size: 2048                    # samples per block message (allowed: >= 1 and <= 65536)
     seed: 1                             # seed of track and sensor noise (allowed: >= 0 and <= 2147483647)
     track_spectrum: ""                  # track spectrum ('' = the vehicle config's) (allowed: one of "", tbt3352, german_low, german_high)
     track_points: 4194304               # points of the periodic track realisation (allowed: >= 4096 and <= 33554432)

@@ -66,7 +66,7 @@ class BagWriter:
     split_size_bytes, split_duration_s : int, float
         Start a new file when the current one exceeds this size / duration (0 = never).
     flush_period_s : float
-        Close and flush the open chunk at least this often, in message time (s).
+        Close and flush the open chunk at least this often, in message time (s); 0: by ``chunk_size`` only.
     chunk_size : int
         Close a chunk when it holds this many bytes.
     custom_data : dict

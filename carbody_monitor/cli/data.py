@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from carbody_monitor import contract
 from carbody_monitor.cli.args import integer, new_folder, number
 from carbody_monitor.cli.common import DURATION
 
@@ -22,7 +23,8 @@ def add(sub: Any) -> None:
     ds.add_argument("--duration", type=DURATION, default=None, help="simulated seconds (default: the scenario's)")
     ds.add_argument("--seed", type=integer(0, 2**32 - 1), default=1, help="random seed, 0 to 2^32-1 (default 1)")
     ds.add_argument("--sample-rate", type=number(64, 65536), default=2048.0, help="Hz, 64 to 65536 (default 2048)")
-    ds.add_argument("--block-size", type=integer(1, 65536), default=256, help="samples per block message (256)")
+    ds.add_argument("--block-size", type=integer(1, 65536), default=contract.BLOCK_SIZE,
+                    help=f"samples per block message ({contract.BLOCK_SIZE})")
     ds.add_argument("--format", choices=("block", "imu"), default="block")
     ds.add_argument("--compression", choices=("zstd", "none"), default="zstd")
     ds.add_argument("--config", default=None, help="vehicle YAML (default: packaged)")

@@ -14,7 +14,7 @@ from testpaths import PREVIOUS_FORMAT, ROSBAG2_BAGS
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.bag.writer import BagWriter
-from carbody_monitor.contract import BLOCK, FLOAT64
+from carbody_monitor.contract import BLOCK, BLOCK_SIZE, FLOAT64
 from carbody_monitor.offline.dataset import write_dataset
 from carbody_monitor.wire.messages import block_cdr, decode_block, float64_cdr
 from carbody_monitor.wire.qos import Qos, dump_profiles, parse_profiles
@@ -94,11 +94,12 @@ def test_every_message_decodes_with_ros_typesupport_and_mcap_ros2(dataset):
         "    cls = getattr(importlib.import_module(pkg + '.msg'), name)\n"
         "    msg = deserialize_message(m.data, cls)\n"
         "    n += 1\n"
-        "    if m.topic == '/accel/floor': assert len(msg.data) == 256 and msg.layout.dim[0].label == 'samples'\n"
+        f"    if m.topic == '/accel/floor': assert len(msg.data) == {BLOCK_SIZE}\n"
+        "    if m.topic == '/accel/floor': assert msg.layout.dim[0].label == 'samples'\n"
         "print(n)\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert int(res.stdout) > 300
+    assert int(res.stdout) == sum(open_bag(dataset).declared_counts().values()) > 150  # every message
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -108,7 +109,7 @@ def test_every_message_decodes_with_ros_typesupport_and_mcap_ros2(dataset):
             n += 1
             if channel.topic == "/vehicle/speed":
                 assert decoded.data == pytest.approx(300 / 3.6)
-    assert n > 300
+    assert n == int(res.stdout)
 
 
 def test_truncated_bag_reads_what_is_complete(dataset, tmp_path):
