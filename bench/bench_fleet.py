@@ -9,6 +9,11 @@ its workers — so that "1 worker against serial" compares the scheduler, not tw
 one (with numpy's default threads the serial run is ~10 % faster on 2 cores). Also printed: the
 analysis cost per recorded hour (serial seconds per hour of snapshots), from which the README sizes a
 cluster for a fleet.
+
+Baseline of the serial run (issue 27): a loop over the same bags in this process that iterates each file's
+messages with the ``mcap`` reader (CRCs checked), takes the float32 samples of the accelerometer blocks and runs
+one ``scipy.signal.welch`` per channel per bag with the monitor's segment length — the least a Python loop does
+to get a PSD out of every bag. Target: serial time per bag <= 1.0x the baseline's.
 """
 
 from __future__ import annotations
@@ -25,10 +30,46 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 from carbody_monitor.fleet.run import analyze_fleet  # noqa: E402
 from carbody_monitor.fleet.store import read_store, same_rows  # noqa: E402
 from carbody_monitor.fleet.synthetic import write_fleet  # noqa: E402
+
+
+def baseline_loop(archive: Path, nperseg: int, noverlap: int) -> tuple[float, int]:
+    """Seconds for the baseline over every bag of ``archive``, and the bags it read."""
+    import numpy as np
+    from mcap.reader import make_reader
+    from scipy.signal import welch
+
+    files = sorted(archive.rglob("*.mcap"))
+    t0 = time.perf_counter()
+    for path in files:
+        vals: dict[str, list[Any]] = {}
+        with open(path, "rb") as f:
+            for _schema, channel, message in make_reader(f, validate_crcs=True).iter_messages():
+                if "/accel/" in channel.topic and not channel.topic.endswith("stream_info"):
+                    vals.setdefault(channel.topic, []).append(_block(message.data))
+        for v in vals.values():
+            welch(np.concatenate(v).astype(float), 2048.0, nperseg=nperseg, noverlap=noverlap)
+    return time.perf_counter() - t0, len(files)
+
+
+def _block(d: bytes) -> Any:
+    """The float32 samples of a Float32MultiArray's CDR, read at their offsets."""
+    import numpy as np
+
+    # header(4) layout.dim: count u32 (1), label string, size u32, stride u32; data_offset u32; data: count u32, f32s
+    n_dim = int.from_bytes(d[4:8], "little")
+    pos = 8
+    for _ in range(n_dim):
+        ln = int.from_bytes(d[pos : pos + 4], "little")
+        pos += 4 + ln
+        pos += (-(pos - 4)) % 4 + 8
+    pos += 4  # data_offset
+    n = int.from_bytes(d[pos : pos + 4], "little")
+    return np.frombuffer(d, "<f4", n, pos + 4)
 
 
 def main() -> int:
@@ -46,6 +87,11 @@ def main() -> int:
         print(f"writing the archive {archive} ({a.cars} x {a.days} bags) ...", file=sys.stderr, flush=True)
         write_fleet(archive, a.cars, a.days, seed=11, snapshot_s=a.snapshot_s)
         marker.touch()
+    # the analysis stack imported before any clock starts, as the baseline's libraries are before its clock
+    import scipy.signal  # noqa: F401
+
+    import carbody_monitor.offline.analyze  # noqa: F401
+
     quiet = lambda i, n, p: None  # noqa: E731
     results = {}
     stores = {}
@@ -59,6 +105,12 @@ def main() -> int:
             stores[name] = read_store(store).to_pylist()
             print(f"{name}: {run.bags_new} bags in {dt:.1f} s", file=sys.stderr, flush=True)
     equal = all(same_rows(stores[n], stores["serial"]) for n in ("dask1", "dask2"))
+    from carbody_monitor.analysis.params import load_analysis_params
+
+    p = load_analysis_params()
+    nperseg = round(2048.0 / p.resolution_hz)
+    base_s, base_bags = baseline_loop(archive, nperseg, round(p.overlap * nperseg))
+    print(f"baseline: {base_bags} bags in {base_s:.1f} s", file=sys.stderr, flush=True)
     hours = a.cars * a.days * a.snapshot_s / 3600
     doc = {
         "bags": results["serial"]["bags"],
@@ -69,14 +121,19 @@ def main() -> int:
         "scaling": results["dask2"]["bags_per_s"] / results["dask1"]["bags_per_s"],
         "stores_equal": equal,
         "cpu_s_per_recorded_hour": results["serial"]["seconds"] / hours,
+        "serial_ms_per_bag": 1e3 * results["serial"]["seconds"] / results["serial"]["bags"],
+        "baseline_ms_per_bag": 1e3 * base_s / base_bags,
     }
+    doc["serial_vs_baseline"] = doc["serial_ms_per_bag"] / doc["baseline_ms_per_bag"]
     if a.json:
         print(json.dumps(doc))
     else:
         print(f"fleet analyze, {doc['bags']} bags: serial {doc['serial_bags_per_s']:.2f} bags/s, Dask 1 worker "
               f"{doc['dask1_bags_per_s']:.2f} ({doc['dask1_vs_serial']:.2f} of serial), 2 workers "
               f"{doc['dask2_bags_per_s']:.2f} ({doc['scaling']:.2f}x of 1); stores equal: {equal}; "
-              f"{doc['cpu_s_per_recorded_hour']:.0f} CPU s per recorded hour")
+              f"{doc['cpu_s_per_recorded_hour']:.0f} CPU s per recorded hour; serial {doc['serial_ms_per_bag']:.1f} "
+              f"ms/bag against the mcap+welch loop's {doc['baseline_ms_per_bag']:.1f}: "
+              f"{doc['serial_vs_baseline']:.2f}x (target <= 1.0x)")
     return 0
 
 

@@ -11,8 +11,9 @@ Both sides run as whole processes (start-up included), on the same bags in the s
   reader in Python does to get a PSD out of the bag.
 
 The bags are written once into ``--cache`` (``dataset constant-300``: ``--imu-s`` seconds of 3 × 2048 Hz
-Imu per sample, ``--block-s`` of 256-sample blocks) and kept for later runs. Targets (issue 27): Imu ≤ 0.1×,
-block ≤ 0.5×.
+Imu per sample, ``--block-s`` of 256-sample blocks — the issue's case — and of 2048-sample blocks, what
+``dataset`` and ``sim_node`` write by default) and kept for later runs. Targets (issue 27): Imu ≤ 0.1×,
+256-sample blocks ≤ 0.5× (2048-sample blocks: reported, the baseline reading 8× fewer messages too).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ BASELINE = r"""
 import sys, numpy as np
 from mcap.reader import make_reader
 from scipy.signal import welch
-kind, path = sys.argv[1], sys.argv[2]
+kind, path, block = sys.argv[1], sys.argv[2], int(sys.argv[3])
 off = None
 vals = {}
 with open(path, "rb") as f:
@@ -43,7 +44,7 @@ with open(path, "rb") as f:
                 off = 4 + ((8 + 4 + fl + 7) // 8) * 8 + 216
             vals.setdefault(channel.topic, []).append(np.frombuffer(d, "<f8", 1, off)[0])
         else:
-            n = int.from_bytes(d[-4 * 256 - 4:-4 * 256], "little")
+            n = int.from_bytes(d[-4 * block - 4:-4 * block], "little")
             vals.setdefault(channel.topic, []).append(np.frombuffer(d, "<f4", n, len(d) - 4 * n))
 for topic, v in vals.items():
     x = np.asarray(v, float) if kind == "imu" else np.concatenate(v).astype(float)
@@ -62,13 +63,19 @@ def cpu(cmd: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def bag(cache: Path, fmt: str, seconds: float) -> Path:
-    out = cache / f"floor_{fmt}_{seconds:g}s"
+def bag(cache: Path, fmt: str, seconds: float, block: int) -> Path:
+    out = cache / f"floor_{fmt}_{seconds:g}s" if fmt == "imu" else cache / f"floor_{fmt}{block}_{seconds:g}s"
     if not (out / "metadata.yaml").is_file():
         print(f"writing {out} ...", file=sys.stderr, flush=True)
         subprocess.run([sys.executable, "-m", "carbody_monitor.cli", "dataset", "constant-300", "--format", fmt,
-                        "--duration", f"{seconds:g}", "--out", str(out)], check=True, capture_output=True)
+                        "--block-size", str(block), "--duration", f"{seconds:g}", "--out", str(out)],
+                       check=True, capture_output=True)
     return out
+
+
+#: (name, format, block size, target): the issue's per-sample Imu and 256-sample block bags, and blocks of what
+#: ``dataset`` and ``sim_node`` write by default (2048 samples, 1 s)
+CASES = (("imu", "imu", 1, "<= 0.1x"), ("block", "block", 256, "<= 0.5x"), ("block2048", "block", 2048, "-"))
 
 
 def main() -> int:
@@ -81,24 +88,27 @@ def main() -> int:
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
     doc: dict[str, float] = {}
-    for fmt, seconds in (("imu", a.imu_s), ("block", a.block_s)):
-        path = bag(cache, fmt, seconds)
+    for name, fmt, block, _target in CASES:
+        seconds = a.imu_s if fmt == "imu" else a.block_s
+        path = bag(cache, fmt, seconds, block)
         mcap_file = next(path.glob("*.mcap"))
-        print(f"{fmt}: analyze and baseline ...", file=sys.stderr, flush=True)
+        print(f"{name}: analyze and baseline ...", file=sys.stderr, flush=True)
         ours = cpu([sys.executable, "-m", "carbody_monitor.cli", "analyze", str(path), "--json"])
-        base = cpu([sys.executable, "-c", BASELINE, fmt, str(mcap_file)])
-        doc[f"{fmt}_ours_s"] = ours
-        doc[f"{fmt}_baseline_s"] = base
-        doc[f"{fmt}_ratio"] = ours / base
-        doc[f"{fmt}_ours_s_per_hour"] = ours * 3600.0 / seconds
+        base = cpu([sys.executable, "-c", BASELINE, fmt, str(mcap_file), str(block)])
+        doc[f"{name}_ours_s"] = ours
+        doc[f"{name}_baseline_s"] = base
+        doc[f"{name}_ratio"] = ours / base
+        doc[f"{name}_ours_s_per_hour"] = ours * 3600.0 / seconds
     if a.json:
         print(json.dumps(doc))
         return 0
-    print(f"{'bag':<34} | {'ours CPU s':>10} | {'baseline s':>10} | ratio | target")
-    for fmt, seconds, target in (("imu", a.imu_s, "<= 0.1x"), ("block", a.block_s, "<= 0.5x")):
-        print(f"{fmt + f' {seconds:g} s (' + format(doc[fmt + '_ours_s_per_hour'], '.1f') + ' s/h)':<34} | "
-              f"{doc[fmt + '_ours_s']:>10.1f} | {doc[fmt + '_baseline_s']:>10.1f} | {doc[fmt + '_ratio']:.2f}x | "
-              f"{target}")
+    print(f"{'bag':<40} | {'ours CPU s':>10} | {'baseline s':>10} | ratio | target")
+    for name, fmt, block, target in CASES:
+        seconds = a.imu_s if fmt == "imu" else a.block_s
+        what = "Imu per sample" if fmt == "imu" else f"{block}-sample blocks"
+        label = f"{what} {seconds:g} s ({doc[name + '_ours_s_per_hour']:.1f} s/h)"
+        print(f"{label:<40} | {doc[name + '_ours_s']:>10.1f} | {doc[name + '_baseline_s']:>10.1f} | "
+              f"{doc[name + '_ratio']:.2f}x | {target}")
     return 0
 
 

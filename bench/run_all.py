@@ -127,8 +127,10 @@ def main() -> int:
         rows += [
             ("floor: analyze 600 s per-sample Imu", f"{fl['imu_ours_s']:.1f} s CPU",
              f"mcap+welch {fl['imu_baseline_s']:.1f} s", f"{fl['imu_ratio']:.2f}", "<= 0.1x"),
-            ("floor: analyze 1 h of blocks", f"{fl['block_ours_s']:.1f} s CPU",
+            ("floor: analyze 1 h of 256-sample blocks", f"{fl['block_ours_s']:.1f} s CPU",
              f"mcap+welch {fl['block_baseline_s']:.1f} s", f"{fl['block_ratio']:.2f}", "<= 0.5x"),
+            ("floor: analyze 1 h of 2048-sample blocks", f"{fl['block2048_ours_s']:.1f} s CPU",
+             f"mcap+welch {fl['block2048_baseline_s']:.1f} s", f"{fl['block2048_ratio']:.2f}", ""),
         ]
     pl = run("bench_player.py")
     if pl:

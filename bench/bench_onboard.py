@@ -1,0 +1,130 @@
+"""Benchmark of the onboard set as it runs on a car: CPU of each node with 3 × 2048 Hz per-sample Imu in.
+
+``launch/onboard.launch.py``'s nodes — ``analysis_node`` (ingest and the 1× analysis) and ``recorder_node`` in
+event mode (its ring of the last ``pre_trigger_s`` and the bags it writes) — run as their own processes on
+``config/onboard.yaml``, as the launch file starts them; the accelerometer "drivers" are ``player_node``
+replaying a ``dataset constant-300 --format imu`` bag (one ``sensor_msgs/Imu`` per sample, 3 × 2048 Hz, with
+the speed and rotor topics) at its recorded timing. After a warm-up, CPU (user + system, from /proc) is read
+for each process over ``--seconds`` of wall time. Measured separately: the analysis node with a live-view
+server (``foxglove_port``) here, and the bearing channel (an envelope on a 12 kHz equipment sensor) by
+``bench_bearing.py``, whose CPU seconds per 10 minutes of data are printed here as a share of one core.
+
+Target (issue 27): analysis + recorder ≤ 20 % of one core in total. The player is reported beside it: it stands
+for the drivers and is not part of the onboard set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 50))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def imu_bag(cache: Path, seconds: float) -> Path:
+    out = cache / f"onboard_imu_{seconds:g}s"
+    if not (out / "metadata.yaml").is_file():
+        print(f"writing {out} ...", file=sys.stderr, flush=True)
+        subprocess.run([sys.executable, "-m", "carbody_monitor.cli", "dataset", "constant-300", "--format", "imu",
+                        "--duration", f"{seconds:g}", "--out", str(out)], check=True, capture_output=True)
+    return out
+
+
+def node(exe: str, *params: str) -> subprocess.Popen[bytes]:
+    cmd = [str(BIN / exe), "--ros-args", "--params-file", str(ROOT / "config" / "onboard.yaml")]
+    for p in params:
+        cmd += ["-p", p]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: tuple[str, ...]) -> dict[str, float]:
+    archive = work / "archive"
+    shutil.rmtree(archive, ignore_errors=True)
+    procs = {
+        "analysis_node": node("analysis_node", *analysis_extra),
+        "recorder_node": node("recorder_node", f"archive:={archive}"),
+    }
+    time.sleep(3.0)  # the subscribers up before the drivers start
+    procs["player (drivers)"] = subprocess.Popen(
+        [str(BIN / "player_node"), "--ros-args", "-p", f"bag:={bag}", "-p", "start_delay_s:=2.0"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(warmup)
+        for name, p in procs.items():
+            if p.poll() is not None:
+                raise SystemExit(f"{name} ended during the warm-up (exit {p.returncode})")
+        c0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        c1 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
+        wall = time.monotonic() - t0
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    return {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=40.0, help="measured wall time per variant (s)")
+    ap.add_argument("--warmup", type=float, default=20.0, help="s before measuring (the rate fit, the first PSDs)")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "carbody_bench_onboard"))
+    a = ap.parse_args()
+    cache = Path(a.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    bag = imu_bag(cache, a.warmup + a.seconds + 30.0)
+    variants = {
+        "onboard": (),
+        "with live view": ("foxglove_port:=18765",),
+    }
+    doc: dict[str, dict[str, float]] = {}
+    for name, extra in variants.items():
+        print(f"{name} ...", file=sys.stderr, flush=True)
+        with tempfile.TemporaryDirectory() as work:
+            doc[name] = trial(bag, Path(work), a.seconds, a.warmup, extra)
+        doc[name]["total"] = doc[name]["analysis_node"] + doc[name]["recorder_node"]
+    be = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_bearing.py"), "--json"], capture_output=True,
+                        text=True)
+    if be.returncode == 0:
+        b = json.loads(be.stdout.strip().splitlines()[-1])
+        doc["bearing channel"] = {"share_of_core": b["core_share_percent"], "rate_hz": b["rate_hz"]}
+    if a.json:
+        print(json.dumps(doc))
+        return 0
+    print("CPU, % of one core, 3 x 2048 Hz per-sample Imu in (target: total <= 20 %)")
+    print(f"{'variant':<22} | analysis_node | recorder_node | total | player (drivers)")
+    for name, d in doc.items():
+        if name == "bearing channel":
+            print(f"bearing channel (bench_bearing, {d['rate_hz']:g} Hz equipment sensor): "
+                  f"{d['share_of_core']:.1f} % of one core")
+            continue
+        print(f"{name:<22} | {d['analysis_node']:>13.1f} | {d['recorder_node']:>13.1f} | {d['total']:>5.1f} | "
+              f"{d['player (drivers)']:>6.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
