@@ -52,6 +52,7 @@ class AdaptiveSubscription:
         self.seen: set[int] | None = None  # during a switch: the sequence numbers delivered (each passes once)
         self.closing = False  # the old one is gone: one more period of dropping its late copies
         self.received = 0  # messages delivered to the callback (each once), for the topic's rate status
+        self.errors = 0  # messages whose callback raised (logged, the node keeps running)
         self.qos = initial or offered_profile(node.get_publishers_info_by_topic(topic), depth)
         self.sub = self._make(self.qos)
 
@@ -62,7 +63,15 @@ class AdaptiveSubscription:
 
     def _on_message(self, msg: Any) -> None:
         self.received += 1
-        self.callback(msg, {})
+        self._deliver(msg, {})
+
+    def _deliver(self, msg: Any, info: dict[str, Any]) -> None:
+        try:
+            self.callback(msg, info)
+        except Exception as exc:  # a fault of ours must not stop the node (rclpy's events executor dies of one)
+            self.errors += 1
+            self.node.get_logger().error(f"{self.topic}: a message was not handled ({type(exc).__name__}: {exc})",
+                                         throttle_duration_sec=10.0)
 
     def _on(self, msg: Any, info: Any) -> None:
         seq = info.get("publication_sequence_number") if isinstance(info, dict) else None
@@ -71,7 +80,7 @@ class AdaptiveSubscription:
                 return  # the other subscription of the switch delivered this one already
             self.seen.add(seq)
         self.received += 1
-        self.callback(msg, info if isinstance(info, dict) else {})
+        self._deliver(msg, info if isinstance(info, dict) else {})
 
     def adapt(self) -> bool:
         """Remake the subscription with the profile its publisher offers; True when it started to."""

@@ -81,6 +81,8 @@ class AnalysisNode(StreamDescription, ManagedNode):
         self.raw_imu: dict[str, list[bytes]] = {ch: [] for ch in channels}
         self.stamp_hold = StampHold(p.rate_fit_s)  # stamped samples held until their rate is known
         self.adaptive: list[AdaptiveSubscription] = []
+        # rclpy's events executor (per-sample Imu) passes no message info to any callback: none may ask for it
+        self.with_info = not (p.executor == "events" and p.format == "imu")
         self.accel_subs: dict[str, AdaptiveSubscription] = {}
         self.rates = {ch: FrequencyCheck(tolerance=p.rate_tolerance) for ch in channels}  # the topics' rates
         for ch in channels:
@@ -88,9 +90,9 @@ class AnalysisNode(StreamDescription, ManagedNode):
             if p.format == "block":  # (msg, info): the message info carries the publication sequence number
                 cb, kind, kw = functools.partial(self._on_block, ch), Float32MultiArray, {}
             elif p.imu_decode == "raw":  # bytes queued and decoded 64 at a time (wire/imu_cdr.py)
-                cb, kind, kw = functools.partial(self._on_imu_raw, ch), Imu, {"raw": True, "info": False}
+                cb, kind, kw = functools.partial(self._on_imu_raw, ch), Imu, {"raw": True}
             else:
-                cb, kind, kw = functools.partial(self._on_imu, ch), Imu, {"info": False}
+                cb, kind, kw = functools.partial(self._on_imu, ch), Imu, {}
             self.accel_subs[ch] = self._subscribe(kind, topic, cb, depth, **kw)
         self.create_subscription(  # raw CDR: decoded by the bag layer's one stream_info decoder
             DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS), raw=True
@@ -140,10 +142,11 @@ class AnalysisNode(StreamDescription, ManagedNode):
             self.stream_problem = f"speed_topic {name}: type {', '.join(types)} (allowed: {', '.join(SPEED_MSG)})"
 
     def _subscribe(
-        self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool = True
+        self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool | None = None
     ) -> AdaptiveSubscription:
-        """The contract's profile: reliable, best effort for Imu (``info=False``: the events executor that serves
-        the imu topics passes no message info)."""
+        """The contract's profile: reliable, best effort for Imu; the message info asked for unless ``info`` is
+        False or the node runs on the events executor, which passes none (the speed and rotor topics too)."""
+        info = self.with_info if info is None else info and self.with_info
         reliability = ReliabilityPolicy.BEST_EFFORT if msg_type is Imu else ReliabilityPolicy.RELIABLE
         initial = QoSProfile(depth=depth, reliability=reliability)
         sub = AdaptiveSubscription(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info)

@@ -281,3 +281,38 @@ def test_the_lifecycle_monitor_reports_only_while_active():
     finally:
         code, _, err = stop(node)
     assert code == 0, err
+
+
+def test_per_sample_imu_with_the_contract_speed_and_rotor_topics_on_the_events_executor():
+    """The onboard case: per-sample Imu (served by rclpy's events executor, which passes no message info to any
+    callback) with std_msgs/Float64 speed and a rotor reference on their contract topics: analysed, no crash."""
+    from std_msgs.msg import Float64MultiArray
+
+    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[floor]", "rate_fit_s:=2.0", "executor:=events")
+    try:
+        with Probe() as probe:
+            diag = Diag(probe)
+            qos = QoSProfile(depth=5000, reliability=qos_profile_sensor_data.reliability)
+            pub = probe.node.create_publisher(Imu, "accel/floor", qos)
+            speed = probe.node.create_publisher(Float64, "vehicle/speed", 10)
+            rotor = probe.node.create_publisher(Float64MultiArray, "rotor/ventilator_980", 10)
+            assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and speed.get_subscription_count() > 0
+                                    and rotor.get_subscription_count() > 0, 20.0)
+            fs, n = 512.0, 512 * 10
+            t = 3000.0 + np.arange(n) / fs
+            z = 9.81 + 0.05 * np.sin(2 * np.pi * 37.5 * np.arange(n) / fs)
+            for i in range(n):
+                m = Imu()
+                m.header.stamp.sec, m.header.stamp.nanosec = int(t[i]), round((t[i] - int(t[i])) * 1e9)
+                m.linear_acceleration.z = float(z[i])
+                pub.publish(m)
+                if i % 128 == 0:
+                    speed.publish(Float64(data=83.3))
+                    rotor.publish(Float64MultiArray(data=[float(t[i]), 37.5, 0.0]))
+                    probe.spin_for(0.01)
+            assert probe.spin_until(lambda: int(diag.last.get("accel/floor", (0, "", {}))[2].get("segments", "0"))
+                                    >= 1, 30.0), diag.last
+            assert proc.poll() is None  # still running
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err
