@@ -46,19 +46,19 @@ def imu_bag(cache: Path, seconds: float) -> Path:
     return out
 
 
-def node(exe: str, *params: str) -> subprocess.Popen[bytes]:
+def node(exe: str, log: Path, *params: str) -> subprocess.Popen[bytes]:
     cmd = [str(BIN / exe), "--ros-args", "--params-file", str(ROOT / "config" / "onboard.yaml")]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(log, "wb"))  # the child keeps it open
 
 
 def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: tuple[str, ...]) -> dict[str, float]:
     archive = work / "archive"
     shutil.rmtree(archive, ignore_errors=True)
     procs = {
-        "analysis_node": node("analysis_node", *analysis_extra),
-        "recorder_node": node("recorder_node", f"archive:={archive}"),
+        "analysis_node": node("analysis_node", work / "analysis.log", *analysis_extra),
+        "recorder_node": node("recorder_node", work / "recorder.log", f"archive:={archive}"),
     }
     time.sleep(3.0)  # the subscribers up before the drivers start
     procs["player (drivers)"] = subprocess.Popen(
@@ -68,7 +68,9 @@ def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: 
         time.sleep(warmup)
         for name, p in procs.items():
             if p.poll() is not None:
-                raise SystemExit(f"{name} ended during the warm-up (exit {p.returncode})")
+                log = work / ("analysis.log" if name == "analysis_node" else "recorder.log")
+                tail = log.read_text(errors="replace")[-3000:] if log.is_file() else ""
+                raise SystemExit(f"{name} ended during the warm-up (exit {p.returncode}): {tail}")
         c0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         t0 = time.monotonic()
         time.sleep(seconds)
