@@ -1,7 +1,7 @@
 """Run every benchmark in bench/ and print one table: figure, ours, baseline, ratio, target.
 
 Each benchmark runs the project and its named baseline side by side in one process and prints
-JSON with --json; this script collects them. Takes about five minutes on 2 cores.
+JSON with --json; this script collects them. Takes about 35 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main() -> int:
                 f"{a['ours_s']:.2f} s",
                 f"welch {a['welch_s']:.2f} s",
                 f"{a['cost_ratio']:.2f}",
-                "<= 2x welch",
+                "<= 1.0x welch",
             ),
             ("analysis: real-time factor", f"{a['realtime_factor']:.0f}x RT", "real time", "", ">= 1000x"),
         ]
@@ -120,7 +120,9 @@ def main() -> int:
             ("fleet: Dask 1 worker vs serial", f"{f['dask1_bags_per_s']:.2f}", "serial", f"{f['dask1_vs_serial']:.2f}",
              ">= 0.85"),
             ("fleet: Dask 2 workers vs 1", f"{f['dask2_bags_per_s']:.2f}", "Dask 1 worker", f"{f['scaling']:.2f}",
-             ">= 1.7x"),
+             ">= 1.8x"),
+            ("fleet: serial time per bag", f"{f['serial_ms_per_bag']:.1f} ms",
+             f"mcap+welch {f['baseline_ms_per_bag']:.1f} ms", f"{f['serial_vs_baseline']:.2f}", "<= 1.0x"),
         ]
     fl = run("bench_floor.py")
     if fl:
@@ -132,6 +134,13 @@ def main() -> int:
             ("floor: analyze 1 h of 2048-sample blocks", f"{fl['block2048_ours_s']:.1f} s CPU",
              f"mcap+welch {fl['block2048_baseline_s']:.1f} s", f"{fl['block2048_ratio']:.2f}", ""),
         ]
+    ob = run("bench_onboard.py")
+    if ob:
+        for name in ("onboard", "with live view"):
+            d = ob[name]
+            rows.append((f"onboard: {name}, 3 x 2048 Hz Imu", f"{d['total']:.0f} % core",
+                         f"analysis {d['analysis_node']:.0f} + rec. {d['recorder_node']:.0f}", "",
+                         "<= 20 % of one core"))
     pl = run("bench_player.py")
     if pl:
         rows.append(("player: publish-time error, median", f"{pl['median_error_ms']:.3f} ms", "recorded timing", "",
