@@ -10,15 +10,12 @@ the samples to the spectrum stage in one piece.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.analysis.health import MIN_CLIP_FRACTION, MIN_CLIP_RUN, is_clipped, is_flat
-
-if TYPE_CHECKING:
-    from carbody_monitor.analysis.ingest import ChannelInput
 
 Array = NDArray[np.float64]
 
@@ -36,7 +33,7 @@ def clipped_rows(x: Array) -> NDArray[np.bool_]:
     return out
 
 
-def feed_run(ch: ChannelInput, blocks: Array, nows: Array, seqs: Any, clip_samples: int, rate_window_s: float) -> int:
+def feed_run(ch: Any, blocks: Array, nows: Array, seqs: Any, clip_samples: int, rate_window_s: float) -> int:
     """Feed the stream's next blocks of one size to ``ch`` (see :meth:`ChannelInput.feed_blocks`)."""
     (k, n), last, seq = blocks.shape, ch.last_seq, np.asarray(seqs, dtype=np.int64)
     if (k == 0 or ch.index is None or last is None or seq.size != k or seq[0] != last + 1
@@ -59,7 +56,7 @@ def feed_run(ch: ChannelInput, blocks: Array, nows: Array, seqs: Any, clip_sampl
     return k
 
 
-def _rate_windows(ch: ChannelInput, nows: Array, n_before: int, n: int, window_s: float) -> None:
+def _rate_windows(ch: Any, nows: Array, n_before: int, n: int, window_s: float) -> None:
     """The received rate over every window of ``window_s`` that closes in the run, where the block-by-block check
     closes it (at the first block at least ``window_s`` after the window's start)."""
     j0 = 0
@@ -81,7 +78,7 @@ def _rate_windows(ch: ChannelInput, nows: Array, n_before: int, n: int, window_s
         j0 = j + 1
 
 
-def clip_pieces(ch: ChannelInput, blocks: Array, nows: Array, clip_samples: int) -> None:
+def clip_pieces(ch: Any, blocks: Array, nows: Array, clip_samples: int) -> None:
     """Clipping on the groups the block-by-block check judges: the samples held from before and the blocks up to
     the first that brings at least ``clip_samples``, then every ``ceil(clip_samples / n)`` blocks; the rest held."""
     k, n = blocks.shape

@@ -317,11 +317,20 @@ def uncoupled_frequencies(model: StructuralModel) -> UncoupledFrequencies:
     )
 
 
-@functools.lru_cache(maxsize=256)
 def assemble_shared(vehicle: VehicleParams, items: tuple[Equipment, ...] = ()) -> StructuralModel:
     """:func:`assemble`, once per distinct ``(vehicle, items)`` in a process — the fleet analyses hundreds of bags
     of one series of cars, each of which checks and perturbs the same configuration — its arrays read-only, since
-    every caller shares the one model."""
+    every caller shares the one model. Parts that cannot be a key (an item with a mapping inside, e.g. a bearing's
+    geometry) are assembled anew each time."""
+    try:
+        hash((vehicle, items))
+    except TypeError:
+        return assemble(vehicle, items)
+    return _assemble_once(vehicle, items)
+
+
+@functools.lru_cache(maxsize=256)
+def _assemble_once(vehicle: VehicleParams, items: tuple[Equipment, ...]) -> StructuralModel:
     model = assemble(vehicle, items)
     for f in dataclasses.fields(model):
         value = getattr(model, f.name)

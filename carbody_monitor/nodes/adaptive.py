@@ -38,16 +38,19 @@ class AdaptiveSubscription:
 
     ``callback(msg, info)`` receives the message (raw bytes with ``raw``) and the message info, once per
     message; with ``with_info=False`` (an executor that passes no message info, rclpy's events executor)
-    ``callback(msg, {})`` and no duplicate can be told, so the profile is kept. Call :meth:`adapt` now and then
+    ``callback(msg, {})`` and no duplicate can be told, so the profile is kept — unless ``repeats_harmless`` (a
+    latest-value topic like the speed, where a copy delivered twice changes nothing). Call :meth:`adapt` now and then
     (a timer): it upgrades the profile when the offers allow it.
     """
 
     def __init__(
         self, node: Node, msg_type: Any, topic: str, callback: Callable[[Any, dict[str, Any]], None],
         depth: int = 1000, raw: bool = False, initial: QoSProfile | None = None, with_info: bool = True,
+        repeats_harmless: bool = False,
     ) -> None:
         self.node, self.msg_type, self.topic, self.callback = node, msg_type, topic, callback
         self.depth, self.raw, self.with_info = depth, raw, with_info
+        self.repeats_harmless = repeats_harmless  # a latest-value topic (speed): a copy during a switch changes nothing
         self.old: Any = None  # during a switch: the subscription being replaced, until the new one matched
         self.seen: set[int] | None = None  # during a switch: the sequence numbers delivered (each passes once)
         self.closing = False  # the old one is gone: one more period of dropping its late copies
@@ -93,7 +96,7 @@ class AdaptiveSubscription:
             self.seen, self.closing = None, False
             return False
         infos = self.node.get_publishers_info_by_topic(self.topic)
-        if len(infos) != 1 or not self.with_info:
+        if len(infos) != 1 or not (self.with_info or self.repeats_harmless):
             return False
         want = offered_profile(infos, self.depth)
         if want.reliability == self.qos.reliability and want.durability == self.qos.durability:

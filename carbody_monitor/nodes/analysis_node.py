@@ -149,7 +149,9 @@ class AnalysisNode(StreamDescription, ManagedNode):
         info = self.with_info if info is None else info and self.with_info
         reliability = ReliabilityPolicy.BEST_EFFORT if msg_type is Imu else ReliabilityPolicy.RELIABLE
         initial = QoSProfile(depth=depth, reliability=reliability)
-        sub = AdaptiveSubscription(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info)
+        latest_value = msg_type not in (Imu, Float32MultiArray)  # speed and rotor references: a repeat is harmless
+        sub = AdaptiveSubscription(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info,
+                                   repeats_harmless=latest_value)
         self.adaptive.append(sub)
         return sub
 
