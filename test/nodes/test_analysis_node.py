@@ -80,8 +80,12 @@ def test_block_garbage_is_reported_per_channel_and_the_node_keeps_running(sim_bl
             eq = diag.last["equipment/ventilator_980"]
             assert "37.5" in eq[1] and "unbalance_gm" in eq[2]
             # the topic's rate, as diagnostic_updater's FrequencyStatus reports it (no stream_info: no target yet)
+            def counted():  # the report after the last of the 24 blocks (an earlier one may count fewer)
+                return int(diag.last.get("accel/floor frequency", (0, "", {}))[2].get("Events since startup", 0)) >= 20
+
+            assert probe.spin_until(counted, 10)
             level, message, values = diag.last["accel/floor frequency"]
-            assert level == 0 and int(values["Events since startup"]) >= 20 and "Actual frequency (Hz)" in values
+            assert level == 0 and "Actual frequency (Hz)" in values
             assert message == "Target frequency not known yet (no stream description)"
 
             def garbage(c, x):
