@@ -93,6 +93,8 @@ def lifecycle_state(probe: Probe, node: str) -> str:
 
     client = probe.node.create_client(GetState, f"/{node}/get_state")
     assert probe.spin_until(client.service_is_ready, 30.0)
-    fut = client.call_async(GetState.Request())
-    assert probe.spin_until(fut.done, 30.0)
-    return str(fut.result().current_state.label)
+    for _ in range(3):  # a request sent as the service's reader matches can be lost on a loaded machine: ask again
+        fut = client.call_async(GetState.Request())
+        if probe.spin_until(fut.done, 10.0):
+            return str(fut.result().current_state.label)
+    raise AssertionError(f"/{node}/get_state did not answer 3 requests in 10 s each")
