@@ -21,10 +21,8 @@ import numpy as np
 from carbody_monitor.bag.chunks import ChunkBatch, ChunkError, Fixed, chunk_batches
 from carbody_monitor.bag.reader import RawMessage
 from carbody_monitor.contract import BLOCK, FLOAT64, FLOAT64_ARRAY
-from carbody_monitor.wire.imu_cdr import decode_batch, decode_fixed
+from carbody_monitor.wire.imu_cdr import CDR_LE_U4, decode_batch, decode_fixed
 from carbody_monitor.wire.messages import decode_block, decode_rotor
-
-CDR_HEADER = np.frombuffer(b"\x00\x01\x00\x00", np.uint8)  #: little-endian plain CDR
 
 
 def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
@@ -141,8 +139,9 @@ class _State:
                 fast_rotor = np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0])
             except ValueError:
                 fast_rotor = False
-        if topic == feed.speed_topic and kind == FLOAT64 and sub.size == 12 and bool(np.all(rows[:, :4] == CDR_HEADER)):
-            speeds = rows[:, 4:12].copy().view("<f8")[:, 0]  # std_msgs/Float64: the CDR header and the value
+        if (topic == feed.speed_topic and kind == FLOAT64 and sub.size == 12
+                and bool(np.all(sub.scalar(0, "<u4") == CDR_LE_U4))):
+            speeds = sub.scalar(4, "<f8")  # std_msgs/Float64: the CDR header and the value
             for k in range(rows.shape[0]):  # as _Feed.feed does with each message's value
                 self.now = float(t_s[k])
                 feed.monitor.set_speed(float(speeds[k]), self.now, self.now)

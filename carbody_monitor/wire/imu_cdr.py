@@ -29,12 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from carbody_monitor.contract import IMU
+from carbody_monitor.wire.cdr_read import CDR_LE
 from carbody_monitor.wire.messages import decode_imu
 from carbody_monitor.wire.types import serialize, typestore
 
 Array = NDArray[np.float64]
 
-CDR_LE = b"\x00\x01\x00\x00"
 CDR_LE_U4 = int.from_bytes(CDR_LE, "little")  #: the encapsulation header read as one little-endian uint32
 AXIS_OFFSET = {"x": -16, "y": -8, "z": 0}  #: bytes from linear_acceleration.z
 
