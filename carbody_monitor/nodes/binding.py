@@ -268,10 +268,14 @@ def run_node(
         if ex is None:
             default.add_node(node)
             default.spin()
-        else:  # the events executor's spin() does not see the context shut down by a signal: spin in slices
+        else:  # the events executor's spin() does not see the context shut down by a signal: spin in slices of
+            # 0.2 s, each in C++ (a future never done; spin_once would come back to Python after every message)
+            from rclpy.task import Future
+
             ex.add_node(node)
+            never = Future()
             while rclpy.ok():
-                ex.spin_once(timeout_sec=0.2)
+                ex.spin_until_future_complete(never, timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except rclpy_implementation.RCLError:

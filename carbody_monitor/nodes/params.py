@@ -30,6 +30,11 @@ class RecorderParams(ManagedParams, EventSettings, StreamFallback, VehicleSelect
     operating_hours: float = param(
         0.0, unit="h", ge=0, le=1e6, doc="operating hours at start (event mode continues the archive's count)"
     )
+    executor: str = param(
+        "single", choices=("events", "single"),
+        doc="rclpy's SingleThreadedExecutor, or its EventsExecutor (C++ dispatch, for per-sample Imu: no "
+            "publication sequence numbers, the QoS kept as first matched)",
+    )
 
 
 @dataclasses.dataclass(frozen=True)

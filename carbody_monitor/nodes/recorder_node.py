@@ -21,6 +21,11 @@ snapshot per ``snapshot_period_s`` in the ``snapshot_speed_kmh`` band, all under
 snapshots deleted first, alarm bags last); an interrupted bag is rebuilt at the next start. Every bag
 carries car, train, items and operating hours in its ``custom_data``.
 
+``executor: events`` (``config/onboard.yaml``: the drivers' 6,144 Imu messages a second) spins the node on rclpy's
+C++ events executor instead of its default one, whose wait set is rebuilt in Python for every message; that
+executor passes no message info, so the bag's sequence numbers are 0 and a subscription keeps the QoS it first
+matched with.
+
 A failure to write (a full disk, a vanished or unwritable output folder) stops the recording cleanly: the
 chunks already flushed stay readable, later messages are counted as dropped, and ``/diagnostics`` carries
 ``<ns>/recorder_node: bag`` at ERROR with the reason until the node is stopped (OK while recording).
@@ -134,8 +139,9 @@ class RecorderNode(ManagedNode):
                 continue
             qos = self._subscription_qos(topic, msgtype, self.get_publishers_info_by_topic(topic))
             self.types[topic] = msgtype
-            self.subs[topic] = AdaptiveSubscription(
-                self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos
+            self.subs[topic] = AdaptiveSubscription(  # the events executor passes no message info
+                self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos,
+                with_info=self.p.executor != "events",
             )
             self.get_logger().info(f"recording {topic} [{msgtype}]")
         for topic, sub in self.subs.items():  # publishers seen since: their offers may allow a stronger profile
@@ -337,7 +343,13 @@ class RecorderNode(ManagedNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("recorder_node", __doc__, RecorderNode, argv, closer=_close)
+    return run_node("recorder_node", __doc__, RecorderNode, argv, closer=_close, executor=_executor)
+
+
+def _executor(node: Any) -> Any:
+    from carbody_monitor.nodes.binding import events_executor
+
+    return events_executor() if isinstance(node, RecorderNode) and node.p.executor == "events" else None
 
 
 def _close(node: Any) -> None:

@@ -271,15 +271,18 @@ def test_event_mode_keeps_the_window_around_a_state_change_and_survives_kill_9(t
     assert len(bags) == 2 and all(check_bag(p) == [] for p in bags), err  # the killed bag rebuilt at start
 
 
-def test_the_lifecycle_recorder_records_only_while_active(tmp_path):
+@pytest.mark.parametrize("executor", ["single", "events"])
+def test_the_lifecycle_recorder_records_only_while_active(tmp_path, executor):
     """autostart:=false: nothing until configure (the bag is opened then) and activate; deactivate stops the
-    recording, and the bag holds exactly the messages published while active."""
+    recording, and the bag holds exactly the messages published while active — on rclpy's default executor and
+    on its events executor (the onboard set's, which passes no message info: services, timers and raw
+    subscriptions all served from C++)."""
     from lifecycle_msgs.msg import Transition
     from std_msgs.msg import Float64
 
     out = tmp_path / "rec"
     rec = start("recorder_node", f"output:={out}", "autostart:=false", "topics:=['/vehicle/speed']",
-                "discovery_period_s:=0.2")
+                "discovery_period_s:=0.2", f"executor:={executor}")
     try:
         with Probe("lifecycle_probe") as probe:
             pub = probe.node.create_publisher(Float64, "/vehicle/speed", 100)
@@ -309,6 +312,8 @@ def test_the_lifecycle_recorder_records_only_while_active(tmp_path):
     assert code == 0, err
     from carbody_monitor.wire.messages import decode_float64
 
-    values = [decode_float64(m.data) for m in open_bag(out).messages(["/vehicle/speed"])]
-    assert values == [10.0, 11.0, 12.0]
+    msgs = list(open_bag(out).messages(["/vehicle/speed"]))
+    assert [decode_float64(m.data) for m in msgs] == [10.0, 11.0, 12.0]
+    # the publication sequence numbers come with the message info, which only the default executor passes
+    assert [m.sequence > 0 for m in msgs] == [executor == "single"] * 3
     assert check_bag(out) == []
