@@ -175,6 +175,8 @@ class EventArchive:
         """A ``/diagnostics`` status; a change of level of a watched one opens or extends an alarm bag."""
         if self.s.trigger not in name:
             return False
+        if name not in self.levels and level == "STALE":  # a monitor starting up, no data yet: not a change
+            return False
         old = self.levels.get(name, "OK")
         self.levels[name] = level
         if level == old:

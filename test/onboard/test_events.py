@@ -85,6 +85,17 @@ def test_a_second_change_extends_the_bag_and_a_status_not_watched_does_nothing(t
     assert "WARN -> ERROR" in open_bag(bag).custom_data[CustomKey.EVENT_TRIGGERS]
 
 
+def test_the_stale_statuses_of_a_monitor_starting_up_are_no_event_but_a_sensor_going_stale_is(tmp_path):
+    a = _archive(tmp_path / "arch", pre_trigger_s=5.0, post_trigger_s=5.0)
+    name = "/car05/analysis_node: accel/floor"
+    _feed(a, 0.0, 60.0, events=[(0.5, name, "STALE"), (1.0, name, "STALE"), (3.0, name, "OK")])
+    assert a.bags() == []  # STALE until the data came, then OK: the start-up
+    _feed(a, 60.0, 120.0, events=[(90.0, name, "STALE")])  # the sensor stops reporting
+    a.close()
+    (bag,) = a.bags(ALARM)
+    assert "OK -> STALE" in open_bag(bag).custom_data[CustomKey.EVENT_TRIGGERS]
+
+
 def test_snapshots_are_taken_in_the_speed_band_once_per_period(tmp_path):
     a = _archive(tmp_path / "arch", snapshot_period_s=100.0, snapshot_duration_s=5.0, snapshot_speed_kmh=(250.0, 320.0))
     _feed(a, 0.0, 40.0, speed_kmh=200.0)  # out of the band: nothing
