@@ -10,7 +10,9 @@ server (``foxglove_port``) here, and the bearing channel (an envelope on a 12 kH
 ``bench_bearing.py``, whose CPU seconds per 10 minutes of data are printed here as a share of one core.
 
 Target (issue 27): analysis + recorder ≤ 20 % of one core in total. The player is reported beside it: it stands
-for the drivers and is not part of the onboard set.
+for the drivers and is not part of the onboard set. The baseline, run the same way: the floor of the rclpy
+wiring itself — two processes (the set has two consumers), each a node with a raw subscription to the three Imu
+topics on rclpy's events executor whose callback does nothing; the ratio is the onboard total over that.
 """
 
 from __future__ import annotations
@@ -48,17 +50,46 @@ def imu_bag(cache: Path, seconds: float) -> Path:
 
 def node(exe: str, log: Path, *params: str) -> subprocess.Popen[bytes]:
     cmd = [str(BIN / exe), "--ros-args", "--params-file", str(ROOT / "config" / "onboard.yaml")]
-    for p in params:
-        cmd += ["-p", p]
+    for p in params:  # "node:name:=value": a bare -p does not override the file's /**/<node> section (rcl's order)
+        cmd += ["-p", f"{exe}:{p}"]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(log, "wb"))  # the child keeps it open
 
 
-def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: tuple[str, ...]) -> dict[str, float]:
+FLOOR_SUBSCRIBER = """
+import sys, rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu
+rclpy.init()
+node = rclpy.create_node(sys.argv[1])
+for ch in ("floor", "center", "equipment"):
+    node.create_subscription(Imu, "accel/" + ch, lambda data: None, qos_profile_sensor_data, raw=True)
+ex = EventsExecutor()
+ex.add_node(node)
+try:
+    while rclpy.ok():
+        ex.spin_once(timeout_sec=0.2)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def floor_node(name: str, log: Path) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-c", FLOOR_SUBSCRIBER, name], stdout=subprocess.DEVNULL,
+                            stderr=open(log, "wb"))
+
+
+def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: tuple[str, ...] | None
+          ) -> dict[str, float]:
+    """CPU % of one core per process; ``analysis_extra`` None: the baseline's two do-nothing subscribers."""
     archive = work / "archive"
     shutil.rmtree(archive, ignore_errors=True)
     procs = {
         "analysis_node": node("analysis_node", work / "analysis.log", *analysis_extra),
         "recorder_node": node("recorder_node", work / "recorder.log", f"archive:={archive}"),
+    } if analysis_extra is not None else {
+        "analysis_node": floor_node("floor_a", work / "analysis.log"),
+        "recorder_node": floor_node("floor_b", work / "recorder.log"),
     }
     time.sleep(3.0)  # the subscribers up before the drivers start
     procs["player (drivers)"] = subprocess.Popen(
@@ -98,9 +129,10 @@ def main() -> int:
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
     bag = imu_bag(cache, a.warmup + a.seconds + 30.0)
-    variants = {
+    variants: dict[str, tuple[str, ...] | None] = {
         "onboard": (),
         "with live view": ("foxglove_port:=18765",),
+        "baseline": None,
     }
     doc: dict[str, dict[str, float]] = {}
     for name, extra in variants.items():
@@ -113,18 +145,21 @@ def main() -> int:
     if be.returncode == 0:
         b = json.loads(be.stdout.strip().splitlines()[-1])
         doc["bearing channel"] = {"share_of_core": b["core_share_percent"], "rate_hz": b["rate_hz"]}
+    for name in ("onboard", "with live view"):
+        doc[name]["vs_baseline"] = doc[name]["total"] / doc["baseline"]["total"]
     if a.json:
         print(json.dumps(doc))
         return 0
     print("CPU, % of one core, 3 x 2048 Hz per-sample Imu in (target: total <= 20 %)")
-    print(f"{'variant':<22} | analysis_node | recorder_node | total | player (drivers)")
+    print("baseline: two processes whose raw Imu subscriptions (events executor) do nothing")
+    print(f"{'variant':<22} | analysis_node | recorder_node | total | player (drivers) | total / baseline")
     for name, d in doc.items():
         if name == "bearing channel":
             print(f"bearing channel (bench_bearing, {d['rate_hz']:g} Hz equipment sensor): "
                   f"{d['share_of_core']:.1f} % of one core")
             continue
         print(f"{name:<22} | {d['analysis_node']:>13.1f} | {d['recorder_node']:>13.1f} | {d['total']:>5.1f} | "
-              f"{d['player (drivers)']:>6.1f}")
+              f"{d['player (drivers)']:>16.1f} | {d.get('vs_baseline', 1.0):.2f}")
     return 0
 
 

@@ -139,7 +139,8 @@ def main() -> int:
         for name in ("onboard", "with live view"):
             d = ob[name]
             rows.append((f"onboard: {name}, 3 x 2048 Hz Imu", f"{d['total']:.0f} % core",
-                         f"analysis {d['analysis_node']:.0f} + rec. {d['recorder_node']:.0f}", "",
+                         f"analysis {d['analysis_node']:.0f} + rec. {d['recorder_node']:.0f}; "
+                         f"2 idle subscribers {ob['baseline']['total']:.0f}", f"{d['vs_baseline']:.2f}",
                          "<= 20 % of one core"))
     pl = run("bench_player.py")
     if pl:
