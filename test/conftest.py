@@ -1,8 +1,8 @@
 """Shared fixtures and the suite's rules: DDS isolation; the ``ros`` marker on every test that runs rclpy.
 
-Every test session gets its own ROS_DOMAIN_ID and localhost-only discovery, set before any rclpy context
-exists, so that CI does not talk to other work on the same machine; the nodes the tests start as
-subprocesses inherit them.
+Every test session gets its own ROS_DOMAIN_ID (``CARBODY_TEST_DOMAIN_ID`` when set, as CI's two lanes do) and
+localhost-only discovery, set before any rclpy context exists, so that CI does not talk to other work on the
+same machine; the nodes the tests start as subprocesses inherit them.
 
 ``test/`` mirrors the package; the folders of tests that start ROS nodes or DDS participants (nodes,
 sim_node, demo, package) mark their tests ``ros``. With ``-m "not ros"`` those folders are not even
@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+# CI runs two lanes side by side and names their domains (.ci/run); otherwise one from the process id
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("CARBODY_TEST_DOMAIN_ID") or str(100 + os.getpid() % 100)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 

@@ -194,7 +194,7 @@ def test_three_demos_at_once_beside_a_busy_loop_answer_in_data_time(tmp_path):
     try:
         procs = []
         for k in range(3):
-            env = dict(os.environ, ROS_DOMAIN_ID=str(180 + k + os.getpid() % 20 * 3))
+            env = dict(os.environ, ROS_DOMAIN_ID=str(180 + k + int(os.environ["ROS_DOMAIN_ID"]) % 20 * 3))
             cmd = [sys.executable, "-m", "carbody_monitor.cli", "demo", "--duration", "240", "--time-scale", "20",
                    "--out", str(tmp_path / f"d{k}"), "--no-studies"]
             procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
