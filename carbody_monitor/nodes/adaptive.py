@@ -20,6 +20,8 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from carbody_monitor import contract
+
 
 def offered_profile(infos: list[Any], depth: int) -> QoSProfile:
     """The strongest profile every publisher offers (reliable, transient-local only when all offer it)."""
@@ -29,6 +31,18 @@ def offered_profile(infos: list[Any], depth: int) -> QoSProfile:
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def contract_profile(msgtype: str, latched: bool, depth: int) -> QoSProfile:
+    """Before any publisher is known, the profile the wire contract expects (remade with the offer once the
+    publisher shows): best effort for per-sample Imu (sensor drivers), transient-local for a latched topic (the
+    stream description), reliable for the rest."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if msgtype == contract.IMU else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
 

@@ -40,14 +40,14 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.nodes.adaptive import AdaptiveSubscription, offered_profile
+from carbody_monitor.nodes.adaptive import AdaptiveSubscription, contract_profile, offered_profile
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.lifecycle import ManagedNode
 from carbody_monitor.nodes.params import RecorderParams, load_recorder_params
@@ -137,7 +137,9 @@ class RecorderNode(ManagedNode):
                     self.get_logger().warning(f"cannot record {topic}: type {msgtype} is not installed")
                     self.skipped.add(topic)
                 continue
-            qos = self._subscription_qos(topic, msgtype, self.get_publishers_info_by_topic(topic))
+            # as ``ros2 bag record`` adapts to the offers; before any publisher, what the wire contract expects
+            infos = self.get_publishers_info_by_topic(topic)
+            qos = offered_profile(infos, 1000) if infos else contract_profile(msgtype, topic == self.info_topic, 1000)
             self.types[topic] = msgtype
             self.subs[topic] = AdaptiveSubscription(  # the events executor passes no message info
                 self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos,
@@ -148,22 +150,6 @@ class RecorderNode(ManagedNode):
             if sub.adapt():
                 q = sub.qos
                 self.get_logger().info(f"{topic}: now {q.reliability.name.lower()}, {q.durability.name.lower()}")
-
-    def _subscription_qos(self, topic: str, msgtype: str, infos: list[Any]) -> QoSProfile:
-        """As ``ros2 bag record`` adapts to the offers: reliable, transient-local only when every publisher offers it.
-
-        Before any publisher is known, the profile the wire contract expects (remade with the offer once the
-        publisher shows): best effort for per-sample Imu (sensor drivers), transient-local for the latched stream
-        description, reliable for the rest.
-        """
-        if infos:
-            return offered_profile(infos, 1000)
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=1000,
-            reliability=ReliabilityPolicy.BEST_EFFORT if msgtype == contract.IMU else ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if topic == self.info_topic else DurabilityPolicy.VOLATILE,
-        )
 
     def _register(self, topic: str) -> None:
         """Declare a topic in the bag at its first message, with the QoS its publishers offer."""
