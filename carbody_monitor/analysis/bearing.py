@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import gamma
 
+from carbody_monitor.analysis.quantiles import gamma_isf_over_median
 from carbody_monitor.model.bearing import DEFECTS
 
 Array = NDArray[np.float64]
@@ -84,8 +84,7 @@ def _line(ses: Array, df: float, f0: float, half: float, averages: int, p: float
 def _threshold(averages: int, bins: int, p: float) -> float:
     """The ratio to the median an average of ``averages`` periodogram bins of noise exceeds with probability
     ``p`` anywhere among ``bins`` (Gamma(K, 1/K) quantile over its median)."""
-    dist = gamma(averages, scale=1.0 / averages)
-    return float(dist.isf(p / bins) / dist.median())
+    return gamma_isf_over_median(averages, p / bins)
 
 
 def name_defect(

@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
-from scipy.signal import firwin, kaiser_beta
 
 Array = NDArray[np.float64]
 PASS_FRACTION = 0.4  #: pass band edge as a fraction of the output rate
@@ -42,6 +41,8 @@ def usable_band_hz(rate_hz: float, q: int) -> float:
 
 def anti_alias_taps(q: int) -> Array:
     """The linear-phase low-pass FIR for decimation by ``q`` (odd length, delay a multiple of ``q``)."""
+    from scipy.signal import firwin, kaiser_beta  # here: only a rate above the analysis rate needs it
+
     width = (0.5 - PASS_FRACTION) / q  # transition band, as a fraction of the input rate
     beta = kaiser_beta(STOP_DB)
     n = (STOP_DB - 7.95) / (2.285 * 2 * math.pi * width) + 1  # Kaiser's length formula

@@ -25,10 +25,9 @@ import dataclasses
 import math
 from typing import ClassVar, Protocol
 
-from scipy.stats import norm
-
 from carbody_monitor.analysis.bearing import BearingEvidence
 from carbody_monitor.analysis.params import AnalysisParams
+from carbody_monitor.analysis.quantiles import norm_ppf
 from carbody_monitor.analysis.report import Verdict
 from carbody_monitor.analysis.trend import Baseline, SensorTrend
 from carbody_monitor.analysis.unbalance import UnbalanceEstimate
@@ -151,8 +150,8 @@ class LimitDetector:
 
     def retune(self, p: AnalysisParams) -> None:
         self.p = p
-        self.z = float(norm.ppf(p.error_confidence))
-        self.z_warn = float(norm.ppf(p.warn_confidence))
+        self.z = norm_ppf(p.error_confidence)
+        self.z_warn = norm_ppf(p.warn_confidence)
         self._sure, self._maybe, self._off = Hold(p.min_duration_s), Hold(p.min_duration_s), Hold(p.min_duration_s)
 
     def update(self, obs: Observation) -> Verdict:

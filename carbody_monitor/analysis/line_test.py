@@ -34,9 +34,9 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import get_window
-from scipy.stats import chi2
-from scipy.stats import f as fdist
+
+from carbody_monitor.analysis.quantiles import chi2_ppf, f_isf
+from carbody_monitor.analysis.windows import periodic_window
 
 Array = NDArray[np.float64]
 
@@ -44,7 +44,7 @@ Array = NDArray[np.float64]
 @functools.lru_cache(maxsize=32)
 def welch_dof(window: str, nperseg: int, noverlap: int, n_segments: int) -> float:
     """Equivalent degrees of freedom of a Welch average of ``n_segments`` overlapping segments."""
-    w = get_window(window, nperseg, fftbins=True).astype(float)
+    w = periodic_window(window, nperseg)
     hop = nperseg - noverlap
     e = float(np.dot(w, w))
     corr = 0.0
@@ -60,19 +60,19 @@ def welch_dof(window: str, nperseg: int, noverlap: int, n_segments: int) -> floa
 @functools.lru_cache(maxsize=256)
 def _threshold(p: float, dof1: float, dof2: float) -> float:
     """The F-distribution quantile the ratio must exceed (cached: the same few are asked for all the time)."""
-    return float(fdist.isf(p, dof1, dof2))
+    return f_isf(p, dof1, dof2)
 
 
 @functools.lru_cache(maxsize=256)
 def _chi2_lower(dof: float) -> float:
     """The 5 % quantile of a χ²_ν/ν density estimate (cached: a handful of ν per monitor)."""
-    return float(chi2.ppf(0.05, dof) / dof)
+    return chi2_ppf(0.05, dof) / dof
 
 
 @functools.lru_cache(maxsize=32)
 def bin_fraction(window: str, nperseg: int, offset: float) -> float:
     """Share of a tone's mean square that lands in its nearest bin, at ``offset`` bins from its centre."""
-    w = get_window(window, nperseg, fftbins=True).astype(float)
+    w = periodic_window(window, nperseg)
     n = np.arange(nperseg)
     coherent = abs(np.sum(w * np.exp(-2j * math.pi * offset * n / nperseg))) ** 2
     return float(coherent / (nperseg * np.dot(w, w)))

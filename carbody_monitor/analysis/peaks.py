@@ -1,6 +1,7 @@
 """Tonal peaks in a PSD: detection, sub-bin frequency and tone amplitude.
 
-Detection uses :func:`scipy.signal.find_peaks` on the PSD in dB with a prominence threshold over
+Detection finds the peaks of the PSD in dB (:mod:`~carbody_monitor.analysis.peak_finding`, as
+:func:`scipy.signal.find_peaks` defines them) with a prominence threshold over
 the local floor and a bounded ``wlen`` (so prominence is measured against the neighbourhood,
 not the whole spectrum). The frequency is refined by fitting a parabola through the log power
 of the peak bin and its two neighbours. The tone amplitude is recovered from the power in the
@@ -19,7 +20,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import find_peaks
+
+from carbody_monitor.analysis.peak_finding import find_peaks_prominence
 
 Array = NDArray[np.float64]
 
@@ -77,7 +79,7 @@ class ToneFinder:
         if not band.any():
             return []
         db = 10 * np.log10(np.maximum(band, 1e-300))
-        idx, props = find_peaks(db, prominence=p.prominence_db, wlen=self.wlen)
+        idx, prominences = find_peaks_prominence(db, p.prominence_db, self.wlen)
         if idx.size == 0:
             return []
         k = idx + self.lo
@@ -93,7 +95,7 @@ class ToneFinder:
         if not keep.any():
             return []
         k, amp, p_tone, p_noise, floor = k[keep], amp[keep], p_tone[keep], p_noise[keep], floor[keep]
-        prom = props["prominences"][keep]
+        prom = prominences[keep]
         rel = 0.5 * np.sqrt((2 * p_tone * p_noise + p_noise**2) / max(n_averages, 1)) / p_tone
         snr = 10 * np.log10(p_tone / np.maximum(p_noise, 1e-300))
         # sub-bin frequency: parabola through the log power of the three top bins

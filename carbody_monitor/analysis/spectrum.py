@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
-from scipy.signal import get_window
+
+from carbody_monitor.analysis.windows import periodic_window
 
 Array = NDArray[np.float64]
 
@@ -65,7 +66,7 @@ class WelchParams:
 
 def window_values(name: str, n: int) -> Array:
     """The periodic (DFT-even) window ``name`` of length ``n``, as :func:`scipy.signal.welch` uses."""
-    return np.asarray(get_window(name, n, fftbins=True), dtype=float)
+    return periodic_window(name, n)
 
 
 def enbw_bins(win: Array) -> float:

@@ -1,0 +1,81 @@
+"""The analysis's own windows, quantiles and peak finding equal scipy's (which the analysis no longer imports)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy import signal, stats
+
+from carbody_monitor.analysis.peak_finding import find_peaks_prominence, local_maxima
+from carbody_monitor.analysis.quantiles import chi2_ppf, f_isf, gamma_isf_over_median, norm_ppf
+from carbody_monitor.analysis.windows import COSINE_COEFFICIENTS, periodic_window
+
+
+@pytest.mark.parametrize("name", [*COSINE_COEFFICIENTS, "boxcar"])
+@pytest.mark.parametrize("n", [1, 2, 7, 256, 8192])
+def test_the_windows_equal_scipy_get_window_bit_for_bit(name, n):
+    assert np.array_equal(periodic_window(name, n), signal.get_window(name, n, fftbins=True))
+
+
+def test_a_window_the_analysis_does_not_declare_still_comes_from_scipy():
+    assert np.array_equal(periodic_window("bartlett", 64), signal.get_window("bartlett", 64, fftbins=True))
+    w = periodic_window("hann", 16)
+    w *= 2.0  # a copy: the cached one is not changed
+    assert np.array_equal(periodic_window("hann", 16), signal.get_window("hann", 16))
+
+
+def test_the_quantiles_equal_scipy_stats():
+    for dof in (2.0, 7.3, 16.0, 95.0, 1e4):
+        for q in (1e-9, 0.05, 0.5, 0.95):
+            assert chi2_ppf(q, dof) == pytest.approx(stats.chi2.ppf(q, dof), rel=1e-10)
+    for d1, d2 in [(2.0, 2.0), (2.0, 30.0), (4.5, 61.2), (30.0, 300.0)]:
+        for p in (1e-4, 0.05, 0.5):  # scipy goes through 1 - p: ~1e-16/p of relative error
+            assert f_isf(p, d1, d2) == pytest.approx(stats.f.isf(p, d1, d2), rel=1e-10)
+    # far in the tail, against the closed form: F(2, d) exceeds x with probability (1 + 2x/d)^(-d/2)
+    for d in (2.0, 30.0):
+        for p in (1e-6, 1e-9, 1e-12):
+            assert f_isf(p, 2.0, d) == pytest.approx(d / 2 * (p ** (-2 / d) - 1), rel=1e-12)
+    for k in (1, 4, 8, 64):
+        for p in (1e-8, 1e-4, 0.01):
+            dist = stats.gamma(k, scale=1.0 / k)
+            assert gamma_isf_over_median(k, p) == pytest.approx(dist.isf(p) / dist.median(), rel=1e-10)
+    for q in (1e-6, 0.5, 0.9, 0.999):
+        assert norm_ppf(q) == stats.norm.ppf(q)
+
+
+def _cases() -> list[np.ndarray]:
+    rng = np.random.default_rng(27)
+    out = [10 * np.log10(rng.exponential(size=n)) for n in (3, 4, 50, 781, 4097)]
+    quant = np.round(rng.normal(size=600), 1)  # many flat runs, some flat tops of two and more samples
+    out += [quant, np.r_[0.0, 1.0, 1.0, 0.0, 2.0, 2.0, 2.0, 2.0, 1.0, 3.0, 3.0], np.zeros(10), np.arange(9.0)]
+    f = np.arange(781) * 0.25
+    tones = 1e-6 * rng.exponential(size=781) + 1e-3 * np.exp(-0.5 * ((f - 47.3) / 0.3) ** 2)
+    out.append(10 * np.log10(tones))
+    return out
+
+
+@pytest.mark.filterwarnings("ignore:some peaks have a prominence of 0")  # scipy's, on flat runs
+@pytest.mark.parametrize("wlen", [3, 5, 33, 101])
+def test_the_peaks_and_prominences_equal_scipy_find_peaks(wlen):
+    for x in _cases():
+        for minimum in (0.0, 3.0, 10.0):
+            idx, prom = find_peaks_prominence(x, minimum, wlen)
+            ref, props = signal.find_peaks(x, prominence=minimum, wlen=wlen)
+            assert np.array_equal(idx, ref)
+            assert np.array_equal(prom, props["prominences"])
+
+
+def test_local_maxima_equal_scipy_on_flat_tops():
+    x = np.array([0, 2, 2, 1, 3, 3, 3, 0, 5, 5, 5, 5, 4, 1, 1], dtype=float)
+    assert np.array_equal(local_maxima(x), signal.find_peaks(x)[0])
+    assert local_maxima(x).tolist() == [1, 5, 9]
+
+
+def test_the_analysis_and_the_cli_import_neither_scipy_signal_nor_scipy_stats():
+    code = ("import sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor, carbody_monitor.offline.analyze;"
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
