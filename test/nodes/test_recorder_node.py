@@ -142,7 +142,9 @@ def _recorder_status(probe: Probe) -> dict[str, tuple[int, str]]:
 def test_a_full_disk_stops_the_recording_cleanly_with_an_error_and_a_readable_bag(tmp_path):
     out = tmp_path / "rec"
     sim = start("sim_node", *FAST_SIM, "time_scale:=20.0", "block_size:=256")
-    rec = _start_limited(f"output:={out}", "flush_period_s:=0.5", file_size_limit=400_000)
+    # 3 MB: ~6 s of the 20x stream; room for chunks of up to the writer's 1 MiB (a recorder starved on a loaded
+    # machine writes its backlog into one chunk: with 400 kB the first chunk did not fit, and the bag held 1 message)
+    rec = _start_limited(f"output:={out}", "flush_period_s:=0.5", file_size_limit=3_000_000)
     try:
         with Probe() as probe:
             seen = _recorder_status(probe)
