@@ -9,7 +9,8 @@
 
 Why our own: scipy.signal's import costs ~1 s at every start-up on current scipy (see
 :mod:`~carbody_monitor.analysis.windows`), and this is the analysis's only other use of it. The windows are a
-few tens of bins, so the bases come from one (peaks × window) array instead of a loop over the peaks. Tested
+few tens of bins, so the bases come from one (peaks × window) array instead of a loop over the peaks, and only
+for the peaks an upper bound of the prominence (the lowest sample of each half window) does not rule out. Tested
 equal to scipy's (indices and prominences) on noise, plateaus and tones.
 """
 
@@ -27,6 +28,9 @@ def local_maxima(x: Array) -> Index:
     n = x.size
     if n < 3:
         return np.zeros(0, dtype=np.intp)
+    mid = x[1:-1]
+    if not (x[1:] == x[:-1]).any():  # no flat run (a PSD's usual case): higher than both neighbours
+        return np.flatnonzero((mid > x[:-2]) & (mid > x[2:])) + 1
     # runs of equal values: a run is a peak when the samples before and after it are both lower
     starts = np.r_[0, np.flatnonzero(x[1:] != x[:-1]) + 1]
     ends = np.r_[starts[1:] - 1, n - 1]
@@ -36,15 +40,14 @@ def local_maxima(x: Array) -> Index:
     return ((s[top] + e[top]) // 2).astype(np.intp)
 
 
-def _side_base(x: Array, peaks: Index, steps: Index, limit: Index) -> Array:
-    """The lowest sample met from each peak in the direction ``steps`` (±1, 2, ...) before a higher one or
-    ``limit`` (the window's last index on that side)."""
-    idx = peaks[:, None] + steps[None, :]
-    inside = (idx >= limit[:, None]) if steps[-1] < 0 else (idx <= limit[:, None])
-    vals = x[np.clip(idx, 0, x.size - 1)]
-    higher = inside & ~(vals <= x[peaks][:, None])  # NaN stops the walk, as in scipy
-    passed = inside & ~np.logical_or.accumulate(higher, axis=1)
-    return np.minimum(np.where(passed, vals, np.inf).min(axis=1), x[peaks])
+def _window_minima(x: Array, length: int) -> Array:
+    """``out[j] = min(x[j : j + length])`` for every full window: minima over doubling lengths, then two
+    overlapping windows of the largest power of two (a sparse table); NaN propagates."""
+    m, span = x, 1
+    while 2 * span <= length:
+        m = np.minimum(m[:-span], m[span:])
+        span *= 2
+    return np.minimum(m[: x.size - length + 1], m[length - span : x.size - span + 1])
 
 
 def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[Index, Array]:
@@ -60,8 +63,17 @@ def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[I
     if peaks.size == 0:
         return peaks, np.zeros(0)
     half = wlen // 2
-    left = _side_base(x, peaks, -np.arange(1, half + 1), np.maximum(peaks - half, 0))
-    right = _side_base(x, peaks, np.arange(1, half + 1), np.minimum(peaks + half, x.size - 1))
-    prominence = x[peaks] - np.maximum(left, right)
+    padded = np.concatenate([np.full(half, np.inf), x, np.full(half, np.inf)])  # past the ends: a higher sample
+    # the prominence cannot exceed the peak's height over the higher of the lowest samples of its two half
+    # windows (the walks pass through subsets of them): only the peaks that bound lets through are walked
+    low = _window_minima(padded, half + 1)  # low[p]: min of x[p - half : p + 1]; low[p + half]: of x[p : p + half + 1]
+    top = x[peaks]
+    peaks = peaks[~(top - np.maximum(low[peaks], low[peaks + half]) < min_prominence)]  # NaN: walked
+    top = x[peaks][:, None, None]
+    steps = np.arange(1, half + 1)
+    vals = padded[peaks[:, None, None] + half + np.stack([-steps, steps])[None]]  # (peak, left/right, step)
+    stopped = np.logical_or.accumulate(~(vals <= top), axis=2)  # from the first higher sample on (NaN too)
+    bases = np.minimum(np.where(stopped, np.inf, vals).min(axis=2), top[:, :, 0])
+    prominence = top[:, 0, 0] - bases.max(axis=1)
     keep = prominence >= min_prominence
     return peaks[keep], prominence[keep]

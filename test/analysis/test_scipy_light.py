@@ -75,7 +75,8 @@ def test_local_maxima_equal_scipy_on_flat_tops():
 
 
 def test_the_analysis_and_the_cli_import_neither_scipy_signal_nor_scipy_stats():
-    code = ("import sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor, carbody_monitor.offline.analyze;"
+    code = ("import sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor, carbody_monitor.fleet.run,"
+            "carbody_monitor.offline.analyze;"
             "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
