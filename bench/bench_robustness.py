@@ -1,7 +1,7 @@
 """Robustness benchmark: the monitor on cars it does not know exactly, one table of the issue's figures.
 
-The figures are computed by :mod:`carbody_monitor.validation.robustness` (``test/test_figures.py`` asserts them);
-this script adds the analysis cost against its baseline.
+The figures are computed by :mod:`carbody_monitor.validation.robustness` (``test/validation/test_figures.py``
+asserts them); this script adds the analysis cost against its baseline.
 
 Every run is the mismatch harness (``carbody_monitor.sim.mismatch``): data from the true car — an independent
 finite-element model (``carbody_monitor.sim.truth_car``), not the estimator's — the monitor configured with the
