@@ -27,6 +27,7 @@ from carbody_monitor.fleet.rows import analyze_many, analyze_one
 from carbody_monitor.fleet.store import stored_bags, write_part
 
 SCHEDULER_TIMEOUT_S = 10.0  #: a scheduler address that does not answer within this is an error
+WORKER_MALLOC_TRIM_BYTES = 128 << 20  #: glibc's trim threshold in the local cluster's workers (see _run)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,8 +59,11 @@ def _run(
 
     # a task per few bags (about 8 per worker): the scheduler's round trip per task is then negligible;
     # the workers' statistical profiler (a thread sampling every 10 ms) is off: it holds the GIL of a
-    # Python-heavy task for nothing here
-    settings = {"distributed.worker.profile.enabled": False}
+    # Python-heavy task for nothing here; and the nanny's MALLOC_TRIM_THRESHOLD_ of 64 kB (set so that workers
+    # give memory back) is raised to 128 MiB: with it glibc handed the heap back and faulted it in again for
+    # every PSD's arrays, and a bag took 1.5x the CPU it takes in one process (2.3 s against 1.5 s for 40 bags)
+    settings = {"distributed.worker.profile.enabled": False,
+                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES}
     with dask.config.set(settings):
         cluster = None
         if scheduler == "local":
