@@ -24,7 +24,7 @@ carries car, train, items and operating hours in its ``custom_data``.
 ``executor: events`` (``config/onboard.yaml``: the drivers' 6,144 Imu messages a second) spins the node on rclpy's
 C++ events executor instead of its default one, whose wait set is rebuilt in Python for every message; that
 executor passes no message info, so the bag's sequence numbers are 0 and a subscription keeps the QoS it first
-matched with.
+matched with (best effort for a topic seen before its publishers: it matches every offer).
 
 A failure to write (a full disk, a vanished or unwritable output folder) stops the recording cleanly: the
 chunks already flushed stay readable, later messages are counted as dropped, and ``/diagnostics`` carries
@@ -40,7 +40,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
@@ -140,6 +140,8 @@ class RecorderNode(ManagedNode):
             # as ``ros2 bag record`` adapts to the offers; before any publisher, what the wire contract expects
             infos = self.get_publishers_info_by_topic(topic)
             qos = offered_profile(infos, 1000) if infos else contract_profile(msgtype, topic == self.info_topic, 1000)
+            if not infos and self.p.executor == "events":  # it cannot adapt later: best effort matches every offer
+                qos.reliability = ReliabilityPolicy.BEST_EFFORT
             self.types[topic] = msgtype
             self.subs[topic] = AdaptiveSubscription(  # the events executor passes no message info
                 self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos,

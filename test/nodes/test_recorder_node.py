@@ -319,3 +319,31 @@ def test_the_lifecycle_recorder_records_only_while_active(tmp_path, executor):
     # the publication sequence numbers come with the message info, which only the default executor passes
     assert [m.sequence > 0 for m in msgs] == [executor == "single"] * 3
     assert check_bag(out) == []
+
+
+def test_on_the_events_executor_a_topic_seen_before_its_best_effort_publisher_is_recorded(tmp_path):
+    """The events executor passes no message info, so a subscription cannot switch its QoS later: a topic the
+    recorder subscribes before any publisher exists must match a best-effort one (a GNSS speed driver)."""
+    from rclpy.qos import qos_profile_sensor_data
+    from std_msgs.msg import Float64
+
+    from carbody_monitor.wire.messages import decode_float64
+
+    out = tmp_path / "rec"
+    with Probe("early_probe") as probe:  # the topic exists (a subscription) before any publisher
+        probe.node.create_subscription(Float64, "/vehicle/speed", lambda m: None, qos_profile_sensor_data)
+        rec = start("recorder_node", f"output:={out}", "topics:=['/vehicle/speed']", "discovery_period_s:=0.2",
+                    "executor:=events")
+        try:
+            assert probe.spin_until(lambda: probe.node.count_subscribers("/vehicle/speed") >= 2, 30.0)
+            probe.spin_for(1.0)  # the recorder has subscribed, seeing no publisher
+            pub = probe.node.create_publisher(Float64, "/vehicle/speed", qos_profile_sensor_data)
+            assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, 20.0)
+            for v in (1.0, 2.0, 3.0):
+                pub.publish(Float64(data=v))
+                probe.spin_for(0.1)
+            probe.spin_for(1.0)
+        finally:
+            code, _, err = stop(rec)
+    assert code == 0, err
+    assert [decode_float64(m.data) for m in open_bag(out).messages(["/vehicle/speed"])] == [1.0, 2.0, 3.0]
