@@ -1,7 +1,7 @@
 """Run every benchmark in bench/ and print one table: figure, ours, baseline, ratio, target.
 
 Each benchmark runs the project and its named baseline side by side in one process and prints
-JSON with --json; this script collects them. Takes about 35 minutes on 2 cores.
+JSON with --json; this script collects them. Takes about 16 minutes on 2 cores.
 """
 
 from __future__ import annotations
