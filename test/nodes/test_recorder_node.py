@@ -22,25 +22,34 @@ from carbody_monitor.contract import CustomKey, channel_of
 FAST_SIM = ("track_points:=262144",)
 
 
-def flushed_blocks(path: Path) -> int:
-    """Floor blocks in the chunks the recorder has flushed so far (the file read as it is being written)."""
+CHANNELS = ("/accel/floor", "/accel/center", "/accel/equipment")
+
+
+def flushed_blocks(path: Path, topics: tuple[str, ...] = ("/accel/floor",)) -> int:
+    """Blocks of the topic with fewest in the chunks the recorder has flushed so far (the file read as it is
+    being written)."""
     f = path / f"{path.name}_0.mcap"
     if not f.is_file():
         return 0
     try:
-        return sum(1 for _ in open_bag(f).messages(["/accel/floor"]))
+        counts = dict.fromkeys(topics, 0)
+        for m in open_bag(f).messages(list(topics)):
+            counts[m.topic] += 1
+        return min(counts.values())
     except Exception:  # the file's first bytes not written yet
         return 0
 
 
-def wait_for_messages(path: Path, blocks: int = 20, timeout: float = 120.0) -> None:
-    """Until ``blocks`` floor blocks are flushed (a guard against a hang only: the condition is the data)."""
+def wait_for_messages(path: Path, blocks: int = 20, timeout: float = 120.0,
+                      topics: tuple[str, ...] = ("/accel/floor",)) -> None:
+    """Until ``blocks`` blocks of every one of ``topics`` are flushed (a guard against a hang only: the condition
+    is the data)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        if flushed_blocks(path) >= blocks:
+        if flushed_blocks(path, topics) >= blocks:
             return
         time.sleep(0.2)
-    raise AssertionError(f"{path}: recorder wrote {flushed_blocks(path)} floor blocks, waited for {blocks}")
+    raise AssertionError(f"{path}: recorder wrote {flushed_blocks(path, topics)} blocks, waited for {blocks}")
 
 
 def block_sequences(bag_path: Path) -> dict[str, list[int]]:
@@ -57,7 +66,9 @@ def test_signal_leaves_a_closed_bag_and_nothing_lost_at_50x(tmp_path, sig):
     sim = start("sim_node", *FAST_SIM, "time_scale:=50.0", "block_size:=256")
     rec = start("recorder_node", f"output:={out}")
     try:
-        wait_for_messages(out, blocks=1000)  # 50x real time: 400 blocks/s per channel
+        # 50x real time: 400 blocks/s per channel; each channel's subscription may match at its own moment (one
+        # matched 0.8 s after the others on a loaded machine), so every channel is waited for
+        wait_for_messages(out, blocks=1000, topics=CHANNELS)
     finally:
         rec.send_signal(sig)
         code, _, err = stop(rec)
@@ -65,7 +76,7 @@ def test_signal_leaves_a_closed_bag_and_nothing_lost_at_50x(tmp_path, sig):
     assert code == 0, err
     assert (out / "metadata.yaml").is_file()
     seqs = block_sequences(out)
-    assert set(seqs) == {"/accel/floor", "/accel/center", "/accel/equipment"}
+    assert set(seqs) == set(CHANNELS)
     for topic, s in seqs.items():
         # everything sent from the first block recorded on is in the bag: contiguous publication sequence
         assert s == list(range(s[0], s[0] + len(s))), f"{topic}: lost {s[-1] - s[0] + 1 - len(s)} blocks"
