@@ -35,14 +35,16 @@ def offered_profile(infos: list[Any], depth: int) -> QoSProfile:
     )
 
 
-def contract_profile(msgtype: str, latched: bool, depth: int) -> QoSProfile:
+def contract_profile(msgtype: str, latched: bool, depth: int, adapts: bool = True) -> QoSProfile:
     """Before any publisher is known, the profile the wire contract expects (remade with the offer once the
     publisher shows): best effort for per-sample Imu (sensor drivers), transient-local for a latched topic (the
-    stream description), reliable for the rest."""
+    stream description), reliable for the rest — and best effort for every topic of a subscription that cannot
+    be remade later (``adapts`` False: an executor passing no message info), since it matches every offer."""
+    best_effort = msgtype == contract.IMU or not adapts
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if msgtype == contract.IMU else ReliabilityPolicy.RELIABLE,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
 

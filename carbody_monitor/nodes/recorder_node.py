@@ -40,7 +40,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 
 from carbody_monitor import contract
 from carbody_monitor.bag.errors import BagError
@@ -139,13 +139,12 @@ class RecorderNode(ManagedNode):
                 continue
             # as ``ros2 bag record`` adapts to the offers; before any publisher, what the wire contract expects
             infos = self.get_publishers_info_by_topic(topic)
-            qos = offered_profile(infos, 1000) if infos else contract_profile(msgtype, topic == self.info_topic, 1000)
-            if not infos and self.p.executor == "events":  # it cannot adapt later: best effort matches every offer
-                qos.reliability = ReliabilityPolicy.BEST_EFFORT
+            adapts = self.p.executor != "events"  # the events executor passes no message info
+            qos = offered_profile(infos, 1000) if infos else contract_profile(
+                msgtype, topic == self.info_topic, 1000, adapts)
             self.types[topic] = msgtype
-            self.subs[topic] = AdaptiveSubscription(  # the events executor passes no message info
-                self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos,
-                with_info=self.p.executor != "events",
+            self.subs[topic] = AdaptiveSubscription(
+                self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos, with_info=adapts,
             )
             self.get_logger().info(f"recording {topic} [{msgtype}]")
         for topic, sub in self.subs.items():  # publishers seen since: their offers may allow a stronger profile
