@@ -28,7 +28,8 @@ from numpy.typing import NDArray
 from scipy.ndimage import median_filter
 
 from carbody_monitor.analysis.references import TimedValues
-from carbody_monitor.analysis.spectrum import WelchParams, window_values
+from carbody_monitor.analysis.spectrum import WelchParams
+from carbody_monitor.analysis.windows import periodic_window
 
 Array = NDArray[np.float64]
 LOBE = 2  #: bins each side of a Hann line's peak bin (summed for its power)
@@ -99,7 +100,7 @@ class OrderTracker:
         self.false_detection = false_detection
         self.floor_bins = max(2 * round(wlen_hz / self.df) + 1, 4 * LOBE + 9)
         self.reference = reference
-        win = window_values(welch.window, welch.nperseg)
+        win = periodic_window(welch.window, welch.nperseg)
         self._scale = 1.0 / (welch.fs * float(np.sum(win**2)))
         self.points: list[TrackPoint] = []
         self._tentative: TrackPoint | None = None

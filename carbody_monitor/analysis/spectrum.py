@@ -64,11 +64,6 @@ class WelchParams:
         return np.fft.rfftfreq(self.nperseg, 1.0 / self.fs).astype(np.float64)
 
 
-def window_values(name: str, n: int) -> Array:
-    """The periodic (DFT-even) window ``name`` of length ``n``, as :func:`scipy.signal.welch` uses."""
-    return periodic_window(name, n)
-
-
 def enbw_bins(win: Array) -> float:
     """Equivalent noise bandwidth of a window, in bins: N·Σw² / (Σw)² (1.5 for Hann)."""
     return float(win.size * np.sum(win**2) / np.sum(win) ** 2)
@@ -115,7 +110,7 @@ class StreamingWelch:
     def __init__(self, params: WelchParams, on_spectra: Callable[[Any, int], None] | None = None) -> None:
         self.p = params
         self.on_spectra = on_spectra  # called with (complex spectra of new segments, index of the first)
-        self.win = window_values(params.window, params.nperseg)
+        self.win = periodic_window(params.window, params.nperseg)
         self._scale = 1.0 / (params.fs * float(np.sum(self.win**2)))
         self._pending = np.zeros(0)
         self._tail: list[Array] = []  # samples fed since, not joined until a segment can be completed

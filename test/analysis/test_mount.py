@@ -7,7 +7,8 @@ import pytest
 from scipy.signal import lfilter
 
 from carbody_monitor.analysis.mount import MountWatch, Transmissibility, fit_mount, sdof_transmissibility
-from carbody_monitor.analysis.spectrum import WelchParams, segment_periodograms, window_values
+from carbody_monitor.analysis.spectrum import WelchParams, segment_periodograms
+from carbody_monitor.analysis.windows import periodic_window
 from carbody_monitor.contract import ERROR, OK, WARN
 
 
@@ -35,7 +36,7 @@ def test_the_fit_recovers_a_known_mount_from_noisy_signals(fe, xi):
     base = rng.standard_normal(int(300 * fs))
     item = _sdof_response(base, fs, fe, xi) * 1.03 + 0.05 * rng.standard_normal(base.size)  # gain +3 %, noise
     wp = WelchParams(fs, 8192, 4096, 8)
-    win = window_values("hann", 8192)
+    win = periodic_window("hann", 8192)
     f = wp.frequencies()
     tr = Transmissibility(f, 64, wp.hop)
     specs = {}

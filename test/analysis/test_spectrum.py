@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams, enbw_bins, window_values
+from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams, enbw_bins
+from carbody_monitor.analysis.windows import periodic_window
 
 
 @pytest.mark.parametrize(
@@ -41,7 +42,7 @@ def test_reset_forgets_and_counts():
 
 
 def test_hann_enbw_and_resolution():
-    assert enbw_bins(window_values("hann", 4096)) == pytest.approx(1.5, rel=1e-6)
+    assert enbw_bins(periodic_window("hann", 4096)) == pytest.approx(1.5, rel=1e-6)
     p = WelchParams(2048.0, 8192, 4096, 8)
     assert p.resolution_hz == 0.25 and p.span_samples == 7 * 4096 + 8192
 
