@@ -118,6 +118,7 @@ class BagWriter:
         self._writer.add_metadata(META_RECORD, self._meta_record())
         for t in self.topics.values():
             self._register(t)
+        self._told = self._stream.tell()
 
     def _meta_record(self) -> dict[str, str]:
         topics = [{"name": t.name, "type": t.msgtype} for t in self.topics.values()]
@@ -155,6 +156,7 @@ class BagWriter:
         self.custom_data[str(key)] = str(value)
         if self._writer is not None:
             self._writer.add_metadata(META_RECORD, self._meta_record())
+            self._told = self._stream.tell()
 
     def add_topic(
         self, topic: str, msgtype: str, qos: list[Qos] | None = None, definition: tuple[str, str] | None = None
@@ -175,7 +177,7 @@ class BagWriter:
             raise BagError(f"{self.path}: topic {topic} was not added before writing")
         f = self.files[-1]
         if f.count and (
-            (self.split_size and self._stream.tell() + self._unflushed >= self.split_size)
+            (self.split_size and self.bytes_pending >= self.split_size)
             or (self.split_ns and f.start_ns is not None and log_time_ns - f.start_ns >= self.split_ns)
         ):
             self._close_file()
@@ -206,13 +208,18 @@ class BagWriter:
             self._writer.flush()
             self._stream.flush()
             self._unflushed = 0
+            self._told = self._stream.tell()
 
     @property
     def bytes_pending(self) -> int:
-        """Bytes of the current file so far plus the open chunk's messages (an upper bound before compression)."""
+        """Bytes of the current file so far plus the open chunk's messages (an upper bound before compression).
+
+        The file's size is the one at the last flush (or metadata record): a tell() per message is a system call,
+        and what was written since (a chunk mcap closed by itself) is still counted, uncompressed, in the messages.
+        """
         if self._stream is None or self._stream.closed:
             return 0
-        return int(self._stream.tell()) + self._unflushed
+        return self._told + self._unflushed
 
     @property
     def message_count(self) -> int:
