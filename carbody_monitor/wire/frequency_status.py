@@ -30,6 +30,14 @@ class FrequencyCheck:
     def tick(self, n: int = 1) -> None:
         self.count += n
 
+    def set_target(self, target_hz: float | None) -> None:
+        """The messages per second to judge against; a new one (a stream described after the node started)
+        restarts the window, so the seconds before the stream are not judged against it (diagnostic_updater's
+        target is fixed when its window starts)."""
+        if target_hz != self.target_hz:
+            self.target_hz = target_hz
+            self.history.clear()
+
     def report(self, now_s: float) -> tuple[str, str, dict[str, str]]:
         """(level, message, values) at ``now_s``; the report is the start of a later window."""
         t0, c0 = self.history[0] if self.history else (now_s, 0)

@@ -230,7 +230,7 @@ def frequency_statuses(namespace: str, checks: dict[str, Any], counts: dict[str,
     out = []
     for ch, check in checks.items():
         check.count = counts.get(ch, check.count)
-        check.target_hz = targets.get(ch, check.target_hz)
+        check.set_target(targets.get(ch, check.target_hz))
         level, message, values = check.report(now_s)
         topic = contract.accel_topic(ch)
         out.append(Status(f"{prefix}{topic} frequency", level, message, _hw(namespace, topic), values))

@@ -44,3 +44,20 @@ def test_the_target_is_the_described_streams_messages_per_second():
     st = frequency_statuses("/car05", checks, {"floor": 20}, rates, 5.0)[0]  # 4 blocks/s against 8
     assert st.name == "car05/analysis_node: accel/floor frequency" and st.hardware_id == "car05/accel/floor"
     assert (st.level, st.message) == ("WARN", "Frequency too low.")
+
+
+def test_a_stream_described_after_start_is_not_judged_on_the_seconds_before_it():
+    """The monitor reports before the drivers start; their stream is described with its first data: no
+    'Frequency too low.' for the window that began before the stream (an alarm bag at every start, onboard)."""
+    chk = FrequencyCheck(None, tolerance=0.1, window_size=5)
+    levels = []
+    for k in range(12):
+        if k == 3:
+            chk.set_target(2048.0)  # the stream's description and its first messages arrive
+        levels.append(chk.report(float(k))[:2])
+        if k >= 3:
+            chk.tick(2048)
+    assert all(level == "OK" for level, _ in levels), levels
+    assert levels[3] == ("OK", "Window not filled yet") and levels[-1] == ("OK", "Desired frequency met")
+    chk.set_target(2048.0)  # the same target again: the window goes on
+    assert chk.report(12.0)[2]["Duration of window (s)"] == "5.000000"
