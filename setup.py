@@ -48,6 +48,7 @@ setup(
             "analysis_node = carbody_monitor.nodes.analysis_node:main",
             "recorder_node = carbody_monitor.nodes.recorder_node:main",
             "player_node = carbody_monitor.nodes.player_node:main",
+            "onboard_set = carbody_monitor.nodes.onboard_set:main",
         ],
     },
 )

@@ -1,18 +1,19 @@
-"""Benchmark of the onboard set as it runs on a car: CPU of each node with 3 × 2048 Hz per-sample Imu in.
+"""Benchmark of the onboard set as it runs on a car: CPU of each process with 3 × 2048 Hz per-sample Imu in.
 
 ``launch/onboard.launch.py``'s nodes — ``analysis_node`` (ingest and the 1× analysis) and ``recorder_node`` in
-event mode (its ring of the last ``pre_trigger_s`` and the bags it writes) — run as their own processes on
-``config/onboard.yaml``, as the launch file starts them; the accelerometer "drivers" are ``player_node``
-replaying a ``dataset constant-300 --format imu`` bag (one ``sensor_msgs/Imu`` per sample, 3 × 2048 Hz, with
-the speed and rotor topics) at its recorded timing. After a warm-up, CPU (user + system, from /proc) is read
-for each process over ``--seconds`` of wall time. Measured separately: the analysis node with a live-view
-server (``foxglove_port``) here, and the bearing channel (an envelope on a 12 kHz equipment sensor) by
-``bench_bearing.py``, whose CPU seconds per 10 minutes of data are printed here as a share of one core.
+event mode (its ring of the last ``pre_trigger_s`` and the bags it writes) — run on ``config/onboard.yaml`` as
+the launch file starts them by default: both in one process (``onboard_set``, each Imu topic taken once for
+both); measured too as two processes (``one_process:=false``) and with a live-view server (``foxglove_port``).
+The accelerometer "drivers" are ``player_node`` replaying a ``dataset constant-300 --format imu`` bag (one
+``sensor_msgs/Imu`` per sample, 3 × 2048 Hz, with the speed and rotor topics) at its recorded timing. After a
+warm-up, CPU (user + system, from /proc) is read for each process over ``--seconds`` of wall time. The bearing
+channel (an envelope on a 12 kHz equipment sensor) is measured by ``bench_bearing.py``, whose CPU seconds per
+10 minutes of data are printed here as a share of one core.
 
 Target (issue 27): analysis + recorder ≤ 20 % of one core in total. The player is reported beside it: it stands
 for the drivers and is not part of the onboard set. The baseline, run the same way: the floor of the rclpy
-wiring itself — two processes (the set has two consumers), each a node with a raw subscription to the three Imu
-topics on rclpy's events executor whose callback does nothing; the ratio is the onboard total over that.
+wiring itself as two consumers would have it — two processes, each a node with a raw subscription to the three
+Imu topics on rclpy's events executor whose callback does nothing; the ratio is the onboard total over that.
 """
 
 from __future__ import annotations
@@ -49,9 +50,11 @@ def imu_bag(cache: Path, seconds: float) -> Path:
 
 
 def node(exe: str, log: Path, *params: str) -> subprocess.Popen[bytes]:
+    """``exe`` on config/onboard.yaml; ``params`` as "node:name:=value" (a bare -p does not override the file's
+    /**/<node> section: rcl's order)."""
     cmd = [str(BIN / exe), "--ros-args", "--params-file", str(ROOT / "config" / "onboard.yaml")]
-    for p in params:  # "node:name:=value": a bare -p does not override the file's /**/<node> section (rcl's order)
-        cmd += ["-p", f"{exe}:{p}"]
+    for p in params:
+        cmd += ["-p", p]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(log, "wb"))  # the child keeps it open
 
 
@@ -79,18 +82,24 @@ def floor_node(name: str, log: Path) -> subprocess.Popen[bytes]:
                             stderr=open(log, "wb"))
 
 
-def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: tuple[str, ...] | None
-          ) -> dict[str, float]:
-    """CPU % of one core per process; ``analysis_extra`` None: the baseline's two do-nothing subscribers."""
-    archive = work / "archive"
-    shutil.rmtree(archive, ignore_errors=True)
-    procs = {
-        "analysis_node": node("analysis_node", work / "analysis.log", *analysis_extra),
-        "recorder_node": node("recorder_node", work / "recorder.log", f"archive:={archive}"),
-    } if analysis_extra is not None else {
-        "analysis_node": floor_node("floor_a", work / "analysis.log"),
-        "recorder_node": floor_node("floor_b", work / "recorder.log"),
-    }
+def onboard_processes(variant: str, work: Path) -> dict[str, subprocess.Popen[bytes]]:
+    """The processes of a variant: the onboard set in one process (``onboard_set``, as the launch file starts it),
+    in two, with the live view, or the baseline's two do-nothing subscribers."""
+    archive = f"recorder_node:archive:={work / 'archive'}"
+    if variant == "baseline":
+        return {"floor_a": floor_node("floor_a", work / "floor_a.log"),
+                "floor_b": floor_node("floor_b", work / "floor_b.log")}
+    if variant == "two processes":
+        return {"analysis_node": node("analysis_node", work / "analysis_node.log"),
+                "recorder_node": node("recorder_node", work / "recorder_node.log", archive)}
+    live = ("analysis_node:foxglove_port:=18765",) if variant == "with live view" else ()
+    return {"onboard_set": node("onboard_set", work / "onboard_set.log", archive, *live)}
+
+
+def trial(bag: Path, work: Path, seconds: float, warmup: float, variant: str) -> dict[str, float]:
+    """CPU % of one core per process of ``variant`` and of the player standing for the drivers."""
+    shutil.rmtree(work / "archive", ignore_errors=True)
+    procs = onboard_processes(variant, work)
     time.sleep(3.0)  # the subscribers up before the drivers start
     procs["player (drivers)"] = subprocess.Popen(
         [str(BIN / "player_node"), "--ros-args", "-p", f"bag:={bag}", "-p", "start_delay_s:=2.0"],
@@ -99,7 +108,7 @@ def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: 
         time.sleep(warmup)
         for name, p in procs.items():
             if p.poll() is not None:
-                log = work / ("analysis.log" if name == "analysis_node" else "recorder.log")
+                log = work / f"{name}.log"
                 tail = log.read_text(errors="replace")[-3000:] if log.is_file() else ""
                 raise SystemExit(f"{name} ended during the warm-up (exit {p.returncode}): {tail}")
         c0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -116,50 +125,50 @@ def trial(bag: Path, work: Path, seconds: float, warmup: float, analysis_extra: 
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-    return {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+    doc = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+    doc["total"] = sum(v for n, v in doc.items() if n != "player (drivers)")
+    return doc
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=40.0, help="measured wall time per variant (s)")
-    ap.add_argument("--warmup", type=float, default=20.0, help="s before measuring (the rate fit, the first PSDs)")
+    ap.add_argument("--warmup", type=float, default=45.0,
+                    help="s before measuring: the rate fit, the first PSDs, and the alarm the dataset raises at ~27 s "
+                         "(its bag written from the ring then: a one-off; measured after, it keeps writing)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "carbody_bench_onboard"))
     a = ap.parse_args()
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
     bag = imu_bag(cache, a.warmup + a.seconds + 30.0)
-    variants: dict[str, tuple[str, ...] | None] = {
-        "onboard": (),
-        "with live view": ("foxglove_port:=18765",),
-        "baseline": None,
-    }
     doc: dict[str, dict[str, float]] = {}
-    for name, extra in variants.items():
-        print(f"{name} ...", file=sys.stderr, flush=True)
+    for variant in ("onboard", "two processes", "with live view", "baseline"):
+        print(f"{variant} ...", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory() as work:
-            doc[name] = trial(bag, Path(work), a.seconds, a.warmup, extra)
-        doc[name]["total"] = doc[name]["analysis_node"] + doc[name]["recorder_node"]
+            doc[variant] = trial(bag, Path(work), a.seconds, a.warmup, variant)
     be = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_bearing.py"), "--json"], capture_output=True,
                         text=True)
     if be.returncode == 0:
         b = json.loads(be.stdout.strip().splitlines()[-1])
         doc["bearing channel"] = {"share_of_core": b["core_share_percent"], "rate_hz": b["rate_hz"]}
-    for name in ("onboard", "with live view"):
-        doc[name]["vs_baseline"] = doc[name]["total"] / doc["baseline"]["total"]
+    for variant in ("onboard", "two processes", "with live view"):
+        doc[variant]["vs_baseline"] = doc[variant]["total"] / doc["baseline"]["total"]
     if a.json:
         print(json.dumps(doc))
         return 0
     print("CPU, % of one core, 3 x 2048 Hz per-sample Imu in (target: total <= 20 %)")
+    print("onboard: onboard_set, both nodes in one process (launch/onboard.launch.py's default)")
     print("baseline: two processes whose raw Imu subscriptions (events executor) do nothing")
-    print(f"{'variant':<22} | analysis_node | recorder_node | total | player (drivers) | total / baseline")
-    for name, d in doc.items():
-        if name == "bearing channel":
+    print(f"{'variant':<16} | {'per process':<42} | total | player (drivers) | total / baseline")
+    for variant, d in doc.items():
+        if variant == "bearing channel":
             print(f"bearing channel (bench_bearing, {d['rate_hz']:g} Hz equipment sensor): "
                   f"{d['share_of_core']:.1f} % of one core")
             continue
-        print(f"{name:<22} | {d['analysis_node']:>13.1f} | {d['recorder_node']:>13.1f} | {d['total']:>5.1f} | "
-              f"{d['player (drivers)']:>16.1f} | {d.get('vs_baseline', 1.0):.2f}")
+        per = ", ".join(f"{n} {v:.1f}" for n, v in d.items() if n not in ("total", "vs_baseline", "player (drivers)"))
+        print(f"{variant:<16} | {per:<42} | {d['total']:>5.1f} | {d['player (drivers)']:>16.1f} | "
+              f"{d.get('vs_baseline', 1.0):.2f}")
     return 0
 
 

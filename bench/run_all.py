@@ -136,11 +136,12 @@ def main() -> int:
         ]
     ob = run("bench_onboard.py")
     if ob:
-        for name in ("onboard", "with live view"):
+        for name in ("onboard", "two processes", "with live view"):
             d = ob[name]
+            parts = (f"analysis {d['analysis_node']:.0f} + rec. {d['recorder_node']:.0f}; " if "analysis_node" in d
+                     else "one process; ")
             rows.append((f"onboard: {name}, 3 x 2048 Hz Imu", f"{d['total']:.0f} % core",
-                         f"analysis {d['analysis_node']:.0f} + rec. {d['recorder_node']:.0f}; "
-                         f"2 idle subscribers {ob['baseline']['total']:.0f}", f"{d['vs_baseline']:.2f}",
+                         f"{parts}2 idle subscribers {ob['baseline']['total']:.0f}", f"{d['vs_baseline']:.2f}",
                          "<= 20 % of one core"))
     pl = run("bench_player.py")
     if pl:

@@ -10,7 +10,7 @@
     autostart: true                     # configure and activate at start (false: wait for lifecycle transitions)
     format: block                       # accelerometer message format (allowed: one of block, imu)
     imu_decode: raw                     # imu format: raw CDR decoded in numpy batches (raw), or one rclpy message each (typed, the old path) (allowed: one of raw, typed)
-    executor: events                    # node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor (allowed: one of events, single)
+    executor: batched                   # node: rclpy's SingleThreadedExecutor with the accel topics' queues taken every 0.2 s (batched: no callback per message), one callback per message (single), or, imu format, rclpy's EventsExecutor (allowed: one of batched, events, single)
     # accel/<channel> (allowed: one of floor, center, equipment)
     channels: [floor, center, equipment]
     topics: []                          # ROLE=TOPIC[:AXIS] per channel, e.g. floor=/imu_floor/data:z (empty: the .../accel/<channel> topics)

@@ -31,4 +31,3 @@
     train_id: ""                # the train this car belongs to
     operating_hours: 0.0        # h at the first start (the archive keeps counting)
     flush_period_s: 1.0
-    executor: events            # rclpy's C++ dispatch for the drivers' per-sample Imu (default: single)

@@ -26,8 +26,9 @@ class AnalysisParams(ManagedParams, StreamFallback, VehicleSelection):
         doc="imu format: raw CDR decoded in numpy batches (raw), or one rclpy message each (typed, the old path)",
     )
     executor: str = param(
-        "events", choices=("events", "single"),
-        doc="node, imu format: rclpy's EventsExecutor (C++ dispatch, if present) or the SingleThreadedExecutor",
+        "batched", choices=("batched", "events", "single"),
+        doc="node: rclpy's SingleThreadedExecutor with the accel topics' queues taken every 0.2 s (batched: no "
+            "callback per message), one callback per message (single), or, imu format, rclpy's EventsExecutor",
     )
     channels: tuple[str, ...] = param(
         default_factory=lambda: contract.CHANNELS, choices=contract.CHANNELS, min_items=1, doc="accel/<channel>"

@@ -35,7 +35,7 @@ from carbody_monitor.analysis.factory import setup_monitor
 from carbody_monitor.analysis.ingest import ImuBatcher
 from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
 from carbody_monitor.live.foxglove_view import LiveView
-from carbody_monitor.nodes.adaptive import AdaptiveSubscription
+from carbody_monitor.nodes.adaptive import AdaptiveSubscription, subscribe, take_timer
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.lifecycle import ManagedNode
 from carbody_monitor.nodes.ros_io import psd_message, rclpy_qos
@@ -87,13 +87,17 @@ class AnalysisNode(StreamDescription, ManagedNode):
         self.rates = {ch: FrequencyCheck(tolerance=p.rate_tolerance) for ch in channels}  # the topics' rates
         for ch in channels:
             topic = mapping[ch].topic if ch in mapping else contract.accel_topic(ch)
+            kw: dict[str, Any]
             if p.format == "block":  # (msg, info): the message info carries the publication sequence number
                 cb, kind, kw = functools.partial(self._on_block, ch), Float32MultiArray, {}
-            elif p.imu_decode == "raw":  # bytes queued and decoded 64 at a time (wire/imu_cdr.py)
-                cb, kind, kw = functools.partial(self._on_imu_raw, ch), Imu, {"raw": True}
+            elif p.imu_decode == "raw":  # bytes decoded 64 at a time, or a take's at once (wire/imu_cdr.py)
+                cb, kind = functools.partial(self._on_imu_raw, ch), Imu
+                kw = {"raw": True, "on_batch": functools.partial(self._on_imu_batch, ch)}
             else:
                 cb, kind, kw = functools.partial(self._on_imu, ch), Imu, {}
-            self.accel_subs[ch] = self._subscribe(kind, topic, cb, depth, **kw)
+            self.accel_subs[ch] = self._subscribe(kind, topic, cb, depth, batched=p.executor == "batched", **kw)
+        if p.executor == "batched":  # the accel topics' queues taken every 0.2 s, not a callback per message
+            take_timer(self, self.take_queued)
         self.create_subscription(  # raw CDR: decoded by the bag layer's one stream_info decoder
             DiagnosticArray, contract.STREAM_INFO_TOPIC, self._on_stream_info, rclpy_qos(STREAM_INFO_QOS), raw=True
         )
@@ -123,6 +127,10 @@ class AnalysisNode(StreamDescription, ManagedNode):
         )
         self.start(p.autostart)
 
+    def take_queued(self) -> None:
+        for sub in self.accel_subs.values():
+            sub.take()
+
     def _on_graph(self) -> None:
         """Once a second: adapt the subscriptions to their publishers' QoS; subscribe ``speed_topic`` once its
         type is known (std_msgs/Float64, geometry_msgs/TwistStamped or nav_msgs/Odometry)."""
@@ -142,7 +150,8 @@ class AnalysisNode(StreamDescription, ManagedNode):
             self.stream_problem = f"speed_topic {name}: type {', '.join(types)} (allowed: {', '.join(SPEED_MSG)})"
 
     def _subscribe(
-        self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool | None = None
+        self, msg_type: Any, topic: str, cb: Any, depth: int, raw: bool = False, info: bool | None = None,
+        batched: bool = False, on_batch: Any = None,
     ) -> AdaptiveSubscription:
         """The contract's profile: reliable, best effort for Imu; the message info asked for unless ``info`` is
         False or the node runs on the events executor, which passes none (the speed and rotor topics too)."""
@@ -150,8 +159,8 @@ class AnalysisNode(StreamDescription, ManagedNode):
         reliability = ReliabilityPolicy.BEST_EFFORT if msg_type is Imu else ReliabilityPolicy.RELIABLE
         initial = QoSProfile(depth=depth, reliability=reliability)
         latest_value = msg_type not in (Imu, Float32MultiArray)  # speed and rotor references: a repeat is harmless
-        sub = AdaptiveSubscription(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info,
-                                   repeats_harmless=latest_value)
+        sub = subscribe(self, msg_type, topic, cb, depth, raw=raw, initial=initial, with_info=info,
+                        repeats_harmless=latest_value, batched=batched, on_batch=on_batch)
         self.adaptive.append(sub)
         return sub
 
@@ -220,6 +229,12 @@ class AnalysisNode(StreamDescription, ManagedNode):
         if len(buf) >= RAW_BATCH:
             self._feed_raw(channel)
 
+    def _on_imu_batch(self, channel: str, items: list[tuple[bytes, Any]]) -> None:
+        """executor batched: a take's raw Imu messages of one channel, decoded at once."""
+        if self.active:
+            self.raw_imu[channel].extend(data for data, _ in items)
+            self._feed_raw(channel)
+
     def _feed_raw(self, channel: str) -> None:
         buf = self.raw_imu[channel]
         if not buf:
@@ -259,6 +274,7 @@ class AnalysisNode(StreamDescription, ManagedNode):
     def _on_timer(self) -> None:
         if not self.active:
             return
+        self.take_queued()  # batched: the report counts every message received until now (the topics' rates)
         if self.held and not self._waiting(self._now()):
             self._release()
         for ch, stamps, z in self.batcher.drain():

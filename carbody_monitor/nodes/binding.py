@@ -201,6 +201,33 @@ def help_requested(prog: str, description: str, argv: Sequence[str] | None = Non
     return False
 
 
+class HeldSignals:
+    """``with held:`` SIGINT and SIGTERM are held back at the OS level for the block and delivered as it ends.
+
+    Re-entrant: the outermost block holds and releases them (a batch of writes holds them once, not once per
+    message: two system calls each). A Ctrl-C raising KeyboardInterrupt in the middle of the mcap writer adding
+    a record would leave a half record in a chunk whose CRC is then computed over it.
+    """
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.saved: set[int | signal.Signals] = set()
+
+    def __enter__(self) -> HeldSignals:
+        if self.depth == 0:
+            self.saved = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        self.depth += 1
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.depth -= 1
+        if self.depth == 0:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.saved)
+
+
+HELD_SIGNALS = HeldSignals()  #: the process's: a batch taken (nodes/adaptive.py) and each bag write hold it
+
+
 def _hold_signals() -> None:
     """From here on a second Ctrl-C or SIGTERM cannot interrupt the closing of a bag half-way (kill -9 can).
 
@@ -233,7 +260,7 @@ def events_executor() -> Any:
 def run_node(
     name: str,
     doc: str | None,
-    factory: Callable[[], Node],
+    factory: Callable[[], Node] | Sequence[Callable[[], Node]],
     argv: list[str] | None = None,
     closer: Callable[[Node], None] | None = None,
     executor: Callable[[Node], Any] | None = None,
@@ -242,7 +269,8 @@ def run_node(
 
     A configuration mistake (a bad parameter value or type, a bad file) ends in one line on
     stderr, never a traceback; SIGINT and SIGTERM end with exit code 0. ``executor`` makes the
-    executor to spin the node with (default: rclpy's).
+    executor to spin the node with (default: rclpy's). Several factories: their nodes in this one process,
+    made in that order, on rclpy's default executor (``closer`` is called for each, in the same order).
     """
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -256,17 +284,20 @@ def run_node(
         print(f"{name}: error: {str(exc).splitlines()[0]} (quote list items holding ':' or '=', e.g. "
               "-p 'topics:=[\"floor=/imu/data:z\"]')", file=sys.stderr)
         return 2
-    node = None
+    nodes: list[Node] = []
     code = 0
     try:
         # rclpy's default executor is built before the node exists: a signal that lands while an Executor is
         # being constructed leaves a half-made object whose __del__ prints a traceback ('_sigint_gc'); once
         # the node's publishers are up, a supervisor may signal at any moment
         default = SingleThreadedExecutor()
-        node = factory()
-        ex = executor(node) if executor is not None else None
+        for make in [factory] if callable(factory) else factory:
+            nodes.append(make())
+        node = nodes[0]
+        ex = executor(node) if executor is not None and len(nodes) == 1 else None
         if ex is None:
-            default.add_node(node)
+            for n in nodes:
+                default.add_node(n)
             default.spin()
         else:  # the events executor's spin() does not see the context shut down by a signal: spin in slices of
             # 0.2 s, each in C++ (a future never done; spin_once would come back to Python after every message)
@@ -288,11 +319,10 @@ def run_node(
         code = 2
     finally:
         _hold_signals()
-        if node is not None and closer is not None:
-            closer(node)
-        if node is not None:
-            # destroy publishers, timers and subscriptions while the context still exists, as
-            # ros2/examples do, rather than leave them to the garbage collector at interpreter exit
-            node.destroy_node()
+        for n in nodes:
+            if closer is not None:
+                closer(n)
+        for n in nodes:  # destroy publishers, timers and subscriptions while the context still exists, as
+            n.destroy_node()  # ros2/examples do, rather than leave them to the garbage collector at interpreter exit
         rclpy.try_shutdown()
     return code

@@ -4,8 +4,9 @@ A :class:`ManagedNode` is an ``rclpy.lifecycle.LifecycleNode`` (the ``<node>/cha
 ``get_state``, ``get_available_transitions`` services and the ``transition_event`` topic of the ROS 2
 lifecycle design) whose subclasses give four hooks: :meth:`configure` (allocate: open a bag, build a
 monitor), :meth:`activated` / :meth:`deactivated` (work starts / stops: :attr:`active`), :meth:`cleanup`
-(release). A configuration mistake in :meth:`configure` is one line on the log and the transition FAILS
-(the node stays unconfigured), never a traceback.
+(release), and :meth:`take_queued` (messages received before a change of state are handled in that state).
+A configuration mistake in :meth:`configure` is one line on the log and the transition FAILS (the node stays
+unconfigured), never a traceback.
 
 ``autostart`` (a parameter of both nodes, default true) configures and activates the node at start, for
 ``ros2 run`` and the demo; the launch files set it false and drive the transitions themselves with
@@ -47,6 +48,10 @@ class ManagedNode(LifecycleNode):
     def cleanup(self) -> None:
         """Release what :meth:`configure` allocated."""
 
+    def take_queued(self) -> None:
+        """Handle the messages already received but still queued (batched subscriptions) in the state they came
+        in: called before each change of :attr:`active`."""
+
     # rclpy.lifecycle callbacks ----------------------------------------------------------------------------
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         try:
@@ -58,11 +63,13 @@ class ManagedNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
+        self.take_queued()
         self.active = True
         self.activated()
         return super().on_activate(state)  # activates the managed entities (lifecycle publishers)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self.take_queued()
         self.active = False
         self.deactivated()
         return super().on_deactivate(state)
@@ -72,6 +79,7 @@ class ManagedNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        self.take_queued()
         self.active = False
         self._release()
         return TransitionCallbackReturn.SUCCESS

@@ -31,9 +31,10 @@ class RecorderParams(ManagedParams, EventSettings, StreamFallback, VehicleSelect
         0.0, unit="h", ge=0, le=1e6, doc="operating hours at start (event mode continues the archive's count)"
     )
     executor: str = param(
-        "single", choices=("events", "single"),
-        doc="rclpy's SingleThreadedExecutor, or its EventsExecutor (C++ dispatch, for per-sample Imu: no "
-            "publication sequence numbers, the QoS kept as first matched)",
+        "batched", choices=("batched", "events", "single"),
+        doc="rclpy's SingleThreadedExecutor with every topic's queue taken every 0.2 s (batched: no callback per "
+            "message), one callback per message (single), or its EventsExecutor (C++ dispatch: no publication "
+            "sequence numbers, the QoS kept as first matched)",
     )
 
 

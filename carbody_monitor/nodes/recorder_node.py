@@ -1,11 +1,10 @@
 """recorder_node: records topics of any type as raw CDR into a rosbag2 v9 MCAP bag.
 
-Types and offered QoS are discovered from the graph (a topic whose publishers all offer
-transient-local durability, like ``accel/stream_info``, is subscribed transient-local, so a late
-recorder still gets the latched message). The bag gets ``custom_data`` with the vehicle
-configuration and the sample rate the stream describes on ``accel/stream_info`` (the
-``sample_rate_hz`` parameter only for streams that publish none). SIGINT/SIGTERM close the bag (metadata.yaml written);
-after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
+Types and offered QoS are discovered from the graph (a topic whose publishers all offer transient-local
+durability, like ``accel/stream_info``, is subscribed transient-local, so a late recorder still gets the latched
+message). The bag gets ``custom_data`` with the vehicle configuration and the sample rate the stream describes on
+``accel/stream_info`` (the ``sample_rate_hz`` parameter only for streams that publish none). SIGINT/SIGTERM close
+the bag (metadata.yaml written); after ``kill -9`` the chunks flushed every ``flush_period_s`` are recovered by
 ``carbody-monitor bag recover``.
 
 A lifecycle node (:mod:`carbody_monitor.nodes.lifecycle`): configure opens the bag (or the event archive),
@@ -21,45 +20,47 @@ snapshot per ``snapshot_period_s`` in the ``snapshot_speed_kmh`` band, all under
 snapshots deleted first, alarm bags last); an interrupted bag is rebuilt at the next start. Every bag
 carries car, train, items and operating hours in its ``custom_data``.
 
-``executor: events`` (``config/onboard.yaml``: the drivers' 6,144 Imu messages a second) spins the node on rclpy's
-C++ events executor instead of its default one, whose wait set is rebuilt in Python for every message; that
-executor passes no message info, so the bag's sequence numbers are 0 and a subscription keeps the QoS it first
-matched with (best effort for a topic seen before its publishers: it matches every offer).
+``executor: batched`` (``config/onboard.yaml``: the drivers' 6,144 Imu messages a second) takes each topic's queue
+every 0.2 s, not a callback per message; ``events``: rclpy's C++ events executor, which passes no message info (the
+bag's sequence numbers 0, the QoS kept as first matched: best effort for a topic seen before its publishers).
 
-A failure to write (a full disk, a vanished or unwritable output folder) stops the recording cleanly: the
-chunks already flushed stay readable, later messages are counted as dropped, and ``/diagnostics`` carries
-``<ns>/recorder_node: bag`` at ERROR with the reason until the node is stopped (OK while recording).
+A failure to write (a full disk, a vanished or unwritable output folder) stops the recording cleanly
+(:mod:`carbody_monitor.nodes.recorder_sink`): the chunks already flushed stay readable, later messages are counted
+as dropped, and ``/diagnostics`` carries ``<ns>/recorder_node: bag`` at ERROR with the reason until the node is stopped.
 """
 
 from __future__ import annotations
 
 import functools
-import signal
 import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, ROSClock
 from rclpy.qos import DurabilityPolicy
 
 from carbody_monitor import contract
-from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.writer import BagWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.errors import CarbodyMonitorError
-from carbody_monitor.nodes.adaptive import AdaptiveSubscription, contract_profile, offered_profile
+from carbody_monitor.nodes.adaptive import contract_profile, offered_profile, subscribe, take_timer
 from carbody_monitor.nodes.binding import ParameterBinding, run_node
 from carbody_monitor.nodes.lifecycle import ManagedNode
 from carbody_monitor.nodes.params import RecorderParams, load_recorder_params
-from carbody_monitor.nodes.recording import initial_custom_data, recorder_status, stream_custom_data, to_bag_qos
+from carbody_monitor.nodes.recorder_sink import RecorderSink
+from carbody_monitor.nodes.recording import (
+    event_inputs,
+    initial_custom_data,
+    stream_labels,
+    to_bag_qos,
+)
 from carbody_monitor.nodes.ros_io import message_class
 from carbody_monitor.onboard.events import EventArchive
 from carbody_monitor.wire.errors import UnknownTypeError
-from carbody_monitor.wire.messages import decode_diagnostics, decode_float64, decode_stream, diagnostics_cdr
 from carbody_monitor.wire.qos import Qos
 
 
-class RecorderNode(ManagedNode):
+class RecorderNode(ManagedNode, RecorderSink):
     def __init__(self) -> None:
         super().__init__("recorder_node")
         p: RecorderParams = ParameterBinding(self, RecorderParams, load_recorder_params()).value
@@ -74,12 +75,12 @@ class RecorderNode(ManagedNode):
         self.prefixes = tuple(self.resolve_topic_name(t[:-2]) + "/" for t in p.topics if t.endswith("/*"))
         self.info_topic = self.resolve_topic_name(contract.STREAM_INFO_TOPIC)
         self.speed_topic = self.resolve_topic_name(contract.SPEED_TOPIC)
+        self.event_topics = (self.info_topic, self.speed_topic, contract.DIAGNOSTICS_TOPIC)  # read, not only written
         if p.mode == "event":  # the states that trigger events, also when /diagnostics is not recorded
             self.wanted.add(contract.DIAGNOSTICS_TOPIC)
         self.subs: dict[str, Any] = {}
         self.types: dict[str, str] = {}
-        self.registered: set[str] = set()
-        self.skipped: set[str] = set()
+        self.registered, self.skipped = set[str](), set[str]()
         self.held: list[tuple[str, bytes, int]] = []
         self.failure: str | None = None
         # messages written, lost to a failure, arrived while not active (not recorded), malformed event inputs
@@ -89,6 +90,9 @@ class RecorderNode(ManagedNode):
         self.create_timer(p.discovery_period_s, self._discover, clock=self.steady)
         self.create_timer(p.flush_period_s, self._flush, clock=self.steady)
         self.create_timer(1.0, self._publish_status, clock=self.steady)
+        if p.executor == "batched":  # every topic's queue taken every 0.2 s, not a callback per message
+            take_timer(self, self.take_queued)
+        self.sim_time = False  # use_sim_time (the log time is the ROS time): read by _discover, which subscribes
         self.start(p.autostart)
         self._discover()
 
@@ -126,6 +130,7 @@ class RecorderNode(ManagedNode):
         The offered QoS is recorded at the topic's first message, when its publishers are known (a topic seen
         before its publisher, e.g. through the monitor's subscription, is then recorded from its first message).
         """
+        self.sim_time = isinstance(clock := self.get_clock(), ROSClock) and clock.ros_time_is_active
         for topic, types in self.get_topic_names_and_types():
             wanted = topic in self.wanted or topic.startswith(self.prefixes)
             if not wanted or topic in self.subs or not types:
@@ -143,9 +148,9 @@ class RecorderNode(ManagedNode):
             qos = offered_profile(infos, 1000) if infos else contract_profile(
                 msgtype, topic == self.info_topic, 1000, adapts)
             self.types[topic] = msgtype
-            self.subs[topic] = AdaptiveSubscription(
+            self.subs[topic] = subscribe(  # batched: shared with analysis_node in one process (onboard_set)
                 self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos, with_info=adapts,
-            )
+                batched=self.p.executor == "batched", on_batch=functools.partial(self._on_batch, topic))
             self.get_logger().info(f"recording {topic} [{msgtype}]")
         for topic, sub in self.subs.items():  # publishers seen since: their offers may allow a stronger profile
             if sub.adapt():
@@ -180,19 +185,10 @@ class RecorderNode(ManagedNode):
     def _label_stream(self, data: bytes) -> None:
         """Label the bag with what the stream says of itself: its rate, block size, format and identity."""
         try:
-            info, identity = decode_stream(data)
-            labels = stream_custom_data(self.p, self.namespace, identity) if identity is not None else {}
+            labels = stream_labels(self.p, self.namespace, data)
         except CarbodyMonitorError as exc:  # a malformed description is logged; the bag keeps the parameters' labels
             self.get_logger().warning(f"{self.info_topic}: unusable stream description ({exc})")
             return
-        if info:
-            s = next(iter(info.values()))
-            labels.update({
-                CustomKey.SAMPLE_RATE_HZ: f"{s.sample_rate_hz:g}",
-                CustomKey.BLOCK_SIZE: str(s.block_size),
-                CustomKey.FORMAT: s.format,
-                CustomKey.RATE_SOURCE: "stream_info",
-            })
         sink = self.archive if self.archive is not None else self.writer
         if self.failure is None and sink is not None:
             for key, value in labels.items():
@@ -212,7 +208,9 @@ class RecorderNode(ManagedNode):
         if self.failure is not None:
             self.dropped += 1
             return
-        now = self.get_clock().now().nanoseconds
+        # the log time: the message's receive time (the system clock's), or with use_sim_time the ROS time
+        now = 0 if self.sim_time else info.get("received_timestamp", 0)
+        now = now or self.get_clock().now().nanoseconds
         if now == 0:  # use_sim_time and no /clock yet: hold the message until time starts
             self.held.append((topic, data, int(seq)))
             return
@@ -227,120 +225,58 @@ class RecorderNode(ManagedNode):
         if self.archive is not None:
             self._event_inputs(topic, data, now)
 
+    def take_queued(self) -> None:
+        """executor batched: every topic's queued messages (the signals held once per batch)."""
+        for sub in self.subs.values():
+            sub.take()
+
+    def _on_batch(self, topic: str, items: list[tuple[bytes, dict[str, Any]]]) -> None:
+        """executor batched: a take's messages of one topic; a registered data topic while recording goes straight
+        to the bag (no per-message checks), the others message by message."""
+        sink = self.archive if self.archive is not None else self.writer
+        if (not self.active or sink is None or self.failure is not None or self.sim_time or self.held
+                or topic not in self.registered or topic in self.event_topics):
+            for data, info in items:
+                self._on_msg(topic, data, info)
+            return
+        now = self.get_clock().now().nanoseconds
+        for data, info in items:  # after a failure to write, each one left is counted dropped (_guard)
+            if self._guard(sink.write, topic, info.get("received_timestamp") or now, data,
+                           info.get("publication_sequence_number", 0)):
+                self.count += 1
+
     def _event_inputs(self, topic: str, data: bytes, now: int) -> None:
         """Event mode: the monitor's states and the speed drive the archive (malformed ones are skipped)."""
         assert self.archive is not None
         try:
-            if topic == contract.DIAGNOSTICS_TOPIC:
-                _, statuses = decode_diagnostics(data)
-                for st in statuses:
-                    if not st.name.startswith(self.get_namespace().strip("/") + "/") and self.get_namespace() != "/":
-                        continue  # another car's monitor on the same /diagnostics
-                    self._guard(self.archive.state, st.name, st.level, now)
-            elif topic == self.speed_topic:
-                self._guard(self.archive.speed, decode_float64(data), now)
+            states, speed = event_inputs(topic, data, self.get_namespace(), self.speed_topic)
         except Exception as exc:  # garbage on a topic: counted, the recording goes on
             self.bad_inputs += 1
             if self.bad_inputs == 1:
                 self.get_logger().warning(f"{topic}: unreadable message in event mode ({exc})")
-
-    # ------------------------------------------------------------------ failures and status
-    def _guard(self, fn: Any, *args: Any) -> bool:
-        """Call a writer method; a failed write stops the recording (True when it worked).
-
-        SIGINT and SIGTERM are held back for the length of the call: a Ctrl-C raising KeyboardInterrupt in
-        the middle of the mcap writer adding a record would leave a half record in a chunk whose CRC is then
-        computed over it. The signal is delivered as soon as the call returns.
-        """
-        if self.failure is not None:
-            self.dropped += 1
-            return False
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
-            fn(*args)
-            return True
-        except OSError as exc:
-            self._fail(exc)
-            self.dropped += 1
-            return False
-        except BagError as exc:  # a write the archive cannot take: reported, the node keeps running
-            self._fail(str(exc))
-            self.dropped += 1
-            return False
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
-
-    def _fail(self, exc: OSError | str) -> None:
-        if self.failure is not None:
             return
-        why = exc if isinstance(exc, str) else f"{exc.strerror or exc} ({type(exc).__name__}, errno {exc.errno})"
-        where = self.writer.path if self.writer is not None else self.out
-        self.failure = (
-            f"recording stopped: {why}; the {self.count} messages flushed before stay readable "
-            f"(carbody-monitor bag recover {where} FIXED)"
-        )
-        if self.writer is not None:
-            self.writer.abandon()
-        self.get_logger().error(self.failure)
-        self._publish_status()
-
-    def _flush(self) -> None:
-        if self.failure is not None or (self.writer is None and self.archive is None):
-            return
-        if self.archive is not None:
-            if not self.archive.root.is_dir():
-                self._fail(f"the archive folder {self.archive.root} vanished")
-                return
-            self._guard(self.archive.tick, self.get_clock().now().nanoseconds)
-            return
-        current = self.writer.path / self.writer.files[-1].path if self.writer.files else self.writer.path
-        if not self.writer.path.is_dir() or not current.is_file():
-            # writes to a deleted folder succeed on Linux (the inode lives on) and are lost: stop instead
-            self._fail(f"the output folder {self.writer.path} vanished")
-            return
-        self._guard(self.writer.flush)
-
-    def _publish_status(self) -> None:
-        state = "active" if self.active else "inactive" if self.configured else "unconfigured"
-        report = self.archive.report() if self.archive is not None else None
-        status = recorder_status(self.get_namespace().strip("/"), state, self.failure, str(self.out),
-                                 {"messages": self.count, "dropped": self.dropped, "inactive": self.inactive,
-                                  "bad_inputs": self.bad_inputs}, report)
-        try:
-            self.diag_pub.publish(diagnostics_cdr(self.get_clock().now().nanoseconds * 1e-9, [status]))
-        except Exception:  # the context is shutting down (a signal): the status goes to stderr instead
-            print(f"recorder_node: {status.level}: {status.message}", file=sys.stderr)
-
-    def close(self) -> None:
-        if self.writer is None and self.archive is None:
-            return
-        if self.failure is None:
-            try:
-                if self.archive is not None:
-                    self.archive.close()
-                else:
-                    self.writer.close()
-            except (OSError, BagError) as exc:
-                self._fail(str(exc))
-        # the ROS context may already be shut down (signal): report on stderr, not rosout
-        if self.failure is None:
-            print(f"recorder_node: closed {self.out} ({self.count} messages)", file=sys.stderr)
-        else:
-            print(f"recorder_node: {self.failure}; {self.dropped} messages dropped", file=sys.stderr)
+        for name, level in states:
+            self._guard(self.archive.state, name, level, now)
+        if speed is not None:
+            self._guard(self.archive.speed, speed, now)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("recorder_node", __doc__, RecorderNode, argv, closer=_close, executor=_executor)
+    return run_node("recorder_node", __doc__, RecorderNode, argv, closer=close, executor=_executor)
 
 
 def _executor(node: Any) -> Any:
     from carbody_monitor.nodes.binding import events_executor
-
     return events_executor() if isinstance(node, RecorderNode) and node.p.executor == "events" else None
 
 
-def _close(node: Any) -> None:
+def close(node: Any) -> None:
+    """run_node's closer: the recorder's last messages taken and its bag closed (another node: nothing)."""
     if isinstance(node, RecorderNode):
+        try:  # what was received before the stop (taking still works once the context is shut down)
+            node.take_queued()
+        except Exception as exc:  # nothing may keep the bag from being closed
+            print(f"recorder_node: the last queued messages were not taken ({exc})", file=sys.stderr)
         node.close()
 
 

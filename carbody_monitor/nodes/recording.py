@@ -17,6 +17,38 @@ from carbody_monitor.wire.diagnostics import Status, StreamIdentity, identity_of
 from carbody_monitor.wire.qos import Qos
 
 
+def event_inputs(
+    topic: str, data: bytes, namespace: str, speed_topic: str
+) -> tuple[list[tuple[str, str]], float | None]:
+    """What a recorded message tells the event archive: the (name, level) of this car's statuses on /diagnostics
+    (those of the node's ``namespace``), or the train's speed (m/s) on ``speed_topic``; garbage raises."""
+    from carbody_monitor.wire.messages import decode_diagnostics, decode_float64
+
+    if topic == contract.DIAGNOSTICS_TOPIC:
+        mine = namespace.strip("/") + "/"
+        return [(st.name, st.level) for st in decode_diagnostics(data)[1]
+                if namespace == "/" or st.name.startswith(mine)], None  # not another car's monitor
+    return [], decode_float64(data) if topic == speed_topic else None
+
+
+def stream_labels(p: RecorderParams, namespace: str, data: bytes) -> dict[str, str]:
+    """The ``custom_data`` a stream's description (``accel/stream_info``, raw CDR) gives a bag: its sample rate,
+    block size, format and identity (:func:`stream_custom_data`). A malformed one raises a CarbodyMonitorError."""
+    from carbody_monitor.wire.messages import decode_stream
+
+    info, identity = decode_stream(data)
+    labels = stream_custom_data(p, namespace, identity) if identity is not None else {}
+    if info:
+        s = next(iter(info.values()))
+        labels.update({
+            CustomKey.SAMPLE_RATE_HZ: f"{s.sample_rate_hz:g}",
+            CustomKey.BLOCK_SIZE: str(s.block_size),
+            CustomKey.FORMAT: s.format,
+            CustomKey.RATE_SOURCE: "stream_info",
+        })
+    return labels
+
+
 def stream_custom_data(p: RecorderParams, namespace: str, identity: StreamIdentity | None) -> dict[str, str]:
     """The identity ``custom_data`` of a bag: what the stream declared, where the parameters leave it open.
 

@@ -287,12 +287,15 @@ def test_the_lifecycle_monitor_reports_only_while_active():
     assert code == 0, err
 
 
-def test_per_sample_imu_with_the_contract_speed_and_rotor_topics_on_the_events_executor():
-    """The onboard case: per-sample Imu (served by rclpy's events executor, which passes no message info to any
-    callback) with std_msgs/Float64 speed and a rotor reference on their contract topics: analysed, no crash."""
+@pytest.mark.parametrize("executor", ["batched", "events"])
+def test_per_sample_imu_with_the_contract_speed_and_rotor_topics_is_analysed(executor):
+    """The onboard case: per-sample Imu (taken in batches, the default, or served by rclpy's events executor, which
+    passes no message info to any callback) with std_msgs/Float64 speed and a rotor reference on their contract
+    topics: analysed, no crash."""
     from std_msgs.msg import Float64MultiArray
 
-    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[floor]", "rate_fit_s:=2.0", "executor:=events")
+    proc = start("analysis_node", *SMALL, "format:=imu", "channels:=[floor]", "rate_fit_s:=2.0",
+                 f"executor:={executor}")
     try:
         with Probe() as probe:
             diag = Diag(probe)

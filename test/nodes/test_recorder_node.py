@@ -284,12 +284,13 @@ def test_event_mode_keeps_the_window_around_a_state_change_and_survives_kill_9(t
     assert len(bags) == 2 and all(check_bag(p) == [] for p in bags), err  # the killed bag rebuilt at start
 
 
-@pytest.mark.parametrize("executor", ["single", "events"])
+@pytest.mark.parametrize("executor", ["batched", "single", "events"])
 def test_the_lifecycle_recorder_records_only_while_active(tmp_path, executor):
     """autostart:=false: nothing until configure (the bag is opened then) and activate; deactivate stops the
-    recording, and the bag holds exactly the messages published while active — on rclpy's default executor and
-    on its events executor (the onboard set's, which passes no message info: services, timers and raw
-    subscriptions all served from C++)."""
+    recording, and the bag holds exactly the messages published while active — with the queues taken in batches
+    (the default: the messages queued at a transition are taken in the state they came in), one callback per
+    message, and on rclpy's events executor (which passes no message info: services, timers and raw subscriptions
+    all served from C++)."""
     from lifecycle_msgs.msg import Transition
     from std_msgs.msg import Float64
 
@@ -327,8 +328,8 @@ def test_the_lifecycle_recorder_records_only_while_active(tmp_path, executor):
 
     msgs = list(open_bag(out).messages(["/vehicle/speed"]))
     assert [decode_float64(m.data) for m in msgs] == [10.0, 11.0, 12.0]
-    # the publication sequence numbers come with the message info, which only the default executor passes
-    assert [m.sequence > 0 for m in msgs] == [executor == "single"] * 3
+    # the publication sequence numbers come with the message info, which the events executor does not pass
+    assert [m.sequence > 0 for m in msgs] == [executor != "events"] * 3
     assert check_bag(out) == []
 
 

@@ -26,6 +26,7 @@ PARAMS = {
     "recorder_node": RecorderParams,
     "player_node": PlayerParams,
 }
+PROCESSES = {"onboard_set": ("analysis_node", "recorder_node")}  #: executables running several nodes
 ROS_PARAMS = {"use_sim_time"}  # declared by rclpy for every node
 
 
@@ -88,7 +89,7 @@ def test_every_node_executable_file_and_parameter_exists(path):
         exe = ast.literal_eval(kw(node, "executable"))
         assert kw(node, "package") is not None
         assert exe in scripts, f"{path.name}: executable {exe} is not a console script"
-        fields = {f.name for f in dataclasses.fields(PARAMS[exe])} | ROS_PARAMS
+        fields = {f.name for n in PROCESSES.get(exe, (exe,)) for f in dataclasses.fields(PARAMS[n])} | ROS_PARAMS
         params = kw(node, "parameters")
         assert isinstance(params, ast.List)
         for entry in params.elts:
@@ -121,11 +122,16 @@ def test_the_onboard_launch_file_runs_monitor_and_event_recorder_from_one_file()
 
     tree = ast.parse((ROOT / "launch" / "onboard.launch.py").read_text())
     nodes = {ast.literal_eval(kw(n, "executable")): n for n in calls(tree, "Node")}
-    assert set(nodes) == {"analysis_node", "recorder_node"}  # no simulator on a real car
-    for node in nodes.values():
+    assert set(nodes) == {"onboard_set", "analysis_node", "recorder_node"}  # no simulator on a real car
+    for exe, node in nodes.items():
         first = kw(node, "parameters").elts[0]  # type: ignore[union-attr]
         assert isinstance(first, ast.Name) and first.id == "params_file"
         assert ast.unparse(kw(node, "namespace")) == "namespace"
+        # one process (the default) or two, never both: the executables' conditions are each other's negation
+        want = "IfCondition(one_process)" if exe == "onboard_set" else "UnlessCondition(one_process)"
+        assert ast.unparse(kw(node, "condition")) == want, exe
+    # a name would rename both nodes of the one process (launch_ros passes __node:=)
+    assert kw(nodes["onboard_set"], "name") is None
     doc = yaml.safe_load((ROOT / "config" / "onboard.yaml").read_text())
     assert set(doc) == {"/**", "/**/analysis_node", "/**/recorder_node"}  # "/**": what both nodes share
     analysis = build(AnalysisParams, ros_section(doc, "onboard.yaml", "analysis_node"), source="onboard.yaml")
