@@ -13,10 +13,11 @@ interleave) it keeps its profile rather than risk a duplicate.
 
 With ``batched`` the executor never takes the subscription's messages (its callback group lets no executor run
 it): :meth:`AdaptiveSubscription.take` empties its queue, a timer calling it every :data:`TAKE_PERIOD_S`. That is
-for the drivers' per-sample Imu: one executor callback per message costs rclpy ~11 µs of Python dispatch (the
-default executor also rebuilds its wait set each time), which at 6,144 messages a second is more than the DDS
-reception itself (``bench/bench_onboard.py``); a take from C++ returns the message and its info, so the
-sequence numbers, the QoS switch and the receive times stay as they are with callbacks.
+for the drivers' per-sample Imu: one executor callback per message costs rclpy ~19 µs of dispatch even on its
+events executor (the default one also rebuilds its wait set in Python each time), which at 6,144 messages a
+second is more than the DDS reception itself: 21 % of a core against 9 % for a process that only takes. A take
+from C++ returns the message and its info, so the sequence numbers, the QoS switch and the receive times stay
+as they are with callbacks.
 """
 
 from __future__ import annotations
@@ -200,7 +201,6 @@ class AdaptiveSubscription:
         return True
 
 
-
 #: the batched subscriptions of this process, by (context, resolved topic, type, raw): see :func:`subscribe`
 _SHARED: weakref.WeakValueDictionary[tuple[int, str, Any, bool], AdaptiveSubscription] = weakref.WeakValueDictionary()
 
@@ -211,7 +211,7 @@ def subscribe(
     batched: bool = False, on_batch: BatchCallback | None = None,
 ) -> AdaptiveSubscription:
     """An :class:`AdaptiveSubscription`; a batched one joins another node's batched one on the same topic, type and
-    form (raw or not) in this process, as the onboard set's two nodes in one process do (``onboard``): each
+    form (raw or not) in this process, as the onboard set's two nodes in one process do (``onboard_set``): each
     message is received and taken once and handed to every callback, in the order they joined. ``on_batch``
     (batched only): called with each take's ``[(msg, info), ...]`` instead of ``callback`` once per message."""
     key = (id(node.context), node.resolve_topic_name(topic), msg_type, raw)
