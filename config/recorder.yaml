@@ -28,4 +28,4 @@
     mode: continuous                    # record everything, or events on a car (allowed: one of continuous, event)
     archive: archive                    # event mode: the archive folder of the car's bags
     operating_hours: 0.0                # operating hours at start (event mode continues the archive's count) [h] (allowed: >= 0 and <= 1e+06)
-    executor: batched                   # rclpy's SingleThreadedExecutor with every topic's queue taken every 0.2 s (batched: no callback per message), one callback per message (single), or its EventsExecutor (C++ dispatch: no publication sequence numbers, the QoS kept as first matched) (allowed: one of batched, events, single)
+    executor: batched                   # rclpy's SingleThreadedExecutor with every topic's queue taken every 0.2 s (batched: no callback per message; with use_sim_time one per message, for the ROS time at arrival), one callback per message (single), or its EventsExecutor (C++ dispatch: no publication sequence numbers, the QoS kept as first matched) (allowed: one of batched, events, single)

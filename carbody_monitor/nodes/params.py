@@ -33,8 +33,9 @@ class RecorderParams(ManagedParams, EventSettings, StreamFallback, VehicleSelect
     executor: str = param(
         "batched", choices=("batched", "events", "single"),
         doc="rclpy's SingleThreadedExecutor with every topic's queue taken every 0.2 s (batched: no callback per "
-            "message), one callback per message (single), or its EventsExecutor (C++ dispatch: no publication "
-            "sequence numbers, the QoS kept as first matched)",
+            "message; with use_sim_time one per message, for the ROS time at arrival), one callback per message "
+            "(single), or its EventsExecutor (C++ dispatch: no publication sequence numbers, the QoS kept as first "
+            "matched)",
     )
 
 

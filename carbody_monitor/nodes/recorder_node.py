@@ -150,7 +150,10 @@ class RecorderNode(ManagedNode, RecorderSink):
             self.types[topic] = msgtype
             self.subs[topic] = subscribe(  # batched: shared with analysis_node in one process (onboard_set)
                 self, cls, topic, functools.partial(self._on_msg, topic), raw=True, initial=qos, with_info=adapts,
-                batched=self.p.executor == "batched", on_batch=functools.partial(self._on_batch, topic))
+                # with use_sim_time the log time is the ROS time at arrival (rosbag2's node->now()), which only a
+                # callback per message can read: a take's would put a whole batch at one instant (5 s at x25)
+                batched=self.p.executor == "batched" and not self.sim_time,
+                on_batch=functools.partial(self._on_batch, topic))
             self.get_logger().info(f"recording {topic} [{msgtype}]")
         for topic, sub in self.subs.items():  # publishers seen since: their offers may allow a stronger profile
             if sub.adapt():
