@@ -14,6 +14,7 @@ from carbody_monitor.contract import CustomKey
 from carbody_monitor.model.config import select_vehicle
 from carbody_monitor.nodes.params import RecorderParams
 from carbody_monitor.wire.diagnostics import Status, StreamIdentity, identity_of
+from carbody_monitor.wire.messages import decode_diagnostics, decode_float64, decode_stream
 from carbody_monitor.wire.qos import Qos
 
 
@@ -22,8 +23,6 @@ def event_inputs(
 ) -> tuple[list[tuple[str, str]], float | None]:
     """What a recorded message tells the event archive: the (name, level) of this car's statuses on /diagnostics
     (those of the node's ``namespace``), or the train's speed (m/s) on ``speed_topic``; garbage raises."""
-    from carbody_monitor.wire.messages import decode_diagnostics, decode_float64
-
     if topic == contract.DIAGNOSTICS_TOPIC:
         mine = namespace.strip("/") + "/"
         return [(st.name, st.level) for st in decode_diagnostics(data)[1]
@@ -34,8 +33,6 @@ def event_inputs(
 def stream_labels(p: RecorderParams, namespace: str, data: bytes) -> dict[str, str]:
     """The ``custom_data`` a stream's description (``accel/stream_info``, raw CDR) gives a bag: its sample rate,
     block size, format and identity (:func:`stream_custom_data`). A malformed one raises a CarbodyMonitorError."""
-    from carbody_monitor.wire.messages import decode_stream
-
     info, identity = decode_stream(data)
     labels = stream_custom_data(p, namespace, identity) if identity is not None else {}
     if info:
