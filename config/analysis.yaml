@@ -27,6 +27,7 @@
     max_analysis_rate_hz: 4096.0        # a channel sampled faster is decimated (anti-alias FIR) to at most this rate for the PSD [Hz] (allowed: >= 100 and <= 100000)
     rate_fit_s: 10.0                    # stamped samples: the rate is fitted to stamp vs count over windows this long [s] (allowed: > 0 and <= 3600)
     rate_tolerance: 0.005               # stamps' rate off the stream's rate by more than this: rate_mismatch (allowed: > 0 and <= 0.5)
+    topic_rate_tolerance: 0.1           # accel/<channel> frequency status: messages per second off the expected by more than this (WARN; diagnostic_updater's FrequencyStatus default: arrivals jitter with the transport) (allowed: > 0 and <= 1)
     max_fill_s: 0.05                    # stamped samples: a dropout up to this long is filled by interpolation [s] (allowed: >= 0 and <= 10)
     prominence_db: 10.0                 # peak prominence over the local floor [dB] (allowed: > 0 and <= 100), live
     wlen_hz: 8.0                        # neighbourhood for prominence and floor [Hz] (allowed: > 0 and <= 100)

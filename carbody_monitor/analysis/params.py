@@ -69,6 +69,11 @@ class AnalysisParams(ManagedParams, StreamFallback, VehicleSelection):
     rate_tolerance: float = param(
         0.005, unit="-", gt=0, le=0.5, doc="stamps' rate off the stream's rate by more than this: rate_mismatch"
     )
+    topic_rate_tolerance: float = param(
+        0.1, unit="-", gt=0, le=1,
+        doc="accel/<channel> frequency status: messages per second off the expected by more than this (WARN; "
+            "diagnostic_updater's FrequencyStatus default: arrivals jitter with the transport)",
+    )
     max_fill_s: float = param(
         0.05, unit="s", ge=0, le=10, doc="stamped samples: a dropout up to this long is filled by interpolation"
     )

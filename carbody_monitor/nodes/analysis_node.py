@@ -84,7 +84,7 @@ class AnalysisNode(StreamDescription, ManagedNode):
         # rclpy's events executor (per-sample Imu) passes no message info to any callback: none may ask for it
         self.with_info = not (p.executor == "events" and p.format == "imu")
         self.accel_subs: dict[str, AdaptiveSubscription] = {}
-        self.rates = {ch: FrequencyCheck(tolerance=p.rate_tolerance) for ch in channels}  # the topics' rates
+        self.rates = {ch: FrequencyCheck(tolerance=p.topic_rate_tolerance) for ch in channels}  # the topics' rates
         for ch in channels:
             topic = mapping[ch].topic if ch in mapping else contract.accel_topic(ch)
             kw: dict[str, Any]

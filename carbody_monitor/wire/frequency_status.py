@@ -31,16 +31,17 @@ class FrequencyCheck:
         self.count += n
 
     def set_target(self, target_hz: float | None) -> None:
-        """The messages per second to judge against; a new one (a stream described after the node started)
-        restarts the window, so the seconds before the stream are not judged against it (diagnostic_updater's
-        target is fixed when its window starts)."""
-        if target_hz != self.target_hz:
-            self.target_hz = target_hz
-            self.history.clear()
+        """The messages per second to judge against; a new one (a stream described after the node started, or a
+        rate off the last by more than the tolerance) restarts the window, so the seconds before the stream are
+        not judged against it (diagnostic_updater's target is fixed when its window starts)."""
+        old, self.target_hz = self.target_hz, target_hz
+        if (old is None) != (target_hz is None) or (
+                old is not None and target_hz is not None and abs(target_hz / old - 1) > self.tolerance):
+            self.history.clear()  # a fitted rate's last digits (a few ppm each report) go on with the window
 
     def report(self, now_s: float) -> tuple[str, str, dict[str, str]]:
         """(level, message, values) at ``now_s``; the report is the start of a later window."""
-        t0, c0 = self.history[0] if self.history else (now_s, 0)
+        t0, c0 = self.history[0] if self.history else (now_s, self.count)
         self.history.append((now_s, self.count))
         if len(self.history) > self.window_size:
             self.history.pop(0)

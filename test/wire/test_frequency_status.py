@@ -61,3 +61,32 @@ def test_a_stream_described_after_start_is_not_judged_on_the_seconds_before_it()
     assert levels[3] == ("OK", "Window not filled yet") and levels[-1] == ("OK", "Desired frequency met")
     chk.set_target(2048.0)  # the same target again: the window goes on
     assert chk.report(12.0)[2]["Duration of window (s)"] == "5.000000"
+
+
+def test_arrivals_jittered_by_the_transport_are_no_warning_at_the_nodes_tolerance():
+    """3 × 2048 Hz Imu taken in 0.2 s batches, reported every 1 s ± 30 ms of wall clock, the target fitted from the
+    stamps (its last digits move every report): no 'Frequency too low.' at start or later (each one an alarm bag
+    onboard), while a stream 15 % slow is still one."""
+    import numpy as np
+
+    from carbody_monitor.analysis.params import AnalysisParams
+
+    tol = AnalysisParams().topic_rate_tolerance
+    rng = np.random.default_rng(7)
+    for rate, want in ((2048.0, {"OK"}), (0.85 * 2048.0, {"WARN"})):
+        chk = FrequencyCheck(tolerance=tol)
+        levels = []
+        for k in range(60):
+            t = k + float(rng.uniform(-0.03, 0.03))  # the report's wall-clock time
+            chk.count = int(rate * max(0.0, np.floor((t - 3.0) / 0.2) * 0.2))  # the stream from t = 3 s, by takes
+            chk.set_target(None if t < 3.0 else 2048.0 * (1 + float(rng.normal(0, 3e-6))))
+            levels.append(chk.report(t)[0])
+        assert set(levels[:3]) == {"OK"} and set(levels[5:]) == want, levels
+        assert len(chk.history) == chk.window_size  # the fitted target's ppm changes did not restart the window
+
+
+def test_the_first_report_of_a_described_stream_counts_no_events_from_before_it():
+    chk = FrequencyCheck(tolerance=0.1)
+    chk.count = 1217  # messages already counted when the target becomes known
+    chk.set_target(2048.0)
+    assert chk.report(10.0)[2]["Events in window"] == "0"
