@@ -36,9 +36,9 @@ from numpy.typing import NDArray
 
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.mcap_records import OP_CHUNK, chunk_records, read_summary, stream, u64
+from carbody_monitor.bag.mcap_writer import MESSAGE_HEADER
 from carbody_monitor.bag.reader import RawMessage
 
-MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  #: opcode, length, channel, sequence, log and publish time
 INDEX = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 
 

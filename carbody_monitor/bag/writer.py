@@ -23,9 +23,9 @@ from types import TracebackType
 from typing import Any
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from carbody_monitor.bag.errors import BagError
+from carbody_monitor.bag.mcap_writer import McapFileWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.wire.qos import Qos, dump_profiles
 from carbody_monitor.wire.types import msgdef
@@ -89,7 +89,7 @@ class BagWriter:
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise BagError(f"{self.path}: output bag folder already exists and is not empty")
         self.path.mkdir(parents=True, exist_ok=True)
-        self.compression = CompressionType.ZSTD if compression == "zstd" else CompressionType.NONE
+        self.compression = "zstd" if compression == "zstd" else ""  # the MCAP chunks' compression
         self.split_size = split_size_bytes
         self.split_ns = int(split_duration_s * 1e9)
         self.flush_ns = int(flush_period_s * 1e9)
@@ -97,7 +97,7 @@ class BagWriter:
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.topics: dict[str, TopicInfo] = {}
         self.files: list[FileInfo] = []
-        self._writer: Writer | None = None
+        self._writer: McapFileWriter | None = None
         self._stream: Any = None
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
@@ -109,16 +109,14 @@ class BagWriter:
     def _open_file(self) -> None:
         name = f"{self.path.name}_{len(self.files)}.mcap"
         self._stream = open(self.path / name, "wb")  # noqa: SIM115 - closed in _close_file
-        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=self.compression)
+        self._writer = McapFileWriter(self._stream, chunk_size=self.chunk_size, compression=self.compression)
         self._writer.start(profile="ros2", library="carbody_monitor")
         self.files.append(FileInfo(name))
         self._channels = {}
         self._schemas = {}
-        self._unflushed = 0  # bytes of messages in the open (not yet written) chunk
         self._writer.add_metadata(META_RECORD, self._meta_record())
         for t in self.topics.values():
             self._register(t)
-        self._told = self._stream.tell()
 
     def _meta_record(self) -> dict[str, str]:
         topics = [{"name": t.name, "type": t.msgtype} for t in self.topics.values()]
@@ -128,11 +126,11 @@ class BagWriter:
         assert self._writer is not None
         sid = self._schemas.get(t.msgtype)
         if sid is None:  # one schema per message type, as rosbag2's create_topic
-            sid = self._writer.register_schema(name=t.msgtype, encoding="ros2msg", data=t.definition.encode())
+            sid = self._writer.add_schema(name=t.msgtype, encoding="ros2msg", data=t.definition.encode())
             self._schemas[t.msgtype] = sid
         # as rosbag2_storage_mcap MCAPStorage::create_topic: the QoS as a YAML *string*, and the type hash
         meta = {"offered_qos_profiles": dump_profiles(t.qos), "topic_type_hash": t.type_hash}
-        self._channels[t.name] = self._writer.register_channel(
+        self._channels[t.name] = self._writer.add_channel(
             topic=t.name, message_encoding="cdr", schema_id=sid, metadata=meta
         )
 
@@ -156,7 +154,6 @@ class BagWriter:
         self.custom_data[str(key)] = str(value)
         if self._writer is not None:
             self._writer.add_metadata(META_RECORD, self._meta_record())
-            self._told = self._stream.tell()
 
     def add_topic(
         self, topic: str, msgtype: str, qos: list[Qos] | None = None, definition: tuple[str, str] | None = None
@@ -171,6 +168,29 @@ class BagWriter:
 
     def write(self, topic: str, log_time_ns: int, data: bytes | memoryview, sequence: int = 0) -> None:
         """Store one serialized (CDR) message received at ``log_time_ns``."""
+        f = self._file_for(topic, log_time_ns)
+        assert self._writer is not None
+        self._writer.add_message(self._channels[topic], log_time_ns, bytes(data), sequence)
+        self._written(topic, f, 1, log_time_ns, log_time_ns)
+
+    def write_batch(self, topic: str, log_times_ns: list[int], datas: list[bytes], sequences: list[int]) -> None:
+        """Store a batch of one topic's messages, as :meth:`write` would one by one, but in one call to the MCAP
+        writer (a recorder's take). The chunk the batch ends in is closed when the flush period has passed by its
+        last message (one by one: by the message that passes it). With a split configured, the messages go one by
+        one (each may start a file)."""
+        if not datas:
+            return
+        if self.split_size or self.split_ns:
+            for t, d, q in zip(log_times_ns, datas, sequences, strict=True):
+                self.write(topic, t, d, q)
+            return
+        f = self._file_for(topic, log_times_ns[0])
+        assert self._writer is not None
+        self._writer.add_messages(self._channels[topic], log_times_ns, datas, sequences)
+        self._written(topic, f, len(datas), min(log_times_ns), max(log_times_ns), log_times_ns[-1])
+
+    def _file_for(self, topic: str, log_time_ns: int) -> FileInfo:
+        """The file the next message goes to (a new one when the split size or duration is reached)."""
         if self.closed:
             raise BagError(f"{self.path}: bag already closed")
         if topic not in self.topics:
@@ -183,43 +203,33 @@ class BagWriter:
             self._close_file()
             self._open_file()
             f = self.files[-1]
-        assert self._writer is not None
-        self._writer.add_message(
-            channel_id=self._channels[topic],
-            log_time=log_time_ns,
-            data=bytes(data),
-            publish_time=log_time_ns,
-            sequence=sequence & 0xFFFFFFFF,
-        )
-        self.topics[topic].count += 1
-        self._unflushed += len(data) + 31  # message record header: opcode, length, channel, seq, times
-        f.count += 1
-        f.start_ns = log_time_ns if f.start_ns is None else min(f.start_ns, log_time_ns)
-        f.end_ns = log_time_ns if f.end_ns is None else max(f.end_ns, log_time_ns)
+        return f
+
+    def _written(self, topic: str, f: FileInfo, n: int, lo_ns: int, hi_ns: int, last_ns: int | None = None) -> None:
+        """Counts and times after ``n`` messages of ``topic`` went to ``f``; the flush when its period passed."""
+        self.topics[topic].count += n
+        f.count += n
+        f.start_ns = lo_ns if f.start_ns is None else min(f.start_ns, lo_ns)
+        f.end_ns = hi_ns if f.end_ns is None else max(f.end_ns, hi_ns)
+        last = hi_ns if last_ns is None else last_ns
         if self._last_flush_ns is None:
-            self._last_flush_ns = log_time_ns
-        elif self.flush_ns and log_time_ns - self._last_flush_ns >= self.flush_ns:
+            self._last_flush_ns = last
+        elif self.flush_ns and last - self._last_flush_ns >= self.flush_ns:
             self.flush()
-            self._last_flush_ns = log_time_ns
+            self._last_flush_ns = last
 
     def flush(self) -> None:
         """Close the open chunk and push it to the disk."""
         if self._writer is not None:
             self._writer.flush()
             self._stream.flush()
-            self._unflushed = 0
-            self._told = self._stream.tell()
 
     @property
     def bytes_pending(self) -> int:
-        """Bytes of the current file so far plus the open chunk's messages (an upper bound before compression).
-
-        The file's size is the one at the last flush (or metadata record): a tell() per message is a system call,
-        and what was written since (a chunk mcap closed by itself) is still counted, uncompressed, in the messages.
-        """
-        if self._stream is None or self._stream.closed:
+        """Bytes of the current file so far plus the open chunk's records (an upper bound: before compression)."""
+        if self._writer is None or self._stream is None or self._stream.closed:
             return 0
-        return self._told + self._unflushed
+        return self._writer.position + self._writer.pending_bytes
 
     @property
     def message_count(self) -> int:
@@ -230,7 +240,7 @@ class BagWriter:
         ends = [f.end_ns for f in self.files if f.end_ns is not None]
         start = min(starts) if starts else 0
         end = max(ends) if ends else 0
-        comp = "zstd" if self.compression == CompressionType.ZSTD else ""
+        comp = self.compression
         return {
             "version": 9,
             "storage_identifier": "mcap",
