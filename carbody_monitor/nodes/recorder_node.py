@@ -243,10 +243,10 @@ class RecorderNode(ManagedNode, RecorderSink):
                 self._on_msg(topic, data, info)
             return
         now = self.get_clock().now().nanoseconds
-        for data, info in items:  # after a failure to write, each one left is counted dropped (_guard)
-            if self._guard(sink.write, topic, info.get("received_timestamp") or now, data,
-                           info.get("publication_sequence_number", 0)):
-                self.count += 1
+        times = [info.get("received_timestamp") or now for _, info in items]
+        seqs = [info.get("publication_sequence_number", 0) for _, info in items]
+        if self._guard(sink.write_batch, topic, times, [data for data, _ in items], seqs, n=len(items)):
+            self.count += len(items)  # a failed batch is counted dropped (_guard): its chunk is lost with it
 
     def _event_inputs(self, topic: str, data: bytes, now: int) -> None:
         """Event mode: the monitor's states and the speed drive the archive (malformed ones are skipped)."""

@@ -38,11 +38,11 @@ class RecorderSink:
         def get_clock(self) -> Any: ...
         def get_namespace(self) -> str: ...
 
-    def _guard(self, fn: Any, *args: Any) -> bool:
+    def _guard(self, fn: Any, *args: Any, n: int = 1) -> bool:
         """Call a writer method, SIGINT and SIGTERM held back meanwhile (:class:`HeldSignals`); a failed write
-        stops the recording (True when it worked)."""
+        stops the recording (True when it worked; its ``n`` messages are counted dropped when it did not)."""
         if self.failure is not None:
-            self.dropped += 1
+            self.dropped += n
             return False
         try:
             with HELD_SIGNALS:  # SIGINT cannot cut a record in half
@@ -50,7 +50,7 @@ class RecorderSink:
             return True
         except (OSError, BagError) as exc:  # BagError: a write the archive cannot take (the node keeps running)
             self._fail(exc if isinstance(exc, OSError) else str(exc))
-            self.dropped += 1
+            self.dropped += n
             return False
 
     def _fail(self, exc: OSError | str) -> None:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import itertools
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -165,11 +166,36 @@ class EventArchive:
         if self.topics[topic].latched:
             self.latched[topic] = (bytes(data), sequence)
         self.ring.append((topic, t_ns, bytes(data), sequence))
+        self._trim(t_ns)
+        if self.open is not None:
+            self._put(topic, t_ns, data, sequence)
+
+    def write_batch(self, topic: str, times_ns: list[int], datas: list[bytes], sequences: list[int]) -> None:
+        """A take of one topic's messages, as :meth:`write` one by one would store them; in one bag write when they
+        are in time order, span less than the pre-trigger window and end inside the open bag's window."""
+        o, n, ts = self.open, len(datas), times_ns
+        if (topic not in self.topics or self.topics[topic].latched or n < 2 or sorted(ts) != ts
+                or (o is not None and ts[-1] > o.end_ns) or ts[-1] - ts[0] >= self.s.pre_trigger_s * 1e9):
+            for t, d, q in zip(times_ns, datas, sequences, strict=True):
+                self.write(topic, t, d, q)
+            return
+        for t in times_ns:  # the operating hours as one by one (no bag closes: every message is inside its window)
+            self._clock(t)
+        self.ring.extend(zip(itertools.repeat(topic, n), times_ns, datas, sequences, strict=True))
+        self._trim(times_ns[-1])  # the batch's own messages are newer than the horizon (it spans less)
+        if o is None:
+            return
+        if self._enforce(sum(map(len, datas)) + n * RECORD_OVERHEAD_BYTES):
+            o.writer.write_batch(topic, times_ns, datas, sequences)
+        else:  # the quota is reached inside the batch: the cut where one by one would make it
+            for t, d, q in zip(times_ns, datas, sequences, strict=True):
+                self._put(topic, t, d, q)
+
+    def _trim(self, t_ns: int) -> None:
+        """The ring keeps the messages of the last ``pre_trigger_s`` before ``t_ns``."""
         horizon = t_ns - int(self.s.pre_trigger_s * 1e9)
         while self.ring and self.ring[0][1] < horizon:
             self.ring.popleft()
-        if self.open is not None:
-            self._put(topic, t_ns, data, sequence)
 
     def state(self, name: str, level: str, t_ns: int) -> bool:
         """A ``/diagnostics`` status; a change of level of a watched one opens or extends an alarm bag."""
@@ -312,15 +338,12 @@ class EventArchive:
     def report(self) -> dict[str, Any]:
         """Counts for ``/diagnostics``: bags kept and deleted per kind, bytes against the quota."""
         return {
-            "alarm_bags": len(self.bags(ALARM)),
-            "snapshot_bags": len(self.bags(SNAPSHOT)),
-            "deleted_alarm": self.deleted[ALARM],
-            "deleted_snapshot": self.deleted[SNAPSHOT],
+            "alarm_bags": len(self.bags(ALARM)), "snapshot_bags": len(self.bags(SNAPSHOT)),
+            "deleted_alarm": self.deleted[ALARM], "deleted_snapshot": self.deleted[SNAPSHOT],
             "archive_mb": round((self.closed_bytes + (self._open_bytes() if self.open else 0)) / 1e6, 3),
             "quota_mb": self.s.quota_mb,
             "recording": self.open.kind if self.open else "",
-            "recovered": self.disk.recovered,
-            "unrecoverable": self.disk.unrecoverable,
+            "recovered": self.disk.recovered, "unrecoverable": self.disk.unrecoverable,
             "quota_stops": self.quota_stops,
             "operating_hours": round(self.hours, 4),
         }

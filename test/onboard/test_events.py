@@ -203,3 +203,40 @@ def test_kill_9_during_an_event_leaves_a_consistent_archive_on_restart(tmp_path)
     n = len(_times(broken[0], "/accel/floor"))
     assert n > 16  # the two seconds before the change and what was flushed after it
     assert again.closed_bytes == sum(size_of(b) for b in bags)
+
+
+@pytest.mark.parametrize("quota_mb", [50.0, 0.9])
+def test_batches_of_a_take_store_what_the_messages_one_by_one_store(tmp_path, quota_mb):
+    """The recorder's takes (a topic's messages at once, write_batch) against write per message: the same bags, each
+    with the same messages, the same operating hours and report — an alarm, a snapshot, and (0.9 MB) the quota
+    reached inside a batch, with nothing left to delete."""
+    rng = np.random.default_rng(3)
+    blocks = [block_cdr(rng.standard_normal(2048).astype(np.float32)) for _ in range(8 * 60)]  # 8 kB each
+    kw = {"pre_trigger_s": 5.0, "post_trigger_s": 10.0, "snapshot_period_s": 30.0, "snapshot_duration_s": 5.0,
+          "quota_mb": quota_mb}
+    archives = {"one": _archive(tmp_path / "one", **kw), "batch": _archive(tmp_path / "batch", **kw)}
+    for name, a in archives.items():
+        a.write("/car05/accel/stream_info", 0, b"\x00\x01\x00\x00" + bytes(12), 0)
+        for take in range(60):  # 60 s in 1 s takes; 8 blocks/s and a speed per block
+            ks = list(range(8 * take, 8 * take + 8))
+            if take == 20:
+                a.state("/car05/analysis_node: ventilator_980", "WARN", take * NS)
+            for topic, datas in (("/car05/accel/floor", [blocks[k] for k in ks]),
+                                 ("/car05/vehicle/speed", [float64_cdr(300 / 3.6)] * len(ks))):
+                ts = [k * NS // 8 for k in ks]
+                if name == "batch":
+                    a.write_batch(topic, ts, datas, ks)
+                else:
+                    for t, d, q in zip(ts, datas, ks, strict=True):
+                        a.write(topic, t, d, q)
+            a.speed(300 / 3.6, take * NS)
+        a.close()
+    one, batch = archives["one"], archives["batch"]
+    names = [b.name for b in one.bags()]
+    assert [b.name for b in batch.bags()] == names and len(names) >= (1 if quota_mb < 1 else 2)
+    for b1, b2 in zip(one.bags(), batch.bags(), strict=True):
+        def key(bag):
+            return [(m.topic, m.log_time_ns, m.sequence, m.data) for m in open_bag(bag).messages()]
+        assert key(b2) == key(b1) and len(key(b1)) > 80
+        assert check_bag(b2) == []
+    assert batch.report() == one.report() and (one.report()["quota_stops"] > 0) == (quota_mb < 1)
