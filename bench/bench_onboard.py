@@ -28,6 +28,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 50))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -96,8 +97,8 @@ def onboard_processes(variant: str, work: Path) -> dict[str, subprocess.Popen[by
     return {"onboard_set": node("onboard_set", work / "onboard_set.log", archive, *live)}
 
 
-def trial(bag: Path, work: Path, seconds: float, warmup: float, variant: str) -> dict[str, float]:
-    """CPU % of one core per process of ``variant`` and of the player standing for the drivers."""
+def trial(bag: Path, work: Path, seconds: float, warmup: float, variant: str) -> dict[str, Any]:
+    """CPU % of one core per process of ``variant`` and of the player standing for the drivers; the bags opened."""
     shutil.rmtree(work / "archive", ignore_errors=True)
     procs = onboard_processes(variant, work)
     time.sleep(3.0)  # the subscribers up before the drivers start
@@ -125,8 +126,11 @@ def trial(bag: Path, work: Path, seconds: float, warmup: float, variant: str) ->
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-    doc = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+    doc: dict[str, Any] = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
     doc["total"] = sum(v for n, v in doc.items() if n != "player (drivers)")
+    # the bags the recorder opened and why: the dataset's alarm at ~27 s; one at the drivers' start would be false
+    logs = "".join(p.read_text(errors="replace") for p in work.glob("*.log"))
+    doc["bags"] = [line.split("]: ", 1)[-1] for line in logs.splitlines() if " bag " in line and "opened" in line]
     return doc
 
 
@@ -142,7 +146,7 @@ def main() -> int:
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
     bag = imu_bag(cache, a.warmup + a.seconds + 30.0)
-    doc: dict[str, dict[str, float]] = {}
+    doc: dict[str, dict[str, Any]] = {}
     for variant in ("onboard", "two processes", "with live view", "baseline"):
         print(f"{variant} ...", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory() as work:
@@ -166,9 +170,12 @@ def main() -> int:
             print(f"bearing channel (bench_bearing, {d['rate_hz']:g} Hz equipment sensor): "
                   f"{d['share_of_core']:.1f} % of one core")
             continue
-        per = ", ".join(f"{n} {v:.1f}" for n, v in d.items() if n not in ("total", "vs_baseline", "player (drivers)"))
+        per = ", ".join(f"{n} {v:.1f}" for n, v in d.items()
+                        if n not in ("total", "vs_baseline", "player (drivers)", "bags"))
         print(f"{variant:<16} | {per:<42} | {d['total']:>5.1f} | {d['player (drivers)']:>16.1f} | "
               f"{d.get('vs_baseline', 1.0):.2f}")
+        for line in d.get("bags", []):
+            print(f"    {line}")
     return 0
 
 
