@@ -4,7 +4,8 @@ A bag is a folder holding ``<name>_<i>.mcap`` files and ``metadata.yaml``. Each 
 written the way rosbag2's MCAP storage plugin writes it — profile ``ros2``, schemas in
 ``ros2msg`` encoding, channels with ``cdr`` encoding and the ``offered_qos_profiles`` channel
 metadata — so ``ros2 bag info/play``, Foxglove and PlotJuggler open it. The raw CDR bytes are
-stored as given (no re-encoding).
+stored as given (no re-encoding), by :class:`~carbody_monitor.bag.mcap_writer.McapFileWriter` (the mcap
+library's records and layout, messages one by one or a recorder's take at once: :meth:`BagWriter.write_batch`).
 
 Crash safety: chunks are closed and flushed to disk at least every ``flush_period_s`` of message
 time (and on :meth:`BagWriter.flush`), so a killed writer loses at most the open chunk; the
