@@ -142,7 +142,7 @@ class McapFileWriter:
         if not self._times:
             return
         records = b"".join(self._parts)
-        times = np.asarray(self._times, np.int64)
+        times = np.asarray(self._times, np.uint64)  # MCAP times are uint64 (up to 2**64 - 1)
         start, end = int(times.min()), int(times.max())
         data = self._zstd.compress(records) if self._zstd is not None else records
         chunk_start = self.position
