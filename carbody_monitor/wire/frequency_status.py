@@ -36,7 +36,7 @@ class FrequencyCheck:
         not judged against it (diagnostic_updater's target is fixed when its window starts)."""
         old, self.target_hz = self.target_hz, target_hz
         if (old is None) != (target_hz is None) or (
-                old is not None and target_hz is not None and abs(target_hz / old - 1) > self.tolerance):
+                old is not None and target_hz is not None and (old <= 0 or abs(target_hz / old - 1) > self.tolerance)):
             self.history.clear()  # a fitted rate's last digits (a few ppm each report) go on with the window
 
     def report(self, now_s: float) -> tuple[str, str, dict[str, str]]:
