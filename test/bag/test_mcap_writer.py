@@ -60,7 +60,7 @@ def _ours(buf: io.BytesIO, compression: str, msgs: list[tuple[int, int, bytes, i
 def test_the_file_is_byte_for_byte_what_the_mcap_library_writes(compression):
     """Same calls, same bytes: schemas and channels in the chunk, metadata between chunks, a chunk closed by size
     and by flush, message indexes, the summary with its offsets, statistics and CRC."""
-    msgs = _messages(5000) + [(1, 2**64 - 1, b"late", 0)]  # MCAP times are uint64: the last one there is
+    msgs = [*_messages(5000), (1, 2**64 - 1, b"late", 0)]  # MCAP times are uint64: the last one there is
     a, b = io.BytesIO(), io.BytesIO()
     _library(a, compression, msgs)
     _ours(b, compression, msgs)
