@@ -157,6 +157,7 @@ def worst(*levels: str) -> str:
 
 # ---------------------------------------------------------------- diagnostic status names
 CHANNEL_STATUS = "accel/"  #: + channel
+FREQUENCY_STATUS = " frequency"  #: after CHANNEL_STATUS + channel: the topic's message rate (FrequencyStatus)
 ITEM_STATUS = "equipment/"  #: + item
 MOUNT_STATUS = "/mount"  #: after ITEM_STATUS + item: the item's mount
 SPEED_STATUS = "vehicle/speed"

@@ -203,8 +203,8 @@ def read_item(s: Status) -> ItemStatus | None:
 def read_channel(s: Status) -> ChannelStatus | None:
     """The channel status ``s`` holds, None when it is not a channel status."""
     task = task_of(s.name)
-    if not task.startswith(contract.CHANNEL_STATUS):
-        return None
+    if not task.startswith(contract.CHANNEL_STATUS) or task.endswith(contract.FREQUENCY_STATUS):
+        return None  # the topic's rate status is not the channel's
     peaks, amps = [], []
     i = 0
     while f"peak{i}_hz" in s.values:
@@ -233,7 +233,7 @@ def frequency_statuses(namespace: str, checks: dict[str, Any], counts: dict[str,
         check.set_target(targets.get(ch, check.target_hz))
         level, message, values = check.report(now_s)
         topic = contract.accel_topic(ch)
-        out.append(Status(f"{prefix}{topic} frequency", level, message, _hw(namespace, topic), values))
+        out.append(Status(f"{prefix}{topic}{contract.FREQUENCY_STATUS}", level, message, _hw(namespace, topic), values))
     return out
 
 

@@ -90,3 +90,12 @@ def test_the_first_report_of_a_described_stream_counts_no_events_from_before_it(
     chk.count = 1217  # messages already counted when the target becomes known
     chk.set_target(2048.0)
     assert chk.report(10.0)[2]["Events in window"] == "0"
+
+
+def test_a_rate_status_is_not_read_as_its_channels_status():
+    """The demo's watcher reads channel statuses by name: ``accel/floor frequency`` is the topic's rate, not a
+    channel named 'floor frequency' (the demo printed three empty such channels)."""
+    from carbody_monitor.wire.report_status import frequency_statuses, read_channel
+
+    st = frequency_statuses("/car05", {"floor": FrequencyCheck(tolerance=0.1)}, {"floor": 0}, {"floor": 8.0}, 0.0)[0]
+    assert st.name == "car05/analysis_node: accel/floor frequency" and read_channel(st) is None
