@@ -35,8 +35,7 @@ from mcap.records import Chunk
 from numpy.typing import NDArray
 
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.mcap_records import OP_CHUNK, chunk_records, read_summary, stream, u64
-from carbody_monitor.bag.mcap_writer import MESSAGE_HEADER
+from carbody_monitor.bag.mcap_records import MESSAGE_HEADER, OP_CHUNK, chunk_records, read_summary, stream, u64
 from carbody_monitor.bag.reader import RawMessage
 
 INDEX = np.dtype([("log_time", "<u8"), ("offset", "<u8")])

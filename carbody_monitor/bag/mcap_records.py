@@ -21,6 +21,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Chunk, ChunkIndex, Footer, Message, MessageIndex, Schema, Statistics
 
 MAGIC = b"\x89MCAP0\r\n"
+MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  #: a Message record before its data: opcode, length, channel, sequence, times
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x08, 0x0B, 0x0C, 0x0F
 KNOWN = set(range(0x01, 0x10))

@@ -44,9 +44,9 @@ from mcap.records import (
     SummaryOffset,
 )
 
-MAGIC = b"\x89MCAP0\r\n"  #: the file's first and last 8 bytes (spec: Magic)
+from carbody_monitor.bag.mcap_records import MAGIC, MESSAGE_HEADER
+
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
-MESSAGE_HEADER = _MESSAGE.size  #: 31 bytes before a message's data
 _INDEX_HEAD = struct.Struct("<BQHI")  # Message Index: opcode, record length, channel id, bytes of its pairs
 
 
@@ -207,10 +207,14 @@ class McapFileWriter:
         self._chans: list[int] = []
         self._offsets: list[int] = []
 
-    def _write_record(self, record: Any) -> int:
+    @staticmethod
+    def _record_bytes(record: Any) -> bytes:
         b = RecordBuilder()
         record.write(b)
-        data = b.end()
+        return b.end()
+
+    def _write_record(self, record: Any) -> int:
+        data = self._record_bytes(record)
         self._out(data)
         return len(data)
 
@@ -219,9 +223,7 @@ class McapFileWriter:
         self.position += len(data)
 
     def _chunk_record(self, record: Any) -> None:
-        b = RecordBuilder()
-        record.write(b)
-        data = b.end()
+        data = self._record_bytes(record)
         self._parts.append(data)
         self._count += len(data)
 
@@ -236,7 +238,7 @@ class McapFileWriter:
         n = len(datas)
         self._times.extend(times)
         self._chans.extend([cid] * n)
-        lo, hi = (times[0], times[0]) if n == 1 else (min(times), max(times))
+        lo, hi = min(times), max(times)
         if self.message_count == 0:
             self.start_ns, self.end_ns = lo, hi
         else:

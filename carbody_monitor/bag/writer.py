@@ -172,7 +172,7 @@ class BagWriter:
         f = self._file_for(topic, log_time_ns)
         assert self._writer is not None
         self._writer.add_message(self._channels[topic], log_time_ns, bytes(data), sequence)
-        self._written(topic, f, 1, log_time_ns, log_time_ns, log_time_ns, log_time_ns)
+        self._written(topic, f, 1, log_time_ns, log_time_ns)
 
     def write_batch(self, topic: str, log_times_ns: list[int], datas: list[bytes], sequences: list[int]) -> None:
         """Store a batch of one topic's messages, as :meth:`write` would one by one, but in one call to the MCAP
@@ -188,7 +188,7 @@ class BagWriter:
         f = self._file_for(topic, log_times_ns[0])
         assert self._writer is not None
         self._writer.add_messages(self._channels[topic], log_times_ns, datas, sequences)
-        self._written(topic, f, len(datas), min(log_times_ns), max(log_times_ns), log_times_ns[0], log_times_ns[-1])
+        self._written(topic, f, len(datas), log_times_ns[0], log_times_ns[-1])
 
     def _file_for(self, topic: str, log_time_ns: int) -> FileInfo:
         """The file the next message goes to (a new one when the split size or duration is reached)."""
@@ -206,13 +206,13 @@ class BagWriter:
             f = self.files[-1]
         return f
 
-    def _written(self, topic: str, f: FileInfo, n: int, lo_ns: int, hi_ns: int, first_ns: int, last_ns: int) -> None:
-        """Counts and times after ``n`` messages of ``topic`` (times ``lo_ns``..``hi_ns``, the first written at
-        ``first_ns``, the last at ``last_ns``) went to ``f``; the flush when its period passed."""
+    def _written(self, topic: str, f: FileInfo, n: int, first_ns: int, last_ns: int) -> None:
+        """Counts and times after ``n`` messages of ``topic`` (the first written at ``first_ns``, the last at
+        ``last_ns``) went to ``f``, the current file; the flush when its period passed."""
+        assert self._writer is not None
         self.topics[topic].count += n
-        f.count += n
-        f.start_ns = lo_ns if f.start_ns is None else min(f.start_ns, lo_ns)
-        f.end_ns = hi_ns if f.end_ns is None else max(f.end_ns, hi_ns)
+        # the file's count and time span are its MCAP writer's statistics
+        f.count, f.start_ns, f.end_ns = self._writer.message_count, self._writer.start_ns, self._writer.end_ns
         if self._last_flush_ns is None:  # the period counts from the bag's first message
             self._last_flush_ns = first_ns
         if self.flush_ns and last_ns - self._last_flush_ns >= self.flush_ns:
