@@ -24,6 +24,7 @@ from typing import Any
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -110,6 +111,7 @@ class PlayerNode(Node):
         self.errors: list[float] = []
         self.published = 0
         self.done = threading.Event()
+        self.stopping = threading.Event()  # set by stop(): the playing thread ends before the node is destroyed
         self.thread = threading.Thread(target=self._play, daemon=True)
         self.thread.start()
 
@@ -119,22 +121,40 @@ class PlayerNode(Node):
         listening = any(pub.get_subscription_count() > 0 for pub in pubs)
         return listening and all(pub.get_subscription_count() >= self.count_subscribers(pub.topic_name) for pub in pubs)
 
+    def stop(self) -> None:
+        """End the playing thread and wait for it (the closer, before the node's publishers are destroyed: a
+        publish racing a SIGINT's context shutdown raised in the thread and could hold the process)."""
+        self.stopping.set()
+        self.thread.join(timeout=5.0)
+
+    def _running(self) -> bool:
+        return not self.stopping.is_set() and rclpy.ok(context=self.context)
+
     def _play(self) -> None:
+        try:
+            self._play_bag()
+        except rclpy_implementation.RCLError:
+            if self._running():  # a publish refused while the node runs is a real error
+                raise
+            # the context was shut down (a signal) between the check and the publish: the node is stopping
+
+    def _play_bag(self) -> None:
         deadline = time.monotonic() + self.p.start_delay_s  # at most: matching is the condition, not the clock
         while time.monotonic() < deadline and not self._matched():
-            time.sleep(0.05)
-        while rclpy.ok(context=self.context):
+            if self.stopping.wait(0.05):
+                return
+        while self._running():
             t0_bag: int | None = None
             start = time.monotonic()
             for m in self.bag.messages(self.pubs.keys()):
-                if not rclpy.ok(context=self.context):
+                if not self._running():
                     return
                 if t0_bag is None:
                     t0_bag = m.log_time_ns
                 due = start + (m.log_time_ns - t0_bag) * 1e-9 / self.p.rate
                 delay = due - time.monotonic()
-                if delay > 0.002:
-                    time.sleep(delay - 0.001)
+                if delay > 0.002 and self.stopping.wait(delay - 0.001):
+                    return
                 while time.monotonic() < due:  # the last millisecond: spin for precision
                     pass
                 self.errors.append(time.monotonic() - due)
@@ -147,6 +167,8 @@ class PlayerNode(Node):
                 self.published += 1
             if not self.p.loop:
                 break
+        if not self._running():
+            return
         if self.errors:
             med = statistics.median(self.errors) * 1e3
             self.get_logger().info(f"played {self.published} messages; median publish-time error {med:.3f} ms")
@@ -156,8 +178,14 @@ class PlayerNode(Node):
         self.context.try_shutdown()  # played to the end: the node's work is done
 
 
+def stop_playing(node: Node) -> None:
+    """The closer: the playing thread ends before the node is destroyed."""
+    if isinstance(node, PlayerNode):
+        node.stop()
+
+
 def main(argv: list[str] | None = None) -> int:
-    return run_node("player_node", __doc__, PlayerNode, argv)
+    return run_node("player_node", __doc__, PlayerNode, argv, closer=stop_playing)
 
 
 if __name__ == "__main__":
