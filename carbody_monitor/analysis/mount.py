@@ -19,7 +19,6 @@ from the unbalance.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 
@@ -39,57 +38,59 @@ class Transmissibility:
 
     The segments' complex spectra come from the channels' own streaming Welch (:class:`StreamingWelch`
     passes them on), keyed by the data-clock sample where each segment starts, so no FFT is computed twice
-    and a gap on one channel only pairs what is truly simultaneous. Running sums over the last
-    ``n_averages`` pairs.
+    and a gap on one channel only pairs what is truly simultaneous. The last ``n_averages`` pairs' auto- and
+    cross-spectra are kept in rings and summed when an estimate is asked for (a fit every few epochs): a
+    running sum updated at every pair cost more, and its value depended on the order of its additions.
     """
 
     def __init__(self, f: Array, n_averages: int, hop: int) -> None:
         self.f = f
         self.hop = hop
-        self._pairs: collections.deque[tuple[Array, Array, CArray]] = collections.deque(maxlen=n_averages)
+        self._cap = n_averages
         self._waiting: dict[str, dict[int, CArray]] = {"base": {}, "item": {}}
-        self._sxx, self._syy, self._sxy = np.zeros(f.size), np.zeros(f.size), np.zeros(f.size, complex)
+        self._pxx, self._pyy = np.zeros((n_averages, f.size)), np.zeros((n_averages, f.size))
+        self._pxy = np.zeros((n_averages, f.size), complex)
         self.segments_total = 0
 
     def add(self, role: str, spectra: CArray, first_start: int) -> None:
         """Segments of one channel (``role`` "base" or "item"), the first starting at sample ``first_start``."""
         mine, other = self._waiting[role], self._waiting["item" if role == "base" else "base"]
+        xs, ys = [], []
         for i, spec in enumerate(spectra):
             key = first_start + i * self.hop
             if key in other:
                 o = other.pop(key)
                 x, y = (spec, o) if role == "base" else (o, spec)
-                self._add_pair(x, y)
+                xs.append(x)
+                ys.append(y)
             else:
                 mine[key] = spec
+        if xs:
+            self._add_pairs(np.array(xs[-self._cap :]), np.array(ys[-self._cap :]), len(xs))
         for d in (mine, other):  # a channel far behind the other (or stopped): keep a bounded backlog
             while len(d) > WAITING_MAX:
                 del d[min(d)]
 
-    def _add_pair(self, x: CArray, y: CArray) -> None:
-        pair = (x.real**2 + x.imag**2, y.real**2 + y.imag**2, np.conj(x) * y)
-        if len(self._pairs) == self._pairs.maxlen:
-            ox, oy, oxy = self._pairs[0]
-            self._sxx -= ox
-            self._syy -= oy
-            self._sxy -= oxy
-        self._pairs.append(pair)
-        self._sxx += pair[0]
-        self._syy += pair[1]
-        self._sxy += pair[2]
-        self.segments_total += 1
+    def _add_pairs(self, x: CArray, y: CArray, count: int) -> None:
+        """The newest pairs of ``count`` (rows of ``x`` and ``y``, the last ones), into the rings in order."""
+        rows = (self.segments_total + count - x.shape[0] + np.arange(x.shape[0])) % self._cap
+        self._pxx[rows] = x.real**2 + x.imag**2
+        self._pyy[rows] = y.real**2 + y.imag**2
+        self._pxy[rows] = np.conj(x) * y
+        self.segments_total += count
 
     @property
     def n(self) -> int:
-        return len(self._pairs)
+        return min(self.segments_total, self._cap)
 
     @property
     def capacity(self) -> int:
-        return self._pairs.maxlen or 0
+        return self._cap
 
     def estimate(self) -> tuple[Array, CArray, Array]:
         """(f, H1, coherence γ²) of the pairs averaged."""
-        sxx, syy, sxy = self._sxx, self._syy, self._sxy
+        n = self.n
+        sxx, syy, sxy = self._pxx[:n].sum(axis=0), self._pyy[:n].sum(axis=0), self._pxy[:n].sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             h1 = np.where(sxx > 0, sxy / sxx, 0)
             coh = np.where((sxx > 0) & (syy > 0), np.abs(sxy) ** 2 / (sxx * syy), 0)
@@ -100,6 +101,14 @@ def sdof_transmissibility(f: Array, fe: float, xi: float, gain: float = 1.0) -> 
     """``a·(1 + 2iξr)/(1 − r² + 2iξr)``, r = f/fe."""
     r = np.asarray(f, float) / fe
     return np.asarray(gain * (1 + 2j * xi * r) / (1 - r**2 + 2j * xi * r), complex)
+
+
+def sdof_jacobian(f: Array, fe: float, xi: float, gain: float = 1.0) -> CArray:
+    """∂T/∂(ln fe, ξ, a) of :func:`sdof_transmissibility`, rows in that order, (3, f.size)."""
+    r = np.asarray(f, float) / fe
+    num, den = 1 + 2j * xi * r, 1 - r**2 + 2j * xi * r
+    d_dr = gain * (2j * xi * den - num * (2j * xi - 2 * r)) / den**2  # ∂r/∂ln fe = −r
+    return np.stack([-r * d_dr, -2j * gain * r**3 / den**2, num / den])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,16 +135,22 @@ def fit_mount(
     wgt = 1 / np.sqrt(np.maximum(var, 1e-30))
 
     def resid(p: Array) -> Array:
-        model = sdof_transmissibility(ff, math.exp(p[0]), p[1], p[2])
-        d = (hh - model) * wgt
+        d = (hh - sdof_transmissibility(ff, math.exp(p[0]), p[1], p[2])) * wgt
         return np.concatenate([d.real, d.imag])
 
+    def jac(p: Array) -> Array:  # analytic: the 2-point estimate took a third of the fit
+        d = sdof_jacobian(ff, math.exp(p[0]), p[1], p[2]) * -wgt
+        return np.concatenate([d.real, d.imag], axis=1).T
+
+    x0 = [math.log(f_nominal), max(xi_nominal, 0.02), 1.0]
+    lower, upper = [math.log(0.3 * f_nominal), 1e-3, 0.5], [math.log(3 * f_nominal), 0.9, 2.0]
     try:
-        sol = least_squares(
-            resid,
-            x0=[math.log(f_nominal), max(xi_nominal, 0.02), 1.0],
-            bounds=([math.log(0.3 * f_nominal), 1e-3, 0.5], [math.log(3 * f_nominal), 0.9, 2.0]),
-        )
+        # MINPACK's Levenberg–Marquardt first, without bounds (a third of the bounded trf's cost): a minimum it
+        # finds inside the bounds is the bounded problem's; one outside, or none, is left to trf with the bounds
+        sol = least_squares(resid, x0=x0, jac=jac, method="lm")
+        inside = sol.success and all(lo < v < hi for lo, v, hi in zip(lower, sol.x, upper, strict=True))
+        if not inside:
+            sol = least_squares(resid, x0=x0, jac=jac, bounds=(lower, upper))
     except (ValueError, np.linalg.LinAlgError):
         return None
     if not sol.success:

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from carbody_monitor.analysis.mount import MountWatch, Transmissibility, fit_mount, sdof_transmissibility
+from carbody_monitor.analysis.mount import (
+    MountWatch,
+    Transmissibility,
+    fit_mount,
+    sdof_jacobian,
+    sdof_transmissibility,
+)
 from carbody_monitor.analysis.spectrum import WelchParams, segment_periodograms
 from carbody_monitor.analysis.windows import periodic_window
 from carbody_monitor.contract import ERROR, OK, WARN
@@ -27,6 +33,59 @@ def test_sdof_transmissibility_is_one_at_zero_and_peaks_near_the_mount():
     assert t[0] == pytest.approx(1.0)
     assert abs(t[1]) == pytest.approx(np.sqrt(1 + 0.2**2) / 0.2)  # at r = 1: sqrt(1 + 4xi^2) / (2 xi)
     assert abs(t[2]) < 0.05
+
+
+def test_the_analytic_jacobian_matches_central_differences():
+    f = np.linspace(2.0, 40.0, 50)
+    p = np.array([np.log(12.3), 0.08, 1.04])
+    jac = sdof_jacobian(f, np.exp(p[0]), p[1], p[2])
+    for i in range(3):
+        h = 1e-6 * max(abs(p[i]), 1.0)
+        up, dn = p.copy(), p.copy()
+        up[i] += h
+        dn[i] -= h
+        num = (sdof_transmissibility(f, np.exp(up[0]), up[1], up[2])
+               - sdof_transmissibility(f, np.exp(dn[0]), dn[1], dn[2])) / (2 * h)
+        assert np.allclose(jac[i], num, rtol=1e-6, atol=1e-6 * np.abs(num).max())
+
+
+def _noisy_h1(fe, xi, gain, n=32, seed=3):
+    """An H1 estimate of a known mount with coherence-consistent noise on each bin."""
+    rng = np.random.default_rng(seed)
+    f = np.arange(0, 60, 0.25)
+    coh = np.full(f.size, 0.9)
+    t = sdof_transmissibility(f, fe, xi, gain)
+    sd = np.sqrt((1 - coh) / (2 * n * coh)) * np.abs(t)
+    return f, t + sd * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)), coh, n
+
+
+def test_the_fit_equals_scipys_bounded_fit_with_numerical_derivatives():
+    from scipy.optimize import least_squares
+
+    f, h1, coh, n = _noisy_h1(11.0, 0.09, 0.97)
+    fit = fit_mount(f, h1, coh, n, 12.0, 0.1, [])
+    assert fit is not None
+    sel = (f >= 4.8) & (f <= 30.0) & (coh > 0.05) & (coh < 0.9999)
+    ff, hh = f[sel], h1[sel]
+    w = 1 / np.sqrt((1 - coh[sel]) / (2 * n * coh[sel]) * np.abs(hh) ** 2)
+
+    def resid(p):
+        d = (hh - sdof_transmissibility(ff, np.exp(p[0]), p[1], p[2])) * w
+        return np.concatenate([d.real, d.imag])
+
+    ref = least_squares(resid, x0=[np.log(12.0), 0.1, 1.0],
+                        bounds=([np.log(3.6), 1e-3, 0.5], [np.log(36.0), 0.9, 2.0]))
+    assert fit.frequency_hz == pytest.approx(np.exp(ref.x[0]), rel=1e-6)
+    assert fit.damping == pytest.approx(ref.x[1], rel=1e-5)
+    assert fit.gain == pytest.approx(ref.x[2], rel=1e-6)
+
+
+def test_a_fit_pressed_against_a_bound_stays_inside_it():
+    f, h1, coh, n = _noisy_h1(11.0, 0.05, 2.6)  # a sensor ratio beyond the allowed 0.5..2
+    fit = fit_mount(f, h1, coh, n, 11.0, 0.05, [])
+    assert fit is not None
+    assert fit.gain == pytest.approx(2.0)
+    assert fit.frequency_hz == pytest.approx(11.0, rel=0.02)
 
 
 @pytest.mark.parametrize(("fe", "xi"), [(12.3, 0.1), (7.1, 0.05)])
