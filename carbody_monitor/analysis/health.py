@@ -83,9 +83,15 @@ class ChannelHealth:
         return level, ", ".join(parts)
 
 
-def is_flat(x: Array, threshold: float) -> bool:
+Extremes = tuple[float, float]  #: (highest, lowest) sample of a block, when the caller has them already
+
+
+def is_flat(x: Array, threshold: float, extremes: Extremes | None = None) -> bool:
     """True when the block does not vary: its peak-to-peak range is below ``threshold`` (signal unit)."""
-    return bool(x.size >= 8 and float(x.max() - x.min()) < threshold)
+    if x.size < 8:
+        return False
+    hi, lo = extremes if extremes is not None else (float(x.max()), float(x.min()))
+    return hi - lo < threshold
 
 
 def _longest_runs(x: Array) -> tuple[Array, Array]:
@@ -99,17 +105,20 @@ MIN_CLIP_RUN = 3  #: samples at an extreme in a row that count as a run
 MIN_CLIP_FRACTION = 0.005  #: share of samples at the extremes below which a block is not clipped
 
 
-def is_clipped(x: Array, min_run: int = MIN_CLIP_RUN, min_fraction: float = MIN_CLIP_FRACTION) -> bool:
+def is_clipped(
+    x: Array, min_run: int = MIN_CLIP_RUN, min_fraction: float = MIN_CLIP_FRACTION, extremes: Extremes | None = None
+) -> bool:
     """True when samples stick at the block's highest or lowest value in runs (a saturated sensor).
 
     A healthy signal reaches its extremes once; a clipped one sits on them for several consecutive samples,
     repeatedly (two runs at least) — longer than it sits on any value in between (a quantised sensor, a
     phone's 0.014 m/s² steps, repeats every value it is quiet at, its extremes no more than the rest).
     Highest and lowest, not the largest magnitude: a sensor with gravity on its axis clips at one side only.
+    ``extremes``: ``x``'s (max, min), when the caller has them.
     """
     if x.size < 16:
         return False
-    hi, lo = float(np.max(x)), float(np.min(x))
+    hi, lo = extremes if extremes is not None else (float(np.max(x)), float(np.min(x)))
     if hi == lo or not (math.isfinite(hi) and math.isfinite(lo)):  # max/min carry any nan or inf
         return False
     # a healthy block reaches each extreme once: counted first, the runs looked for only when it does not

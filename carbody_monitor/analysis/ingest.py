@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from carbody_monitor.analysis.block_run import clip_pieces, feed_run
 from carbody_monitor.analysis.epochs import DataClock, SpectrumStage
-from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, is_clipped, is_flat
+from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, Extremes, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.analysis.timebase import RateError, RateFit, Run, SampleClock, fit_rate
@@ -126,7 +126,8 @@ class ChannelInput:
         placement steps: each is judged as if it came alone, the samples go to the spectrum in one piece)."""
         h = self.health
         assert self.index is not None
-        if not math.isfinite(float(np.sum(x))) and not np.all(np.isfinite(x)):  # a finite sum: every sample is
+        hi, lo = float(x.max()), float(x.min())  # both finite: every sample is (max and min carry any nan or inf)
+        if not (math.isfinite(hi) and math.isfinite(lo)):
             if steps > 1:  # the pieces one by one: only those with a non-finite sample are dropped
                 n = x.size // steps
                 for i in range(steps):
@@ -141,8 +142,8 @@ class ChannelInput:
             h.flat = is_flat(pieces[-1], self.p.flat_threshold)  # as the last piece's
             clip_pieces(self, pieces, np.full(steps, now), CLIP_SAMPLES)
         else:
-            h.flat = is_flat(x, self.p.flat_threshold)
-            self._clip_check(x, now)
+            h.flat = is_flat(x, self.p.flat_threshold, (hi, lo))
+            self._clip_check(x, now, (hi, lo))
         for hook in self.raw_hooks:
             hook(self.name, x, self.index, self.fs)
         self.index += x.size
@@ -160,11 +161,11 @@ class ChannelInput:
             doc["stamps_rate_hz"] = self.rate_fit.rate_hz
         return doc
 
-    def _clip_check(self, x: Array, now: float) -> None:
+    def _clip_check(self, x: Array, now: float, extremes: Extremes) -> None:
         """Clipping judged on at least ``CLIP_SAMPLES`` at a time: stamped samples come in pieces of 64, where
-        one slow crest of a quantised signal looks like a flat top."""
+        one slow crest of a quantised signal looks like a flat top. ``extremes``: ``x``'s (max, min)."""
         if x.size >= CLIP_SAMPLES and not self._clip_buf:
-            if is_clipped(x):
+            if is_clipped(x, extremes=extremes):
                 self.health.report("clipped", now)
             return
         self._clip_buf.append(x)

@@ -8,6 +8,7 @@ every item; the first sensor of the list is the one the item is judged on.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Sequence
 
@@ -20,6 +21,7 @@ from carbody_monitor.analysis.line_test import edge_share
 from carbody_monitor.analysis.modes import Mode, label
 from carbody_monitor.analysis.params import AnalysisParams
 from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
+from carbody_monitor.analysis.report import peak_label
 from carbody_monitor.contract import EQUIPMENT, ITEM_SENSORS
 
 Array = NDArray[np.float64]
@@ -38,6 +40,11 @@ class Spectrum:
     peaks: list[Attributed]
     weighted_rms: float  # ISO 2631-1 Wk over 0.4–100 Hz, m/s²
     velocity_rms_mm_s: float  # RMS velocity over 10–1000 Hz, mm/s
+
+    @functools.cached_property
+    def peaks_text(self) -> str:
+        """The four strongest peaks as a channel's message names them (formed once, not at every report)."""
+        return ", ".join(f"{a.peak.frequency_hz:.2f} Hz {peak_label(a.source, a.harmonic)}" for a in self.peaks[:4])
 
 
 class LineAnalysis:

@@ -69,6 +69,21 @@ class ToneFinder:
         half = max(self.wlen // 2, 2 * lobe + 4)  # at least 4 floor bins each side of the lobe
         self.floor_offsets = np.r_[np.arange(-half, -2 * lobe), np.arange(2 * lobe + 1, half + 1)]
         self.lobe_offsets = np.arange(-lobe, lobe + 1)
+        # a band whose peaks' windows all lie inside the spectrum needs no clipping of their indices
+        self._inside = self.lo - half >= 0 and self.hi - 1 + half <= self.n - 1
+        m = self.floor_offsets.size
+        self._mid = [m // 2] if m % 2 else [m // 2 - 1, m // 2]  # the median's order statistics
+
+    def _at(self, k: NDArray[np.intp], offsets: NDArray[np.intp]) -> NDArray[np.intp]:
+        """Bins ``k + offsets`` (peaks × offsets), clipped to the spectrum where they may leave it."""
+        idx = k[:, None] + offsets
+        return idx if self._inside else np.clip(idx, 0, self.n - 1)
+
+    def _median_floor(self, psd: Array, k: NDArray[np.intp]) -> Array:
+        """Median of each peak's floor bins: ``np.median``'s value, from one partition (a quarter of its cost)."""
+        part = np.partition(psd[self._at(k, self.floor_offsets)], self._mid, axis=1)
+        mid = self._mid
+        return part[:, mid[0]] if len(mid) == 1 else (part[:, mid[0]] + part[:, mid[1]]) / 2
 
     def find(self, psd: Array, n_averages: int = 1) -> list[Peak]:
         """Tones of ``psd`` (unit²/Hz), strongest first, at most ``max_peaks``."""
@@ -83,11 +98,10 @@ class ToneFinder:
         if idx.size == 0:
             return []
         k = idx + self.lo
-        padded_floor = np.clip(k[:, None] + self.floor_offsets, 0, n - 1)
         # noise floor: median of the prominence window without the tone's main lobe (±2·lobe)
-        floor = np.median(psd[padded_floor], axis=1)
+        floor = self._median_floor(psd, k)
         # tone power: main-lobe sum minus the floor under it (Parseval); std from the average
-        total = psd[np.clip(k[:, None] + self.lobe_offsets, 0, n - 1)].sum(axis=1) * df
+        total = psd[self._at(k, self.lobe_offsets)].sum(axis=1) * df
         p_noise = floor * self.lobe_offsets.size * df
         p_tone = np.maximum(total - p_noise, 0.0)
         amp = np.sqrt(2 * p_tone)
@@ -106,8 +120,8 @@ class ToneFinder:
         delta = np.clip(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5, 0.5)
         freq = (k + delta) * df
         order = np.argsort(-amp, kind="stable")[: p.max_peaks]
-        rows = zip(freq[order], amp[order], prom[order], floor[order], snr[order], rel[order], strict=True)
-        return [Peak(*map(float, row)) for row in rows]
+        rows = np.stack([freq, amp, prom, floor, snr, rel], axis=1)[order].tolist()  # Python floats, one call
+        return [Peak(*row) for row in rows]
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from carbody_monitor.analysis.comfort import iso10816_zone
 from carbody_monitor.analysis.ingest import ChannelInput
 from carbody_monitor.analysis.lines import Spectrum
-from carbody_monitor.analysis.report import ChannelReport, peak_label
+from carbody_monitor.analysis.report import ChannelReport
 from carbody_monitor.analysis.spectrum import WelchParams
 from carbody_monitor.contract import OK
 
@@ -25,9 +25,7 @@ def channel_report(
     """A channel's health, its latest analysed spectrum's peaks and comfort values, and its clock."""
     level, msg = ch.health.status(now)
     if spec is not None and segments and level == OK:
-        msg = "ok, peaks: " + ", ".join(
-            f"{a.peak.frequency_hz:.2f} Hz {peak_label(a.source, a.harmonic)}" for a in spec.peaks[:4]
-        )
+        msg = "ok, peaks: " + spec.peaks_text
     wrms = spec.weighted_rms if spec else math.nan
     vrms = spec.velocity_rms_mm_s if spec else math.nan
     zone = iso10816_zone(vrms, machine_class) if math.isfinite(vrms) else ""

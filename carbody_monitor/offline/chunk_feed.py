@@ -147,9 +147,13 @@ class _State:
                 feed.monitor.set_speed(float(speeds[k]), self.now, self.now)
                 feed.speeds.add(float(speeds[k]), self.now)
             return
+        # the rows whose [t, f, angle] are all finite with f > 0, judged for all rows at once
+        usable = [False] * rows.shape[0]
+        if fast_rotor and tail is not None:
+            usable = (np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)).tolist()
         for k in range(rows.shape[0]):
             self.now = float(t_s[k])
-            if fast_rotor and tail is not None and np.all(np.isfinite(tail[k])) and tail[k, 1] > 0:
+            if usable[k] and tail is not None:
                 feed.monitor.set_rotor_hz(feed.rotor_topics[topic], float(tail[k, 1]), float(tail[k, 0]))
             else:
                 feed.feed(RawMessage(topic, kind, int(sub.log_time_ns[k]), 0, int(sub.sequence[k]),
