@@ -170,7 +170,8 @@ class _State:
         prefix_ok = n > 0 and tail >= 4 and bool(np.all(rows[:, :tail] == rows[0, :tail]))
         si = feed.prep.info.get(ch)
         taken = 0
-        if prefix_ok and declared == n:  # the stream's next blocks in one piece, once it has started
+        if prefix_ok and declared == n and rows.shape[0] > 1:  # the stream's next blocks in one piece, once it
+            # has started (one block goes the one-by-one way: the same checks, without the run's array set-up)
             x_all = rows[:, tail:].copy().view("<f4").astype(np.float64)
             taken = feed.monitor.feed_blocks(ch, x_all, t_s, sub.sequence.astype(np.int64))
         for k in range(taken, rows.shape[0]):
