@@ -16,6 +16,8 @@ equal to scipy's (indices and prominences) on noise, plateaus and tones.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -50,6 +52,15 @@ def _window_minima(x: Array, length: int) -> Array:
     return np.minimum(m[: x.size - length + 1], m[length - span : x.size - span + 1])
 
 
+@functools.lru_cache(maxsize=16)
+def _walk_offsets(half: int) -> Index:
+    """Offsets into the padded array of the samples ``1..half`` left and right of a peak, (1, 2, half)."""
+    steps = np.arange(1, half + 1)
+    out = (half + np.stack([-steps, steps]))[None]
+    out.flags.writeable = False
+    return out
+
+
 def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[Index, Array]:
     """Peaks of ``x`` whose prominence within ``wlen`` samples (odd, >= 3) is at least ``min_prominence``.
 
@@ -70,8 +81,7 @@ def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[I
     top = x[peaks]
     peaks = peaks[~(top - np.maximum(low[peaks], low[peaks + half]) < min_prominence)]  # NaN: walked
     top = x[peaks][:, None, None]
-    steps = np.arange(1, half + 1)
-    vals = padded[peaks[:, None, None] + half + np.stack([-steps, steps])[None]]  # (peak, left/right, step)
+    vals = padded[peaks[:, None, None] + _walk_offsets(half)]  # (peak, left/right, step)
     stopped = np.logical_or.accumulate(~(vals <= top), axis=2)  # from the first higher sample on (NaN too)
     bases = np.minimum(np.where(stopped, np.inf, vals).min(axis=2), top[:, :, 0])
     prominence = top[:, 0, 0] - bases.max(axis=1)

@@ -117,7 +117,7 @@ class ToneFinder:
         lb = np.log(np.maximum(psd[k], 1e-300))
         lc = np.log(np.maximum(psd[np.minimum(k + 1, n - 1)], 1e-300))
         den = la - 2 * lb + lc
-        delta = np.clip(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5, 0.5)
+        delta = np.minimum(np.maximum(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5), 0.5)  # a clip
         freq = (k + delta) * df
         order = np.argsort(-amp, kind="stable")[: p.max_peaks]
         rows = np.stack([freq, amp, prom, floor, snr, rel], axis=1)[order].tolist()  # Python floats, one call
