@@ -3,7 +3,9 @@
 Both run in this process on the same samples: ours streams 1 s blocks through the Monitor
 (sliding Welch, peaks, attribution, trends, estimates, comfort), updating after every block;
 the baseline is one ``scipy.signal.welch`` call per channel with the same segment, overlap and
-window. Targets: at most 2x the cost of welch, at least 1000x real time.
+window. Each side runs ``--repeat`` times, alternating, and its best time counts (the machine's speed
+drifts between runs; welch's first call was the slowest of three). Targets: at most 1.0x the cost of
+welch (issue 27), at least 1000x real time.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each side, alternating; the best of each")
     args = ap.parse_args()
     fs, block = 2048.0, 2048
     cfg = load_vehicle_config()
@@ -45,24 +48,28 @@ def main() -> int:
         for c, x in chunk.items():
             data[c][lo : lo + x.size] = x
 
-    mon = Monitor(params, cfg, load_catalogue())
-    t0 = time.perf_counter()
-    for k in range(n // block):
-        now = (k + 1) * block / fs
-        for c, x in data.items():
-            mon.feed_block(c, x[k * block : (k + 1) * block], now, seq=k)
-        mon.set_speed(300 / 3.6, now)
-        mon.update(now)
-    t_ours = time.perf_counter() - t0
+    ours, base = [], []
+    for _ in range(args.repeat):  # alternating, each side's best: this machine's speed drifts by tens of %
+        mon = Monitor(params, cfg, load_catalogue())
+        t0 = time.perf_counter()
+        for k in range(n // block):
+            now = (k + 1) * block / fs
+            for c, x in data.items():
+                mon.feed_block(c, x[k * block : (k + 1) * block], now, seq=k)
+            mon.set_speed(300 / 3.6, now)
+            mon.update(now)
+        ours.append(time.perf_counter() - t0)
 
-    t0 = time.perf_counter()
-    for x in data.values():
-        welch(x, fs=fs, window=params.window, nperseg=mon.welch_params.nperseg,
-              noverlap=mon.welch_params.noverlap)
-    t_welch = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for x in data.values():
+            welch(x, fs=fs, window=params.window, nperseg=mon.welch_params.nperseg,
+                  noverlap=mon.welch_params.noverlap)
+        base.append(time.perf_counter() - t0)
+    t_ours, t_welch = min(ours), min(base)
     res = {
         "ours_s": t_ours,
         "welch_s": t_welch,
+        "repeats": {"ours_s": ours, "welch_s": base},
         "cost_ratio": t_ours / t_welch,
         "realtime_factor": args.hours * 3600 / t_ours,
     }
@@ -74,7 +81,8 @@ def main() -> int:
             "(target >= 1000x)"
         )
         print(
-            f"scipy.signal.welch on the same data: {t_welch:.2f} s -> cost ratio {res['cost_ratio']:.2f} (target <= 2)"
+            f"scipy.signal.welch on the same data: {t_welch:.2f} s -> cost ratio {t_ours / t_welch:.2f} "
+            "(target <= 1.0, issue 27)"
         )
     return 0
 

@@ -3,12 +3,13 @@
 The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 bags) is written once
 into ``--archive`` (kept for later runs). Each run analyses every bag into a fresh store; bags per
 second of wall time are compared: Dask with 1 worker against serial (the scheduler's overhead, target
-within 15 %) and 2 workers against 1 (the scaling, target >= 1.7x on 2 cores). The stores of all
-three runs must be equal. Every process runs with one BLAS/OpenMP thread — what Dask's nanny sets for
-its workers — so that "1 worker against serial" compares the scheduler, not two BLAS threads against
-one (with numpy's default threads the serial run is ~10 % faster on 2 cores). Also printed: the
-analysis cost per recorded hour (serial seconds per hour of snapshots), from which the README sizes a
-cluster for a fleet.
+within 15 %) and 2 workers against 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The stores of all
+three runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker server and no
+cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
+thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the
+scheduler, not two BLAS threads against one (with numpy's default threads the serial run is ~10 % faster
+on 2 cores). Also printed: the analysis cost per recorded hour (serial seconds per hour of snapshots),
+from which the README sizes a cluster for a fleet.
 
 Baseline of the serial run (issue 27): a loop over the same bags in this process that iterates each file's
 messages with the ``mcap`` reader (CRCs checked), takes the float32 samples of the accelerometer blocks and runs
@@ -26,6 +27,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # b
 import argparse  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -72,7 +74,23 @@ def _block(d: bytes) -> Any:
     return np.frombuffer(d, "<f4", n, pos + 4)
 
 
+def one_run(scheduler: str, workers: int, archive: str, store: str) -> dict[str, float]:
+    """``analyze_fleet`` timed in this process, the analysis stack imported before the clock starts (as the
+    baseline's libraries are before its clock)."""
+    import scipy.signal  # noqa: F401
+
+    import carbody_monitor.offline.analyze  # noqa: F401
+
+    t0 = time.perf_counter()
+    run = analyze_fleet(archive, store, scheduler=scheduler, workers=workers, progress=lambda i, n, p: None)
+    return {"seconds": time.perf_counter() - t0, "bags": run.bags_new}
+
+
 def main() -> int:
+    if sys.argv[1:2] == ["--run"]:  # one configuration, in its own process (see below)
+        sched, workers, archive_s, store_s = sys.argv[2:6]
+        print(json.dumps(one_run(sched, int(workers), archive_s, store_s)))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cars", type=int, default=40)
@@ -87,23 +105,19 @@ def main() -> int:
         print(f"writing the archive {archive} ({a.cars} x {a.days} bags) ...", file=sys.stderr, flush=True)
         write_fleet(archive, a.cars, a.days, seed=11, snapshot_s=a.snapshot_s)
         marker.touch()
-    # the analysis stack imported before any clock starts, as the baseline's libraries are before its clock
-    import scipy.signal  # noqa: F401
-
-    import carbody_monitor.offline.analyze  # noqa: F401
-
-    quiet = lambda i, n, p: None  # noqa: E731
     results = {}
     stores = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, sched, workers in (("serial", "serial", 1), ("dask1", "local", 1), ("dask2", "local", 2)):
             store = Path(tmp) / name
-            t0 = time.perf_counter()
-            run = analyze_fleet(archive, store, scheduler=sched, workers=workers, progress=quiet)
-            dt = time.perf_counter() - t0  # including the cluster's start
-            results[name] = {"seconds": dt, "bags": run.bags_new, "bags_per_s": run.bags_new / dt}
+            # each run in a fresh process, as a user's: no cluster, worker server or cache left by the one before
+            out = subprocess.run([sys.executable, __file__, "--run", sched, str(workers), str(archive), str(store)],
+                                 capture_output=True, text=True, check=True)
+            run = json.loads(out.stdout.splitlines()[-1])
+            dt = run["seconds"]  # including the cluster's start
+            results[name] = {"seconds": dt, "bags": run["bags"], "bags_per_s": run["bags"] / dt}
             stores[name] = read_store(store).to_pylist()
-            print(f"{name}: {run.bags_new} bags in {dt:.1f} s", file=sys.stderr, flush=True)
+            print(f"{name}: {run['bags']} bags in {dt:.1f} s", file=sys.stderr, flush=True)
     equal = all(same_rows(stores[n], stores["serial"]) for n in ("dask1", "dask2"))
     from carbody_monitor.analysis.params import load_analysis_params
 

@@ -28,6 +28,7 @@ from carbody_monitor.fleet.store import stored_bags, write_part
 
 SCHEDULER_TIMEOUT_S = 10.0  #: a scheduler address that does not answer within this is an error
 WORKER_MALLOC_TRIM_BYTES = 128 << 20  #: glibc's trim threshold in the local cluster's workers (see _run)
+WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker processes (see _preload_forkserver)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +43,17 @@ class FleetRun:
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def _preload_forkserver() -> None:
+    """The local workers are forked from a server that has imported the analysis once (``forkserver``):
+    spawned workers each imported it again at their first bag, and a spawned cluster took 0.25 s to close
+    against 0.03 s. Dask sets the server's preload list (``distributed``) at its first use of the context;
+    it is set here first, with the analysis added, so Dask leaves it as it is."""
+    from distributed.utils import get_mp_context
+
+    if WORKER_START_METHOD == "forkserver":
+        get_mp_context().set_forkserver_preload(["distributed", "carbody_monitor.fleet.rows"])
 
 
 def _run(
@@ -63,10 +75,12 @@ def _run(
     # give memory back) is raised to 128 MiB: with it glibc handed the heap back and faulted it in again for
     # every PSD's arrays, and a bag took 1.5x the CPU it takes in one process (2.3 s against 1.5 s for 40 bags)
     settings = {"distributed.worker.profile.enabled": False,
-                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES}
+                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES,
+                "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
     with dask.config.set(settings):
         cluster = None
         if scheduler == "local":
+            _preload_forkserver()
             cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
             )
