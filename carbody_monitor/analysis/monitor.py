@@ -1,14 +1,12 @@
 """The condition monitor: channels in, a :class:`~carbody_monitor.analysis.report.Report` out.
 
-:class:`Monitor` is what the analysis node, the offline ``analyze``, the fleet and the benchmarks run (all
-of them build it with :mod:`carbody_monitor.analysis.factory`). It is assembled from parts, each in its
-own module:
+:class:`Monitor` is what the analysis node, the offline ``analyze``, the fleet and the benchmarks run (all of them
+build it with :mod:`carbody_monitor.analysis.factory`). It is assembled from parts, each in its own module:
 
 - ingest and health (:mod:`~carbody_monitor.analysis.ingest`): blocks or stamped IMU samples per
   channel, checked, into streaming Welch PSDs snapshotted at fixed points of the data clock;
 - spectra and lines (:mod:`~carbody_monitor.analysis.lines`): peaks, attribution, comfort values;
-- the items (:mod:`~carbody_monitor.analysis.items`) and their detectors
-  (:mod:`~carbody_monitor.analysis.detectors`);
+- the items (:mod:`~carbody_monitor.analysis.items`), their detectors (:mod:`~carbody_monitor.analysis.detectors`);
 - the report (:mod:`~carbody_monitor.analysis.report`);
 - what it watches (:mod:`~carbody_monitor.analysis.subjects`): a car of the vehicle model, or machines of a
   machine file, whose items are followed by order tracks (:mod:`~carbody_monitor.analysis.orders`).
@@ -206,6 +204,13 @@ class Monitor:
             self.speed_mps = float(speed_mps)
             self.speed_time = now if now is not None else t
             self.speeds.add(t, float(speed_mps))
+
+    def set_speeds(self, speeds_mps: Any, t: Any) -> None:
+        """:meth:`set_speed` of each speed (m/s) at its data time ``t`` (s, in time order, each received then)."""
+        v, ts = np.asarray(speeds_mps, dtype=np.float64), np.asarray(t, dtype=np.float64)
+        if (ok := np.isfinite(v) & (v >= 0) & np.isfinite(ts)).any():
+            self.speeds.extend(ts[ok].tolist(), v[ok].tolist())
+            self.speed_mps, self.speed_time = float(v[ok][-1]), float(ts[ok][-1])
 
     # ------------------------------------------------------------------ analysis
     def update(self, now: float, final: bool = False) -> Report:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import collections
+import itertools
 
 
 class TimedValues:
@@ -32,6 +33,18 @@ class TimedValues:
         while self._t and self._t[-1] - self._t[0] > self.keep_s:
             self._t.popleft()
             self._v.popleft()
+
+    def extend(self, t: list[float], values: list[float]) -> None:
+        """:meth:`add` of each pair; pairs in time order after the newest are appended at once."""
+        if t and (not self._t or t[0] >= self._t[-1]) and all(a <= b for a, b in itertools.pairwise(t)):
+            self._t.extend(t)
+            self._v.extend(values)
+            while self._t[-1] - self._t[0] > self.keep_s:  # what adding them one by one would have dropped
+                self._t.popleft()
+                self._v.popleft()
+            return
+        for a, v in zip(t, values, strict=True):
+            self.add(a, v)
 
     @property
     def latest_time(self) -> float | None:

@@ -57,6 +57,11 @@ class _State:
         self.t_last = -math.inf
         self.counts: dict[str, int] = {}
         self.done = False
+        # layouts verified by decoding one message, by (topic, message size, the bytes before the values):
+        # a message whose bytes before its values are those of a verified one has its layout (the CDR header,
+        # the array's dimensions, its count), so its values are read at the same offset without decoding it
+        self._rotor_layouts: set[tuple[str, int, bytes]] = set()
+        self._block_layouts: dict[tuple[str, int], tuple[bytes, int, int | None]] = {}
 
     def feed_batch(self, b: ChunkBatch, feed: Any, reports_until: Any) -> bool:
         """Feed one chunk; True once the window's end is passed."""
@@ -135,17 +140,22 @@ class _State:
         tail = rows[:, -24:].copy().view("<f8") if sub.size >= 28 else None
         fast_rotor = False
         if topic in feed.rotor_topics and kind == FLOAT64_ARRAY and tail is not None:
-            try:
-                fast_rotor = np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0])
-            except ValueError:
-                fast_rotor = False
+            key = (topic, sub.size, rows[0, :-24].tobytes())
+            fast_rotor = key in self._rotor_layouts
+            if not fast_rotor:
+                try:
+                    fast_rotor = np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0])
+                except ValueError:
+                    fast_rotor = False
+                if fast_rotor:
+                    self._rotor_layouts.add(key)
         if (topic == feed.speed_topic and kind == FLOAT64 and sub.size == 12
                 and bool(np.all(sub.scalar(0, "<u4") == CDR_LE_U4))):
             speeds = sub.scalar(4, "<f8")  # std_msgs/Float64: the CDR header and the value
-            for k in range(rows.shape[0]):  # as _Feed.feed does with each message's value
-                self.now = float(t_s[k])
-                feed.monitor.set_speed(float(speeds[k]), self.now, self.now)
-                feed.speeds.add(float(speeds[k]), self.now)
+            # as _Feed.feed does with each message's value, all of them at once
+            feed.monitor.set_speeds(speeds, t_s)
+            feed.speeds.extend(speeds.tolist(), float(t_s[0]))
+            self.now = float(t_s[-1])
             return
         # the rows whose [t, f, angle] are all finite with f > 0, judged for all rows at once
         usable = [False] * rows.shape[0]
@@ -159,13 +169,24 @@ class _State:
                 feed.feed(RawMessage(topic, kind, int(sub.log_time_ns[k]), 0, int(sub.sequence[k]),
                                      rows[k].tobytes()), self.now)
 
+    def _block_layout(self, ch: str, size: int, row: np.ndarray) -> tuple[int, int | None]:
+        """(samples, declared size) of a block message of ``size`` bytes, from its decoding or a verified layout
+        (-1 samples: it does not decode)."""
+        known = self._block_layouts.get((ch, size))
+        if known is not None and row[: len(known[0])].tobytes() == known[0]:
+            return known[1], known[2]
+        try:
+            x0, declared = decode_block(row.tobytes())
+        except Exception:
+            return -1, None
+        n = x0.size
+        if n > 0 and size - 4 * n >= 4:
+            self._block_layouts[(ch, size)] = (row[: size - 4 * n].tobytes(), n, declared)
+        return n, declared
+
     def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray) -> None:
         rows = sub.rows()
-        try:
-            x0, declared = decode_block(rows[0].tobytes())
-        except Exception:
-            x0, declared = None, None
-        n = x0.size if x0 is not None else -1
+        n, declared = self._block_layout(ch, sub.size, rows[0])
         tail = sub.size - 4 * n
         prefix_ok = n > 0 and tail >= 4 and bool(np.all(rows[:, :tail] == rows[0, :tail]))
         si = feed.prep.info.get(ch)

@@ -52,6 +52,12 @@ class SpeedSummary:
         self.values_mps.append(v)
         self.first_s = t if self.first_s is None else self.first_s
 
+    def extend(self, v: list[float], t_first: float) -> None:
+        """:meth:`add` of each value, the first at ``t_first``."""
+        if v:
+            self.values_mps.extend(v)
+            self.first_s = t_first if self.first_s is None else self.first_s
+
     def median_kmh(self) -> float:
         return float(np.median(self.values_mps)) * 3.6 if self.values_mps else math.nan
 
