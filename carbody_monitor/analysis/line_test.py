@@ -119,6 +119,14 @@ class DetectionParams:
     lobe_bins: int = 2
 
 
+@functools.lru_cache(maxsize=8)
+def _reference_offsets(lobe: int, m: int) -> NDArray[np.intp]:
+    """Offsets of the ``m`` reference bins each side of a line, outside its main lobe (± ``lobe``)."""
+    out = np.r_[np.arange(-lobe - m, -lobe), np.arange(lobe + 1, lobe + 1 + m)]
+    out.flags.writeable = False
+    return out
+
+
 def detect_line(
     f: Array,
     psd: Array,
@@ -142,11 +150,13 @@ def detect_line(
     width = hi - lo + 1
     lobe = params.lobe_bins
     m = params.reference_bins
-    near = np.r_[np.arange(k - lobe - m, k - lobe), np.arange(k + lobe + 1, k + lobe + 1 + m)]
-    near = near[(near >= 0) & (near < f.size)]
+    near = k + _reference_offsets(lobe, m)
+    if near[0] < 0 or near[-1] >= f.size:
+        near = near[(near >= 0) & (near < f.size)]
     if near.size < 4:
         return None
-    level = float(np.mean(psd[near]))
+    ref = psd[near]
+    level = float(ref.sum()) / ref.size  # np.mean's value, without its dispatch
     threshold = _threshold(params.false_detection / width, round(dof, 3), round(dof * near.size / 2, 3))
     peak = float(psd[k])
     ratio = peak / level if level > 0 else math.inf
@@ -157,7 +167,7 @@ def detect_line(
     den = la - 2 * lb + lc
     delta = max(-0.5, min(0.5, 0.5 * (la - lc) / den)) if den < 0 else 0.0
     freq = (k + delta) * df
-    lobe_sum = float(np.sum(psd[max(k - lobe, 0) : k + lobe + 1])) * df
+    lobe_sum = float(psd[max(k - lobe, 0) : k + lobe + 1].sum()) * df
     p_noise = level * (2 * lobe + 1) * df
     p_tone = max(lobe_sum - p_noise, 0.0)
     amp = math.sqrt(2 * p_tone) if detected else 0.0
