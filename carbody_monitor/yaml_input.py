@@ -81,16 +81,9 @@ def compose(text: str | bytes, source: str) -> yaml.Node | None:
             ) from None
     if "\x00" in text:
         raise ConfigError(f"{source}: not a text file (NUL byte at offset {text.index(chr(0))})")
-    depth = 0
     try:
-        for event in yaml.parse(text, Loader=PARSER):
-            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
-                depth += 1
-                if depth > MAX_DEPTH:
-                    line = event.start_mark.line + 1 if event.start_mark is not None else "?"
-                    raise ConfigError(f"{source}: nesting deeper than {MAX_DEPTH} levels at line {line}; refused")
-            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
-                depth -= 1
+        if PARSER is Loader:  # PyYAML's own composer recurses: the depth is counted on the events first
+            _check_event_depth(text, source)
         node = yaml.compose(text, Loader=PARSER)
     except yaml.YAMLError as exc:
         if "maximum nesting depth" in str(exc):  # libyaml's own limit (1000) stops it before our count
@@ -99,8 +92,42 @@ def compose(text: str | bytes, source: str) -> yaml.Node | None:
             raise ConfigError(f"{source}: nesting deeper than {MAX_DEPTH} levels at line {line}; refused") from None
         raise _malformed(exc, source) from None
     if node is not None:
+        if PARSER is not Loader:  # libyaml composes up to its own limit (1000 levels): counted on the nodes
+            _check_node_depth(node, source)
         _expanded(node, {}, source)
     return node
+
+
+def _deep(line: object, source: str) -> ConfigError:
+    return ConfigError(f"{source}: nesting deeper than {MAX_DEPTH} levels at line {line}; refused")
+
+
+def _check_event_depth(text: str, source: str) -> None:
+    """Refuse nesting deeper than :data:`MAX_DEPTH`, counted on the parser's events."""
+    depth = 0
+    for event in yaml.parse(text, Loader=PARSER):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise _deep(event.start_mark.line + 1 if event.start_mark is not None else "?", source)
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+
+
+def _check_node_depth(root: yaml.Node, source: str) -> None:
+    """The same refusal on a composed tree, walked in document order without recursion (the first collection
+    too deep is the one the events would name)."""
+    stack: list[tuple[yaml.Node, int]] = [(root, 1)]
+    seen: set[int] = set()
+    while stack:
+        node, depth = stack.pop()
+        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) or id(node) in seen:
+            continue  # an alias repeats a collection already walked (and counted where it first appeared)
+        seen.add(id(node))
+        if depth > MAX_DEPTH:
+            raise _deep(node.start_mark.line + 1 if node.start_mark is not None else "?", source)
+        children = [c for kv in node.value for c in kv] if isinstance(node, yaml.MappingNode) else node.value
+        stack.extend((c, depth + 1) for c in reversed(children))
 
 
 def parse(text: str | bytes, source: str) -> Any:
