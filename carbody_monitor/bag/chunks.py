@@ -112,39 +112,64 @@ def _batches(path: Path, summary: Any, chans: dict[int, Any], schema: dict[int, 
                 continue
             fh.seek(ci.chunk_start_offset)
             raw = fh.read(ci.chunk_length + ci.message_index_length)
-            records = _records(raw, ci, path)
-            rec = np.frombuffer(records, np.uint8)
-            fixed: dict[str, Fixed] = {}
-            other: list[RawMessage] = []
-            first = (np.iinfo(np.int64).max, 0)  # (offset, log time) of the first stored wanted message
-            for cid in ids:
-                at = ci.message_index_offsets[cid] - ci.chunk_start_offset
-                if raw[at] != 0x07:
-                    raise ChunkError(f"{path}: message index of channel {cid} at {at + ci.chunk_start_offset}")
-                n_bytes = int.from_bytes(raw[at + 11:at + 15], "little")
-                idx = np.frombuffer(raw, INDEX, n_bytes // 16, at + 15)
-                if idx.size:
-                    k = int(np.argmin(idx["offset"]))
-                    first = min(first, (int(idx["offset"][k]), int(idx["log_time"][k])))
-                idx = idx[np.argsort(idx["log_time"], kind="stable")]
-                off = idx["offset"].astype(np.int64)
-                if off.size and (int(off.min()) < 0 or int(off.max()) + MESSAGE_HEADER > rec.size):
-                    raise ChunkError(f"{path}: a message index of channel {cid} points outside its chunk")
-                lengths = scalars(rec, off + 1, "<u8")
-                topic, kind = chans[cid].topic, schema[cid]
-                if off.size >= min_fixed and np.all(lengths == lengths[0]):
-                    n = int(lengths[0]) - (MESSAGE_HEADER - 9)
-                    if n < 0 or int(off.max()) + MESSAGE_HEADER + n > rec.size:
-                        raise ChunkError(f"{path}: a message of channel {cid} reaches past its chunk")
-                    fixed[topic] = Fixed(scalars(rec, off + 15, "<u8"), scalars(rec, off + 11, "<u4"), rec,
-                                         off + MESSAGE_HEADER, n)
-                else:
-                    for o, ln in zip(off.tolist(), lengths.tolist(), strict=True):
-                        r = records[o + 9:o + 9 + ln]
-                        other.append(RawMessage(topic, kind, u64(r, 6), u64(r, 14),
-                                                int.from_bytes(r[2:6], "little"), bytes(r[22:])))
-            other.sort(key=lambda m: m.log_time_ns)
-            yield ChunkBatch(fixed, other, first[1])
+            yield _batch(path, raw, _records(raw, ci, path), ci, ids, chans, schema, min_fixed)
+
+
+def _indexes(path: Path, raw: bytes, ci: Any, ids: list[int]) -> list[NDArray[Any]]:
+    """The ``MessageIndex`` entries of each of the channels ``ids``, as read (not sorted)."""
+    out = []
+    for cid in ids:
+        at = ci.message_index_offsets[cid] - ci.chunk_start_offset
+        if raw[at] != 0x07:
+            raise ChunkError(f"{path}: message index of channel {cid} at {at + ci.chunk_start_offset}")
+        n_bytes = int.from_bytes(raw[at + 11:at + 15], "little")
+        out.append(np.frombuffer(raw, INDEX, n_bytes // 16, at + 15))
+    return out
+
+
+def _batch(path: Path, raw: bytes, records: memoryview, ci: Any, ids: list[int], chans: dict[int, Any],
+           schema: dict[int, str], min_fixed: int) -> ChunkBatch:
+    """One chunk's messages of the channels ``ids``. The index entries of all of them are checked and their
+    records' lengths, times and sequence numbers gathered in one pass each, then cut per channel: a chunk of a
+    second holds a few messages a channel, where numpy's cost is its calls, not their size."""
+    rec = np.frombuffer(records, np.uint8)
+    idxs = _indexes(path, raw, ci, ids)
+    every = np.concatenate(idxs) if len(idxs) > 1 else idxs[0]
+    if not every.size:
+        return ChunkBatch({}, [], 0)
+    k = int(np.argmin(every["offset"]))
+    first_ns = int(every["log_time"][k])  # the first stored wanted message's
+    off_all = every["offset"].astype(np.int64)
+    if int(off_all.min()) < 0 or int(every["offset"].max()) + MESSAGE_HEADER > rec.size:
+        bad = next(cid for cid, i in zip(ids, idxs, strict=True)
+                   if i.size and (int(i["offset"].astype(np.int64).min()) < 0
+                                  or int(i["offset"].max()) + MESSAGE_HEADER > rec.size))
+        raise ChunkError(f"{path}: a message index of channel {bad} points outside its chunk")
+    lengths_all = scalars(rec, off_all + 1, "<u8")
+    fixed: dict[str, Fixed] = {}
+    other: list[RawMessage] = []
+    lo = 0
+    for cid, idx in zip(ids, idxs, strict=True):
+        hi = lo + idx.size
+        off, lengths, t = off_all[lo:hi], lengths_all[lo:hi], idx["log_time"]
+        lo = hi
+        if t.size > 1 and bool(np.any(t[1:] < t[:-1])):  # in log-time order (stored order, almost always)
+            order = np.argsort(t, kind="stable")
+            off, lengths = off[order], lengths[order]
+        topic, kind = chans[cid].topic, schema[cid]
+        if off.size >= min_fixed and lengths.min() == lengths.max():
+            n = int(lengths[0]) - (MESSAGE_HEADER - 9)
+            if n < 0 or int(off.max()) + MESSAGE_HEADER + n > rec.size:
+                raise ChunkError(f"{path}: a message of channel {cid} reaches past its chunk")
+            fixed[topic] = Fixed(scalars(rec, off + 15, "<u8"), scalars(rec, off + 11, "<u4"), rec,
+                                 off + MESSAGE_HEADER, n)
+        else:
+            for o, ln in zip(off.tolist(), lengths.tolist(), strict=True):
+                r = records[o + 9:o + 9 + ln]
+                other.append(RawMessage(topic, kind, u64(r, 6), u64(r, 14),
+                                        int.from_bytes(r[2:6], "little"), bytes(r[22:])))
+    other.sort(key=lambda m: m.log_time_ns)
+    return ChunkBatch(fixed, other, first_ns)
 
 
 def _records(raw: bytes, ci: Any, path: Path) -> memoryview:

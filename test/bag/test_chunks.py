@@ -91,3 +91,46 @@ def test_a_damaged_chunk_is_found_and_the_bag_is_read_the_general_way_with_its_l
     assert any("read message by message" in w for w in r.warnings)
     assert r.losses.to_json() and "nothing" not in r.losses.line()  # the general reader counted what was lost
     np.testing.assert_array_less(0, [len(r.report.items)])
+
+
+def _small_mcap(path, times_a):
+    """An uncompressed MCAP of two channels in one chunk: ``a`` at ``times_a`` (as given), ``b`` in order."""
+    from carbody_monitor.bag.mcap_writer import McapFileWriter
+
+    with open(path, "wb") as fh:
+        w = McapFileWriter(fh, compression="")
+        w.start("ros2", "test")
+        sid = w.add_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+        a = w.add_channel("/a", "cdr", sid, {})
+        b = w.add_channel("/b", "cdr", sid, {})
+        for i, t in enumerate(times_a):
+            w.add_message(a, t, bytes(12) + bytes([i]), sequence=i)
+            w.add_message(b, 1000 + i, bytes(12), sequence=i)
+        w.finish()
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        return make_reader(fh).get_summary().chunk_indexes[0]
+
+
+def test_an_index_out_of_log_time_order_is_read_in_log_time_order(tmp_path):
+    mcap = tmp_path / "x.mcap"
+    _small_mcap(mcap, [50, 10, 30, 20])  # stored in this order; the reader gives log-time order
+    (batch,) = list(chunk_batches(mcap, ["/a", "/b"], min_fixed=1))
+    a = batch.fixed["/a"]
+    assert a.log_time_ns.tolist() == [10, 20, 30, 50]
+    assert a.rows()[:, -1].tolist() == [1, 3, 2, 0]  # each time with its own message
+    assert a.sequence.tolist() == [1, 3, 2, 0]
+    assert batch.fixed["/b"].log_time_ns.tolist() == [1000, 1001, 1002, 1003]
+    assert batch.first_ns == 50  # the first message stored, as the message reader's first
+
+
+def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path):
+    mcap = tmp_path / "x.mcap"
+    ci = _small_mcap(mcap, [10, 20, 30])
+    data = bytearray(mcap.read_bytes())
+    at = ci.message_index_offsets[2] + 15 + 8  # channel /b's first entry's offset
+    data[at : at + 8] = (1 << 40).to_bytes(8, "little")
+    mcap.write_bytes(bytes(data))
+    with pytest.raises(ChunkError, match="message index of channel 2 points outside its chunk"):
+        list(chunk_batches(mcap, ["/a", "/b"], min_fixed=1))
