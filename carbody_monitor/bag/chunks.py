@@ -130,8 +130,8 @@ def _indexes(path: Path, raw: bytes, ci: Any, ids: list[int]) -> list[NDArray[An
 def _batch(path: Path, raw: bytes, records: memoryview, ci: Any, ids: list[int], chans: dict[int, Any],
            schema: dict[int, str], min_fixed: int) -> ChunkBatch:
     """One chunk's messages of the channels ``ids``. The index entries of all of them are checked and their
-    records' lengths, times and sequence numbers gathered in one pass each, then cut per channel: a chunk of a
-    second holds a few messages a channel, where numpy's cost is its calls, not their size."""
+    records' lengths gathered in one pass, then cut per channel: a chunk of a second holds a few messages a
+    channel, where numpy's cost is its calls, not their size."""
     rec = np.frombuffer(records, np.uint8)
     idxs = _indexes(path, raw, ci, ids)
     every = np.concatenate(idxs) if len(idxs) > 1 else idxs[0]
@@ -139,12 +139,12 @@ def _batch(path: Path, raw: bytes, records: memoryview, ci: Any, ids: list[int],
         return ChunkBatch({}, [], 0)
     k = int(np.argmin(every["offset"]))
     first_ns = int(every["log_time"][k])  # the first stored wanted message's
-    off_all = every["offset"].astype(np.int64)
-    if int(off_all.min()) < 0 or int(every["offset"].max()) + MESSAGE_HEADER > rec.size:
+    # the offsets are uint64: one past the records (2**63 and above too) is caught by the largest
+    if int(every["offset"].max()) + MESSAGE_HEADER > rec.size:
         bad = next(cid for cid, i in zip(ids, idxs, strict=True)
-                   if i.size and (int(i["offset"].astype(np.int64).min()) < 0
-                                  or int(i["offset"].max()) + MESSAGE_HEADER > rec.size))
+                   if i.size and int(i["offset"].max()) + MESSAGE_HEADER > rec.size)
         raise ChunkError(f"{path}: a message index of channel {bad} points outside its chunk")
+    off_all = every["offset"].astype(np.int64)
     lengths_all = scalars(rec, off_all + 1, "<u8")
     fixed: dict[str, Fixed] = {}
     other: list[RawMessage] = []

@@ -125,12 +125,13 @@ def test_an_index_out_of_log_time_order_is_read_in_log_time_order(tmp_path):
     assert batch.first_ns == 50  # the first message stored, as the message reader's first
 
 
-def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path):
+@pytest.mark.parametrize("offset", [1 << 40, 1 << 63, (1 << 64) - 1])  # the last two: negative as int64
+def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path, offset):
     mcap = tmp_path / "x.mcap"
     ci = _small_mcap(mcap, [10, 20, 30])
     data = bytearray(mcap.read_bytes())
     at = ci.message_index_offsets[2] + 15 + 8  # channel /b's first entry's offset
-    data[at : at + 8] = (1 << 40).to_bytes(8, "little")
+    data[at : at + 8] = offset.to_bytes(8, "little")
     mcap.write_bytes(bytes(data))
     with pytest.raises(ChunkError, match="message index of channel 2 points outside its chunk"):
         list(chunk_batches(mcap, ["/a", "/b"], min_fixed=1))
