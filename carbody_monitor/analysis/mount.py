@@ -30,6 +30,7 @@ from carbody_monitor.contract import ERROR, OK, WARN
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
+FIT_BAND = (0.4, 2.5)  #: the fit's band, in multiples of the configured mount frequency
 WAITING_MAX = 64  #: unpaired segments kept per channel (about 2 min at 8192/4096 and 2048 Hz)
 
 
@@ -41,22 +42,28 @@ class Transmissibility:
     and a gap on one channel only pairs what is truly simultaneous. The last ``n_averages`` pairs' auto- and
     cross-spectra are kept in rings and summed when an estimate is asked for (a fit every few epochs): a
     running sum updated at every pair cost more, and its value depended on the order of its additions.
+
+    ``band_hz`` (lo, hi): only the bins of ``f`` in it are kept and estimated (a fit around the mount looks at
+    a few hundred of the segments' thousands of bins); default the whole of ``f``.
     """
 
-    def __init__(self, f: Array, n_averages: int, hop: int) -> None:
-        self.f = f
+    def __init__(self, f: Array, n_averages: int, hop: int, band_hz: tuple[float, float] | None = None) -> None:
+        lo, hi = (0, f.size) if band_hz is None else (
+            int(np.searchsorted(f, band_hz[0], "left")), int(np.searchsorted(f, band_hz[1], "right")))
+        self._bins = slice(lo, hi)
+        self.f = f[self._bins]
         self.hop = hop
         self._cap = n_averages
         self._waiting: dict[str, dict[int, CArray]] = {"base": {}, "item": {}}
-        self._pxx, self._pyy = np.zeros((n_averages, f.size)), np.zeros((n_averages, f.size))
-        self._pxy = np.zeros((n_averages, f.size), complex)
+        self._pxx, self._pyy = np.zeros((n_averages, self.f.size)), np.zeros((n_averages, self.f.size))
+        self._pxy = np.zeros((n_averages, self.f.size), complex)
         self.segments_total = 0
 
     def add(self, role: str, spectra: CArray, first_start: int) -> None:
         """Segments of one channel (``role`` "base" or "item"), the first starting at sample ``first_start``."""
         mine, other = self._waiting[role], self._waiting["item" if role == "base" else "base"]
         xs, ys = [], []
-        for i, spec in enumerate(spectra):
+        for i, spec in enumerate(spectra[:, self._bins]):
             key = first_start + i * self.hop
             if key in other:
                 o = other.pop(key)
@@ -64,7 +71,7 @@ class Transmissibility:
                 xs.append(x)
                 ys.append(y)
             else:
-                mine[key] = spec
+                mine[key] = spec.copy()  # the band alone, not a view holding the whole batch of segments
         if xs:
             self._add_pairs(np.array(xs[-self._cap :]), np.array(ys[-self._cap :]), len(xs))
         for d in (mine, other):  # a channel far behind the other (or stopped): keep a bounded backlog
@@ -88,7 +95,7 @@ class Transmissibility:
         return self._cap
 
     def estimate(self) -> tuple[Array, CArray, Array]:
-        """(f, H1, coherence γ²) of the pairs averaged."""
+        """(f, H1, coherence γ²) of the pairs averaged, at the kept bins' frequencies."""
         n = self.n
         sxx, syy, sxy = self._pxx[:n].sum(axis=0), self._pyy[:n].sum(axis=0), self._pxy[:n].sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -124,8 +131,8 @@ class MountFit:
 def fit_mount(
     f: Array, h1: CArray, coh: Array, n: int, f_nominal: float, xi_nominal: float, lines_hz: list[float]
 ) -> MountFit | None:
-    """Fit the SDOF transmissibility around ``f_nominal`` (0.4× to 2.5×), the ``lines_hz`` masked ±1 Hz."""
-    sel = (f >= 0.4 * f_nominal) & (f <= 2.5 * f_nominal) & (coh > 0.05) & (coh < 0.9999)
+    """Fit the SDOF transmissibility around ``f_nominal`` (:data:`FIT_BAND`), the ``lines_hz`` masked ±1 Hz."""
+    sel = (f >= FIT_BAND[0] * f_nominal) & (f <= FIT_BAND[1] * f_nominal) & (coh > 0.05) & (coh < 0.9999)
     for line in lines_hz:
         sel &= np.abs(f - line) > 1.0
     if np.count_nonzero(sel) < 8 or n < 4:
@@ -251,7 +258,7 @@ class MountTracker:
         self, f: Array, n_averages: int, hop: int, span: int, f_nominal: float, xi_nominal: float,
         tolerance_rel: float, baseline_s: float, change: float, broken: float, refit_hops: int = 16,
     ) -> None:
-        self.pairs = Transmissibility(f, n_averages, hop)
+        self.pairs = Transmissibility(f, n_averages, hop, (FIT_BAND[0] * f_nominal, FIT_BAND[1] * f_nominal))
         self.watch = MountWatch(f_nominal, tolerance_rel, baseline_s, change, broken)
         self.f_nominal, self.xi_nominal = f_nominal, xi_nominal
         self.hop, self.span, self.refit_hops = hop, span, refit_hops

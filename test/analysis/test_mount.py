@@ -116,6 +116,24 @@ def test_the_fit_recovers_a_known_mount_from_noisy_signals(fe, xi):
     assert abs(fit.frequency_hz / fe - 1) < 4 * fit.frequency_rel_std + 0.005
 
 
+def test_a_band_kept_estimates_its_bins_as_the_whole_spectrum_does():
+    rng = np.random.default_rng(8)
+    f = np.arange(513) * 0.25
+    full, band = Transmissibility(f, 16, 4096), Transmissibility(f, 16, 4096, (4.9, 30.75))
+    assert band.f[0] == 5.0 and band.f[-1] == 30.75
+    for i in range(24):  # more pairs than kept, arriving in both orders, one left waiting
+        x, y = (rng.standard_normal((2, f.size)) + 1j * rng.standard_normal((2, f.size)) for _ in range(2))
+        first, second = (("base", x), ("item", y)) if i % 2 else (("item", y), ("base", x))
+        for tr in (full, band):
+            tr.add(*first, i * 2 * 4096)
+            if i < 23:
+                tr.add(*second, i * 2 * 4096)
+    sel = (f >= 4.9) & (f <= 30.75)
+    for whole, kept in zip(full.estimate(), band.estimate(), strict=True):
+        np.testing.assert_array_equal(whole[sel], kept)
+    assert band.n == full.n == 16
+
+
 def test_the_mount_state_follows_its_baseline():
     from carbody_monitor.analysis.mount import MountFit
 
