@@ -3,7 +3,8 @@
 A recorded hour of per-sample ``sensor_msgs/Imu`` is 22 million messages; one Python object each is what
 limits a reader to ~10^5 messages a second. Here each chunk (the summary's chunk index) is decompressed once
 (zstd/lz4, the CRC of its records checked against the chunk's ``uncompressed_crc``: the general reader's
-:func:`~carbody_monitor.bag.mcap_records.chunk_records`; the summary read by its ``read_summary``), each
+:func:`~carbody_monitor.bag.mcap_records.chunk_records`; the summary the one the bag's other readers use,
+:meth:`~carbody_monitor.bag.reader.Bag.summary_of`), each
 wanted channel's ``MessageIndex`` record (after the chunk: ``(log_time, offset)`` pairs) is read as one numpy
 array, and the messages of a channel whose records all have one length — a driver's Imu, our blocks — are
 gathered into a 2-D ``uint8`` array (one row per message) by fancy indexing; records of other lengths come as
@@ -35,7 +36,8 @@ from mcap.records import Chunk
 from numpy.typing import NDArray
 
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.mcap_records import MESSAGE_HEADER, OP_CHUNK, chunk_records, read_summary, stream, u64
+from carbody_monitor.bag.mcap_records import MESSAGE_HEADER, OP_CHUNK, chunk_records, stream, u64
+from carbody_monitor.bag.mcap_summary import SummaryOf, read_summary
 from carbody_monitor.bag.reader import RawMessage
 
 INDEX = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
@@ -79,14 +81,15 @@ class ChunkBatch:
 COMPRESSIONS = ("", "zstd", "lz4")  #: what :func:`~carbody_monitor.bag.mcap_records.chunk_records` opens
 
 
-def chunk_batches(path: str | Path, topics: Iterable[str], min_fixed: int = 64) -> Iterator[ChunkBatch] | None:
+def chunk_batches(path: str | Path, topics: Iterable[str], min_fixed: int = 64,
+                  summary_of: SummaryOf = read_summary) -> Iterator[ChunkBatch] | None:
     """The chunks of ``path`` as :class:`ChunkBatch` es of the wanted ``topics``, in file order (see the module
     doc); None when the file is not eligible. A topic with fewer than ``min_fixed`` messages in a chunk comes
-    as RawMessages."""
+    as RawMessages; ``summary_of`` reads the file's summary (a bag's keeps the one it read)."""
     path = Path(path)
     try:
         with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-            summary = read_summary(mm)  # the footer and the summary CRC checked, as the general reader does
+            summary = summary_of(mm)  # the footer and the summary CRC checked, as the general reader does
     except (OSError, ValueError):  # unreadable, or empty (mmap of 0 bytes)
         return None
     if summary is None or not summary.chunk_indexes or summary.statistics is None:

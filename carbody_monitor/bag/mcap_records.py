@@ -1,8 +1,9 @@
 """The records of an MCAP file as the damage-tolerant scanner (:mod:`carbody_monitor.bag.mcap_scan`) reads them.
 
-The summary section (when its CRC holds), a chunk's header and records (decompressed, CRC-checked, its length
-field checked against its content), the message indexes that count what a chunk held, and the forward search
-for the next sound chunk after damage (zero and sparse regions skipped a mebibyte at a time).
+A chunk's header and records (decompressed, CRC-checked, its length field checked against its content), the
+message indexes that count what a chunk held, and the forward search for the next sound chunk after damage
+(zero and sparse regions skipped a mebibyte at a time). The summary section is
+:mod:`carbody_monitor.bag.mcap_summary`'s.
 """
 
 from __future__ import annotations
@@ -13,17 +14,25 @@ import os
 import re
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from io import BytesIO
 from typing import Any
 
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Chunk, ChunkIndex, Footer, Message, MessageIndex, Schema, Statistics
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    Message,
+    MessageIndex,
+    Schema,
+)
 
 MAGIC = b"\x89MCAP0\r\n"
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8  #: a Message record before its data: opcode, length, channel, sequence, times
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 0x07, 0x08, 0x0B, 0x0C, 0x0F
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX = 0x07, 0x08, 0x0B, 0x0C, 0x0D
+OP_DATA_END = 0x0F
 KNOWN = set(range(0x01, 0x10))
 MAX_CHUNK_UNCOMPRESSED = 1 << 30  # a header claiming more is not believed (bounded memory on garbage)
 MAX_CHUNK_RECORD = 1 << 30
@@ -33,64 +42,12 @@ _ZERO = bytes(1 << 20)
 _NONZERO = re.compile(rb"[^\x00]")
 
 
-@dataclasses.dataclass
-class Summary:
-    """The summary section, when the footer and the summary CRC are intact."""
-
-    schemas: dict[int, Schema]
-    channels: dict[int, Channel]
-    chunk_indexes: list[ChunkIndex]
-    statistics: Statistics | None
-    start: int
-
-
 def u64(mm: mmap.mmap | bytes | memoryview, pos: int) -> int:
     return int(struct.unpack_from("<Q", mm, pos)[0])
 
 
 def stream(buf: bytes) -> ReadDataStream:
     return ReadDataStream(BytesIO(buf))
-
-
-def read_summary(mm: mmap.mmap) -> Summary | None:
-    """The summary section if the footer is intact and its CRC matches, else None."""
-    size = len(mm)
-    if size < len(MAGIC) * 2 + FOOTER_SIZE or mm[size - len(MAGIC) :] != MAGIC:
-        return None
-    fpos = size - len(MAGIC) - FOOTER_SIZE
-    if mm[fpos] != OP_FOOTER or u64(mm, fpos + 1) != FOOTER_SIZE - 9:
-        return None
-    footer = Footer.read(stream(mm[fpos + 9 : fpos + FOOTER_SIZE]))
-    if footer.summary_start == 0 or not len(MAGIC) <= footer.summary_start < fpos:
-        return None
-    if footer.summary_crc != 0:
-        # the CRC covers the summary section and the footer up to (not including) the summary_crc field
-        crc = zlib.crc32(mm[footer.summary_start : fpos + FOOTER_SIZE - 4])
-        if crc != footer.summary_crc:
-            return None
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    chunks: list[ChunkIndex] = []
-    stats: Statistics | None = None
-    pos = footer.summary_start
-    try:
-        while pos + 9 <= fpos:
-            op, length = mm[pos], u64(mm, pos + 1)
-            body = mm[pos + 9 : pos + 9 + length]
-            if op == OP_SCHEMA:
-                s = Schema.read(stream(body))
-                schemas[s.id] = s
-            elif op == OP_CHANNEL:
-                c = Channel.read(stream(body))
-                channels[c.id] = c
-            elif op == OP_CHUNK_INDEX:
-                chunks.append(ChunkIndex.read(stream(body)))
-            elif op == OP_STATISTICS:
-                stats = Statistics.read(stream(body))
-            pos += 9 + length
-    except Exception:  # a summary that passed its CRC but does not parse: not usable
-        return None
-    return Summary(schemas, channels, sorted(chunks, key=lambda c: c.chunk_start_offset), stats, footer.summary_start)
 
 
 _ZSTD: list[Any] = []
@@ -249,10 +206,13 @@ def hole_after(fd: int | None, pos: int, end: int) -> int:
         return end
 
 
-def next_chunk(mm: mmap.mmap, start: int, end: int, summary: Summary | None, fd: int | None) -> int:
-    """Offset of the next sound record to read after damage at ``start``; ``end`` if there is none."""
-    if summary is not None:  # exact: the chunk index knows where every chunk starts
-        later = [c.chunk_start_offset for c in summary.chunk_indexes if c.chunk_start_offset >= start]
+def next_chunk(mm: mmap.mmap, start: int, end: int, chunk_starts: Collection[int] | None, fd: int | None) -> int:
+    """Offset of the next sound record to read after damage at ``start``; ``end`` if there is none.
+
+    ``chunk_starts``: where the summary's chunk indexes say every chunk starts (None without a summary: searched).
+    """
+    if chunk_starts is not None:  # exact: the chunk index knows where every chunk starts
+        later = [c for c in chunk_starts if c >= start]
         return min(later) if later else end
     pos = start
     while pos < end:

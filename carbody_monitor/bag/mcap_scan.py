@@ -41,17 +41,16 @@ from carbody_monitor.bag.mcap_records import (
     OP_METADATA,
     OP_SCHEMA,
     MalformedRecordError,
-    Summary,
     after_is_sound,
     indexed_counts,
     inner,
     message_indexes,
     next_chunk,
     parse_chunk,
-    read_summary,
     stream,
     u64,
 )
+from carbody_monitor.bag.mcap_summary import Summary, SummaryOf, read_summary
 
 
 class NotMcapError(BagError):
@@ -81,7 +80,7 @@ class Loss:
 Event = Schema | Channel | Message | Metadata | Loss
 
 
-def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
+def scan(path: Path, check_crcs: bool = True, summary_of: SummaryOf = read_summary) -> Iterator[Event]:
     """Every readable record of the MCAP file ``path`` in file order, with a :class:`Loss` for each damage.
 
     ``check_crcs=False`` exists for the benchmark that prices the checks (``bench/bench_bags.py``); a chunk
@@ -101,7 +100,7 @@ def scan(path: Path, check_crcs: bool = True) -> Iterator[Event]:
             if fh.seek(0, 2) < len(MAGIC) or (fh.seek(0) == 0 and fh.read(len(MAGIC)) != MAGIC):
                 raise NotMcapError(f"{path}: not an MCAP file (no MCAP magic at the start)")
             with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-                summary = read_summary(mm)
+                summary = summary_of(mm)
                 names = {c.id: c.topic for c in summary.channels.values()} if summary else {}
                 for ev in _settled(_scan(mm, fh.fileno(), summary, check_crcs), summary):
                     if isinstance(ev, Channel):
@@ -169,6 +168,7 @@ class _Scanner:
         self.size = len(mm)
         self.end = summary.start if summary is not None else self.size
         self.by_offset = {c.chunk_start_offset: c for c in summary.chunk_indexes} if summary else {}
+        self._starts = self.by_offset.keys() if summary is not None else None  # where chunks start, when known
         self.known_channels: set[int] = set()
         self.crc = zlib.crc32(mm[: len(MAGIC)])
         self.crc_ok = check_crcs  # the data-section CRC is meaningful only if nothing was skipped
@@ -200,7 +200,7 @@ class _Scanner:
         return pos + 9 + length
 
     def _skip(self, pos: int, why: str) -> Generator[Event, None, int]:
-        nxt = next_chunk(self.mm, pos + 1, self.end, self.summary, self.fd)
+        nxt = next_chunk(self.mm, pos + 1, self.end, self._starts, self.fd)
         yield _damage(self.mm, pos, nxt, self.summary, why)
         self.crc_ok = False
         return nxt
@@ -214,7 +214,7 @@ class _Scanner:
         ci = self.by_offset.get(pos)
         if data is None:
             trusted = read.chunk is not None and after_is_sound(mm, pos + 9 + length, end)
-            nxt = pos + 9 + length if trusted else next_chunk(mm, pos + 1, end, self.summary, self.fd)
+            nxt = pos + 9 + length if trusted else next_chunk(mm, pos + 1, end, self._starts, self.fd)
             if nxt == end and pos + 9 + length > self.size:
                 why = "file truncated inside a chunk (the open chunk of a killed writer)"
             elif nxt == end:

@@ -12,18 +12,19 @@ import dataclasses
 import itertools
 import json
 import math
+import mmap
 import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
 from carbody_monitor import yaml_input
 from carbody_monitor.bag.errors import BagError
 from carbody_monitor.bag.losses import FileLoss, LossReport
 from carbody_monitor.bag.mcap_scan import Loss, NotMcapError, scan
+from carbody_monitor.bag.mcap_summary import Summary, SummaryOf, metadata_records, read_summary
 from carbody_monitor.bag.writer import META_RECORD
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.errors import ConfigError
@@ -71,6 +72,7 @@ class Bag:
         self.warnings: list[str] = []
         self._losses: dict[tuple[str, int], FileLoss] = {}
         self.metadata: dict[str, Any] = {}
+        self._summaries: dict[Path, Summary | None] = {}
         if not self.path.exists():
             raise BagError(f"{self.path}: no such file or folder")
         if self.path.is_file():
@@ -89,6 +91,15 @@ class Bag:
         self.custom_data: dict[str, str] = dict(self._info().get("custom_data") or {})
         self._custom_from_yaml = bool(self.custom_data)  # metadata.yaml is final; else the records, last wins
         self._scan_done = False
+
+    def summary_of(self, f: Path) -> SummaryOf:
+        """The summary of the bag's file ``f`` from its map, read once (its topics, its stream description and
+        its chunks each ask for it: a fleet bag's set-up read it three times)."""
+        def read(mm: mmap.mmap) -> Summary | None:
+            if f not in self._summaries:
+                self._summaries[f] = read_summary(mm)
+            return self._summaries[f]
+        return read
 
     def _once(self, files: list[Path]) -> list[Path]:
         """Each file once: metadata.yaml listing a file twice, or a symlink beside the file it points to,
@@ -227,7 +238,7 @@ class Bag:
         for f in self.files:
             schemas: dict[int, Schema] = {}
             channels: dict[int, Channel] = {}
-            records = scan(f, self.check_crcs)
+            records = scan(f, self.check_crcs, self.summary_of(f))
             try:  # the magic is checked before the first record: a non-MCAP file fails here
                 first = next(records, None)
             except NotMcapError as exc:
@@ -287,12 +298,10 @@ class Bag:
         topics: dict[str, TopicMeta] = {}
         for f in self.files:
             try:
-                with open(f, "rb") as fh:
-                    reader = make_reader(fh)
-                    summary = reader.get_summary()
-                    if summary is not None:
-                        for rec in reader.iter_metadata():  # custom_data of files without metadata.yaml
-                            self._metadata_record(rec)
+                with open(f, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+                    summary = self.summary_of(f)(mm)
+                    for rec in metadata_records(mm, summary) if summary is not None else ():
+                        self._metadata_record(rec)  # custom_data of files without metadata.yaml
             except Exception:  # truncated or corrupt: only a full read can tell what is there
                 return False
             if summary is None or summary.statistics is None:

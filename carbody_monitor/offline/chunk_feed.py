@@ -30,7 +30,7 @@ def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
     """Feed the bag of ``prep`` into ``feed`` (see the module doc); (first log time s, last fed s, last seen s)."""
     iters = []
     for f in prep.bag.files:
-        it = chunk_batches(f, feed.wanted, min_fixed=1)
+        it = chunk_batches(f, feed.wanted, min_fixed=1, summary_of=prep.bag.summary_of(f))
         if it is None:
             return None
         iters.append(it)

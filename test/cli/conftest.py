@@ -6,7 +6,7 @@ import mmap
 
 import pytest
 
-from carbody_monitor.bag.mcap_scan import read_summary
+from carbody_monitor.bag.mcap_summary import read_summary
 from carbody_monitor.offline.dataset import write_dataset
 
 
