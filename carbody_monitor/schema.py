@@ -16,6 +16,7 @@ import functools
 import math
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -168,12 +169,7 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: {path or '<top>'} must be a mapping, got {type(data).__name__}")
-    hints = _hints(cast(type, cls))
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(map(str, data)) - set(fields))
-    if unknown:
-        where = f"{path}." if path else ""
-        raise ConfigError(f"{source}: unknown key {where}{unknown[0]} (allowed keys: {', '.join(sorted(fields))})")
+    fields, hints = _known(cls, data, source, path), _hints(cast(type, cls))
     kwargs = {}
     for name, f in fields.items():
         sub = f"{path}.{name}" if path else name
@@ -181,11 +177,38 @@ def build(cls: type[T], data: Any, source: str = "<mapping>", path: str = "") ->
             kwargs[name] = _convert(hints[name], data[name], source, sub, f.metadata)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{source}: missing required key {sub}")
+    return _made(lambda: cls(**kwargs), source, path)
+
+
+def with_values(params: T, values: dict[str, Any], source: str = "<mapping>", path: str = "") -> T:
+    """``params`` with ``values`` in place of its own, each checked as :func:`build` checks it, and the
+    cross-field checks made again: :func:`build`'s answer on the mapping ``params`` came from with ``values``
+    added, without converting every other field again (the offline analysis adds what the bag says)."""
+    cls = type(params)
+    fields = _known(cls, values, source, path)
+    hints = _hints(cast(type, cls))
+    kwargs = {n: _convert(hints[n], v, source, f"{path}.{n}" if path else n, fields[n].metadata)
+              for n, v in values.items()}
+    return _made(lambda: dataclasses.replace(params, **kwargs), source, path)  # type: ignore[type-var]
+
+
+def _known(cls: Any, data: dict[str, Any], source: str, path: str) -> dict[str, dataclasses.Field[Any]]:
+    """The fields of ``cls``, by name; a key of ``data`` that is none of them is a ConfigError."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(map(str, data)) - set(fields))
+    if unknown:
+        where = f"{path}." if path else ""
+        raise ConfigError(f"{source}: unknown key {where}{unknown[0]} (allowed keys: {', '.join(sorted(fields))})")
+    return fields
+
+
+def _made(make: Callable[[], T], source: str, path: str) -> T:
+    """``make()``, its ``__post_init__`` cross-field checks' ValueError a ConfigError naming the file."""
     try:
-        return cls(**kwargs)
+        return make()
     except ConfigError:
         raise
-    except ValueError as exc:  # __post_init__ cross-field checks
+    except ValueError as exc:
         raise ConfigError(f"{source}: {path or '<top>'}: {exc}") from exc
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from carbody_monitor import contract
 from carbody_monitor.paths import config_path
-from carbody_monitor.schema import live_fields, load_node_params, param
+from carbody_monitor.schema import live_fields, load_node_params, param, with_values
 from carbody_monitor.settings import ManagedParams, StreamFallback, VehicleSelection
 
 
@@ -154,3 +154,9 @@ LIVE = live_fields(AnalysisParams)
 def load_analysis_params(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> AnalysisParams:
     """Load the analysis parameters from a ROS 2 parameter file (default ``config/analysis.yaml``)."""
     return load_node_params(AnalysisParams, path or config_path("analysis.yaml"), NODE, overrides)
+
+
+def with_overrides(p: AnalysisParams, values: dict[str, Any], path: str | Path | None = None) -> AnalysisParams:
+    """``p`` (loaded from the file ``path``) with ``values`` too: :func:`load_analysis_params` with them added to
+    its overrides, checked the same way and naming the same file, from one conversion of those values alone."""
+    return with_values(p, values, str(path or config_path("analysis.yaml")), f"/**/{NODE}.ros__parameters")

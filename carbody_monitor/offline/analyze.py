@@ -20,7 +20,7 @@ import numpy as np
 from carbody_monitor import contract
 from carbody_monitor.analysis.factory import MonitorSetup, setup_monitor
 from carbody_monitor.analysis.monitor import Monitor
-from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params
+from carbody_monitor.analysis.params import AnalysisParams, load_analysis_params, with_overrides
 from carbody_monitor.analysis.report import Report
 from carbody_monitor.analysis.timebase import RateFit
 from carbody_monitor.bag.errors import BagError
@@ -95,13 +95,10 @@ def prepare(
     info, stream_ident = stream_description(bag, warnings)
     imu = {bag.topics[r.topic].msgtype for r in roles.values()} == {IMU}
     fs, source, fit = _rate(bag, roles, info, base, imu)
-    if fs and "sample_rate_hz" not in ov:
-        ov["sample_rate_hz"] = fs
+    said = {"format": "imu" if imu else "block", "channels": tuple(roles)} | ({"sample_rate_hz": fs} if fs else {})
     if source == "configuration":
         warnings.append(f"the bag does not say its rate: {base.sample_rate_hz:g} Hz of the configuration used")
-    ov.setdefault("format", "imu" if imu else "block")
-    ov.setdefault("channels", tuple(roles))
-    params = load_analysis_params(analysis_config, overrides=ov)
+    params = with_overrides(base, {k: v for k, v in said.items() if k not in ov}, analysis_config)  # the bag's
     identity, declared = bag_identity(bag, stream_ident, warnings)
     ident = identity or StreamIdentity()
     setup = setup_monitor(params, declared, ident.vehicle_car or None, ident.monitored or None)
