@@ -47,6 +47,24 @@ class Spectrum:
         return ", ".join(f"{a.peak.frequency_hz:.2f} Hz {peak_label(a.source, a.harmonic)}" for a in self.peaks[:4])
 
 
+_WEIGHTS: dict[tuple[int, float], tuple[Array, Array, Array]] = {}  #: by grid: (f, Wk weights, velocity weights)
+
+
+def _comfort_weights(f: Array) -> tuple[Array, Array]:
+    """ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz on the grid ``f``, as dot-product weights;
+    made once per grid in a process (every bag of a fleet has the same), read-only."""
+    key = (f.size, float(f[-1]) if f.size else 0.0)
+    got = _WEIGHTS.get(key)
+    if got is None or not np.array_equal(got[0], f):
+        wc, wv = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0)), band_weights(f, velocity_gain2(f), (10.0, 1000.0))
+        for a in (wc, wv):
+            a.flags.writeable = False
+        if len(_WEIGHTS) >= 16:
+            _WEIGHTS.pop(next(iter(_WEIGHTS)))
+        _WEIGHTS[key] = got = (f.copy(), wc, wv)
+    return got[1], got[2]
+
+
 class LineAnalysis:
     """Peaks, attribution and comfort values of PSDs on one fixed frequency grid ``f`` (Hz)."""
 
@@ -62,9 +80,7 @@ class LineAnalysis:
         self.watched = tuple(watched)
         self.order_tolerance_hz = order_tolerance_hz
         self.modes = list(modes)
-        # ISO 2631-1 Wk over 0.4–100 Hz and velocity over 10–1000 Hz, as dot-product weights
-        self._w_comfort = band_weights(f, wk_weighting(f) ** 2, (0.4, 100.0))
-        self._w_velocity = band_weights(f, velocity_gain2(f), (10.0, 1000.0))
+        self._w_comfort, self._w_velocity = _comfort_weights(f)
         self.retune(p)
 
     def retune(self, p: AnalysisParams) -> None:

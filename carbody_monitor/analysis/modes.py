@@ -16,7 +16,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from carbody_monitor.model.assembly import assemble
+from carbody_monitor.model.assembly import assemble_shared
 from carbody_monitor.model.vehicle import VehicleConfig
 
 ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth")
@@ -51,7 +51,7 @@ def dof_names(cfg: VehicleConfig, n_modes: int) -> list[str]:
 
 def car_modes(cfg: VehicleConfig, resolution_hz: float = 0.25, f_max_hz: float = 200.0) -> list[Mode]:
     """The car's modes below ``f_max_hz``, named, with their bands."""
-    model = assemble(cfg.vehicle, cfg.equipment)
+    model = assemble_shared(cfg.vehicle, tuple(cfg.equipment))  # a fleet's bags of one series: assembled once
     w2, phi = scipy.linalg.eigh(model.K, model.M)
     names = dof_names(cfg, len(model.bending_hz))
     tol = cfg.tolerances
