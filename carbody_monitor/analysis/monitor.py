@@ -214,11 +214,13 @@ class Monitor:
 
     # ------------------------------------------------------------------ analysis
     def update(self, now: float, final: bool = False) -> Report:
-        """Analyse the epochs every channel has delivered and report the state at ``now`` (the caller's clock).
+        """:meth:`advance` to ``now`` and report the state then (the caller's clock)."""
+        self.advance(now, final)
+        return self.report(now)
 
-        ``final`` (the end of a record): place the samples held for the stamps' look-ahead and analyse every
-        epoch received, complete or not.
-        """
+    def advance(self, now: float, final: bool = False) -> None:
+        """Analyse the epochs every channel has delivered by ``now``; ``final`` (the end of a record): place the
+        samples held for the stamps' look-ahead and analyse every epoch received, complete or not."""
         if final:
             for ch in self.inputs.values():
                 ch.flush(now)
@@ -233,7 +235,6 @@ class Monitor:
         if final:
             for tr in self.trackers.values():
                 tr.advance(math.inf)
-        return self._report(now)
 
     def _ready(self, epoch: int) -> bool:
         """Every channel that delivers data either has this epoch or is past it (a gap: it never will)."""
@@ -303,11 +304,10 @@ class Monitor:
         return self.t_data - self.clock.origin_s
 
     def _speed_status(self, now: float) -> str:
-        if self.speed_time is None or now - self.speed_time > self.p.speed_timeout_s:
-            return STALE
-        return OK
+        return STALE if self.speed_time is None or now - self.speed_time > self.p.speed_timeout_s else OK
 
-    def _report(self, now: float) -> Report:
+    def report(self, now: float) -> Report:
+        """The state at ``now`` (the caller's clock) of what has been analysed (see :meth:`advance`)."""
         channels = {n: self._channel_report(n, ch, now) for n, ch in self.inputs.items()}
         items = {n: self._item_report(it, channels) for n, it in self.items.items()}
         origin = self.clock.origin_s or 0.0

@@ -139,12 +139,16 @@ class _Feed:
     def wanted(self) -> list[str]:
         return [*self.by_topic, *(t for t in (self.speed_topic, self.truth_topic) if t), *self.rotor_topics]
 
-    def report(self, now: float, final: bool = False) -> Report:
+    def report(self, now: float, final: bool = False) -> Report | None:
         """The monitor's report at ``now``, every sample read before it fed first (so the chunk reader and the
-        message reader report on the same data); each new analysed epoch adds a point to the trends."""
+        message reader report on the same data), made when ``final`` or after a new epoch, which adds a point to
+        the trends (others would add nothing: None)."""
         self.drain(now)
-        r = self.monitor.update(now, final)
-        last = next(iter(self.trends.values())).t[-1:] if self.trends else []
+        self.monitor.advance(now, final)
+        t, last = self.monitor.data_seconds(), next(iter(self.trends.values())).t[-1:] if self.trends else []
+        if not (final or (t > 0 and last != [t])):
+            return None
+        r = self.monitor.report(now)
         if r.data_time_s > 0 and last != [r.data_time_s]:
             for name, it in r.items.items():
                 self.trends[name].add(r.data_time_s, it)
@@ -255,6 +259,7 @@ def analyze_bag(
     if t0 is None:
         raise BagError(f"{path}: the accelerometer topics hold no message")
     rep = feed.report(now, final=True)
+    assert rep is not None  # a final report is always made
     _check_long_enough(prep, feed.monitor, rep, window)
     duration = min(t_last, t0 + window[1]) - t0 - window[0] if window else t_last - t0
     return _result(prep, feed, rep, max(duration, 0.0))
@@ -263,9 +268,7 @@ def analyze_bag(
 def _feed_messages(prep: _Prepared, feed: _Feed, window: tuple[float, float] | None) -> tuple[Any, float, float]:
     """The general path: every message in stored order (any layout, damaged files)."""
     t0: float | None = None
-    next_report = 0.0
-    now = 0.0
-    t_last = -math.inf
+    next_report, now, t_last = 0.0, 0.0, -math.inf
     for m in prep.bag.messages(feed.wanted):
         now = m.log_time_ns * 1e-9
         t_last = max(t_last, now)
@@ -314,10 +317,9 @@ def _result(prep: _Prepared, feed: _Feed, rep: Report, duration_s: float) -> Bag
             f"{sum(feed.decode_errors.values())} messages could not be decoded and were skipped: "
             + ", ".join(f"{t} {n}" for t, n in sorted(feed.decode_errors.items()))
         )
-    speeds = feed.speeds
-    speed = SpeedSummary(speeds.values_mps, None if speeds.first_s is None else speeds.first_s - start)
+    first = feed.speeds.first_s
+    speed = SpeedSummary(feed.speeds.values_mps, None if first is None else first - start)
     losses = dataclasses.replace(prep.bag.loss_report(), undecodable=dict(feed.decode_errors))
-    source = prep.rate_source
     return BagAnalysis(
         bag=str(prep.bag.path),
         report=rep,
@@ -328,7 +330,7 @@ def _result(prep: _Prepared, feed: _Feed, rep: Report, duration_s: float) -> Bag
         vehicle_source=prep.setup.vehicle_source,
         speed=speed,
         params=prep.params,
-        sample_rate_source=source,
+        sample_rate_source=prep.rate_source,
         duration_s=duration_s,
         warnings=warnings,
         losses=losses,

@@ -135,3 +135,29 @@ def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path, offset)
     mcap.write_bytes(bytes(data))
     with pytest.raises(ChunkError, match="message index of channel 2 points outside its chunk"):
         list(chunk_batches(mcap, ["/a", "/b"], min_fixed=1))
+
+
+def test_reports_skipped_between_epochs_change_nothing(monkeypatch):
+    """The offline feed makes a report only after a new epoch (and the final one); making every one, as the
+    node does each second, gives the same analysis."""
+    bag = str(ROOT / "bags" / "unbalance-growth")
+    skipped = offline_analyze.analyze_bag(bag).to_json()
+    made = []
+
+    def every(self, now, final=False):
+        self.drain(now)
+        r = self.monitor.update(now, final)
+        made.append(now)
+        last = next(iter(self.trends.values())).t[-1:] if self.trends else []
+        if r.data_time_s > 0 and last != [r.data_time_s]:
+            for name, it in r.items.items():
+                self.trends[name].add(r.data_time_s, it)
+            for c, ch in r.channels.items():
+                if c in self.wk2 and ch.segments >= self.prep.params.n_averages and np.isfinite(ch.weighted_rms):
+                    self.wk2[c].append(ch.weighted_rms**2)
+                    self.v_first.setdefault(c, ch.velocity_rms_mm_s)
+        return r
+
+    monkeypatch.setattr(offline_analyze._Feed, "report", every)
+    assert offline_analyze.analyze_bag(bag).to_json() == skipped
+    assert len(made) >= 39  # a report each second of the 40 s bag
