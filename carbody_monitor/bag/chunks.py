@@ -40,8 +40,6 @@ from carbody_monitor.bag.mcap_records import MESSAGE_HEADER, OP_CHUNK, chunk_rec
 from carbody_monitor.bag.mcap_summary import SummaryOf, read_summary
 from carbody_monitor.bag.reader import RawMessage
 
-INDEX = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
-
 
 class ChunkError(BagError):
     """A chunk that does not decompress or whose CRC does not match: read the file the general way."""
@@ -59,8 +57,13 @@ class Fixed:
     size: int  # bytes of each message's data
 
     def column(self, at: int, width: int) -> NDArray[np.uint8]:
-        """Bytes ``at`` to ``at + width`` of every message's data: (messages, width)."""
-        return self.records[self.starts[:, None] + np.arange(at, at + width)]  # type: ignore[no-any-return]
+        """Bytes ``at`` to ``at + width`` of every message's data: (messages, width), gathered as rows of the
+        records seen as overlapping ``width``-byte rows (one copy a message, not an index array a byte)."""
+        rec = self.records
+        if rec.size < width:  # no message can hold them: only an empty set of messages
+            return rec[self.starts[:, None] + np.arange(at, at + width)]  # type: ignore[no-any-return]
+        every = np.ndarray((rec.size - width + 1, width), np.uint8, rec, 0, (1, 1))
+        return every[self.starts + at]  # type: ignore[no-any-return]  # out of range: IndexError, as a gather's
 
     def scalar(self, at: int, dtype: str) -> NDArray[Any]:
         """The ``dtype`` value at byte ``at`` of every message's data: one gather of one element a message."""
@@ -119,14 +122,15 @@ def _batches(path: Path, summary: Any, chans: dict[int, Any], schema: dict[int, 
 
 
 def _indexes(path: Path, raw: bytes, ci: Any, ids: list[int]) -> list[NDArray[Any]]:
-    """The ``MessageIndex`` entries of each of the channels ``ids``, as read (not sorted)."""
+    """The ``MessageIndex`` entries of each of the channels ``ids``, as read (not sorted): (entries, 2) uint64,
+    log time then offset (plain columns: a structured array's fields cost a call each to reach)."""
     out = []
     for cid in ids:
         at = ci.message_index_offsets[cid] - ci.chunk_start_offset
         if raw[at] != 0x07:
             raise ChunkError(f"{path}: message index of channel {cid} at {at + ci.chunk_start_offset}")
         n_bytes = int.from_bytes(raw[at + 11:at + 15], "little")
-        out.append(np.frombuffer(raw, INDEX, n_bytes // 16, at + 15))
+        out.append(np.frombuffer(raw, "<u8", n_bytes // 16 * 2, at + 15).reshape(-1, 2))
     return out
 
 
@@ -140,23 +144,23 @@ def _batch(path: Path, raw: bytes, records: memoryview, ci: Any, ids: list[int],
     every = np.concatenate(idxs) if len(idxs) > 1 else idxs[0]
     if not every.size:
         return ChunkBatch({}, [], 0)
-    k = int(np.argmin(every["offset"]))
-    first_ns = int(every["log_time"][k])  # the first stored wanted message's
+    offsets = every[:, 1]
+    first_ns = int(every[int(offsets.argmin()), 0])  # the first stored wanted message's
     # the offsets are uint64: one past the records (2**63 and above too) is caught by the largest
-    if int(every["offset"].max()) + MESSAGE_HEADER > rec.size:
+    if int(offsets.max()) + MESSAGE_HEADER > rec.size:
         bad = next(cid for cid, i in zip(ids, idxs, strict=True)
-                   if i.size and int(i["offset"].max()) + MESSAGE_HEADER > rec.size)
+                   if i.size and int(i[:, 1].max()) + MESSAGE_HEADER > rec.size)
         raise ChunkError(f"{path}: a message index of channel {bad} points outside its chunk")
-    off_all = every["offset"].astype(np.int64)
+    off_all = offsets.astype(np.int64)
     lengths_all = scalars(rec, off_all + 1, "<u8")
     fixed: dict[str, Fixed] = {}
     other: list[RawMessage] = []
     lo = 0
     for cid, idx in zip(ids, idxs, strict=True):
-        hi = lo + idx.size
-        off, lengths, t = off_all[lo:hi], lengths_all[lo:hi], idx["log_time"]
+        hi = lo + idx.shape[0]
+        off, lengths, t = off_all[lo:hi], lengths_all[lo:hi], idx[:, 0]
         lo = hi
-        if t.size > 1 and bool(np.any(t[1:] < t[:-1])):  # in log-time order (stored order, almost always)
+        if t.size > 1 and bool((t[1:] < t[:-1]).any()):  # in log-time order (stored order, almost always)
             order = np.argsort(t, kind="stable")
             off, lengths = off[order], lengths[order]
         topic, kind = chans[cid].topic, schema[cid]
