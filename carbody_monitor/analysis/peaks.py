@@ -120,7 +120,7 @@ class ToneFinder:
         delta = np.minimum(np.maximum(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5), 0.5)  # a clip
         freq = (k + delta) * df
         order = np.argsort(-amp, kind="stable")[: p.max_peaks]
-        rows = np.stack([freq, amp, prom, floor, snr, rel], axis=1)[order].tolist()  # Python floats, one call
+        rows = np.array([freq, amp, prom, floor, snr, rel]).T[order].tolist()  # Python floats, one call
         return [Peak(*row) for row in rows]
 
 
