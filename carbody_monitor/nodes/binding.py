@@ -324,5 +324,9 @@ def run_node(
                 closer(n)
         for n in nodes:  # destroy publishers, timers and subscriptions while the context still exists, as
             n.destroy_node()  # ros2/examples do, rather than leave them to the garbage collector at interpreter exit
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except rclpy_implementation.RCLError:  # rclpy's signal handler shut the context down between try_shutdown's
+            if rclpy.ok():  # check and its call ("rcl_shutdown already called"): stopped, as asked
+                raise
     return code
