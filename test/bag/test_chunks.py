@@ -138,26 +138,19 @@ def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path, offset)
 
 
 def test_reports_skipped_between_epochs_change_nothing(monkeypatch):
-    """The offline feed makes a report only after a new epoch (and the final one); making every one, as the
-    node does each second, gives the same analysis."""
+    """The offline feed makes a report only after a new epoch (and the final one); making one every second as
+    well, as the node does, gives the same analysis (a report changes nothing it reports on)."""
     bag = str(ROOT / "bags" / "unbalance-growth")
     skipped = offline_analyze.analyze_bag(bag).to_json()
     made = []
+    orig = offline_analyze._Feed.report
 
     def every(self, now, final=False):
-        self.drain(now)
-        r = self.monitor.update(now, final)
-        made.append(now)
-        last = next(iter(self.trends.values())).t[-1:] if self.trends else []
-        if r.data_time_s > 0 and last != [r.data_time_s]:
-            for name, it in r.items.items():
-                self.trends[name].add(r.data_time_s, it)
-            for c, ch in r.channels.items():
-                if c in self.wk2 and ch.segments >= self.prep.params.n_averages and np.isfinite(ch.weighted_rms):
-                    self.wk2[c].append(ch.weighted_rms**2)
-                    self.v_first.setdefault(c, ch.velocity_rms_mm_s)
+        r = orig(self, now, final)
+        made.append(self.monitor.report(now) if r is None else r)
         return r
 
     monkeypatch.setattr(offline_analyze._Feed, "report", every)
     assert offline_analyze.analyze_bag(bag).to_json() == skipped
     assert len(made) >= 39  # a report each second of the 40 s bag
+    assert len({r.data_time_s for r in made}) < len(made) / 2  # most of them on an epoch already reported
