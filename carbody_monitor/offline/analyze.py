@@ -146,10 +146,10 @@ class _Feed:
         self.drain(now)
         self.monitor.advance(now, final)
         t, last = self.monitor.data_seconds(), next(iter(self.trends.values())).t[-1:] if self.trends else []
-        if not (final or (t > 0 and last != [t])):
+        if not ((new := t > 0 and last != [t]) or final):
             return None
-        r = self.monitor.report(now)
-        if r.data_time_s > 0 and last != [r.data_time_s]:
+        r = self.monitor.report(now)  # its data_time_s is t
+        if new:
             for name, it in r.items.items():
                 self.trends[name].add(r.data_time_s, it)
             for c, ch in r.channels.items():
