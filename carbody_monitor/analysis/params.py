@@ -151,12 +151,17 @@ NODE = "analysis_node"
 LIVE = live_fields(AnalysisParams)
 
 
+def _file(path: str | Path | None) -> str | Path:
+    """The parameter file as given (named so in messages), default the packaged ``config/analysis.yaml``."""
+    return path or config_path("analysis.yaml")
+
+
 def load_analysis_params(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> AnalysisParams:
     """Load the analysis parameters from a ROS 2 parameter file (default ``config/analysis.yaml``)."""
-    return load_node_params(AnalysisParams, path or config_path("analysis.yaml"), NODE, overrides)
+    return load_node_params(AnalysisParams, _file(path), NODE, overrides)
 
 
 def with_overrides(p: AnalysisParams, values: dict[str, Any], path: str | Path | None = None) -> AnalysisParams:
     """``p`` (loaded from the file ``path``) with ``values`` too: :func:`load_analysis_params` with them added to
     its overrides, checked the same way and naming the same file, from one conversion of those values alone."""
-    return with_values(p, values, str(path or config_path("analysis.yaml")), f"/**/{NODE}.ros__parameters")
+    return with_values(p, values, str(_file(path)), f"/**/{NODE}.ros__parameters")
