@@ -48,6 +48,10 @@ from carbody_monitor.bag.mcap_records import MAGIC, MESSAGE_HEADER
 
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
 _INDEX_HEAD = struct.Struct("<BQHI")  # Message Index: opcode, record length, channel id, bytes of its pairs
+#: The chunk size rosbag2's MCAP storage writes with (``ros2 bag record`` without a storage configuration): the
+#: mcap C++ library's ``DefaultChunkSize``, 768 KiB of uncompressed records (the storage plugin's README, option
+#: ``chunkSize``). Bags we write are chunked as a recorded bag is, and a reader's cost per chunk is paid as often.
+ROSBAG2_CHUNK_SIZE = 768 * 1024
 
 
 class McapFileWriter:
@@ -63,7 +67,7 @@ class McapFileWriter:
         Chunk compression.
     """
 
-    def __init__(self, stream: IO[bytes], chunk_size: int = 1 << 20, compression: str = "zstd") -> None:
+    def __init__(self, stream: IO[bytes], chunk_size: int = ROSBAG2_CHUNK_SIZE, compression: str = "zstd") -> None:
         if compression not in ("zstd", ""):
             raise ValueError(f"compression = {compression!r} (allowed: zstd, '')")
         self.stream, self.chunk_size, self.compression = stream, chunk_size, compression

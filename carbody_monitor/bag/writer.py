@@ -7,8 +7,10 @@ metadata — so ``ros2 bag info/play``, Foxglove and PlotJuggler open it. The ra
 stored as given (no re-encoding), by :class:`~carbody_monitor.bag.mcap_writer.McapFileWriter` (the mcap
 library's records and layout, messages one by one or a recorder's take at once: :meth:`BagWriter.write_batch`).
 
-Crash safety: chunks are closed and flushed to disk at least every ``flush_period_s`` of message
-time (and on :meth:`BagWriter.flush`), so a killed writer loses at most the open chunk; the
+Chunks are closed by size as rosbag2's MCAP storage closes them (768 KiB of records,
+:data:`~carbody_monitor.bag.mcap_writer.ROSBAG2_CHUNK_SIZE`). Crash safety: a writer that runs on a car (the
+recorder, the event archive) also closes and flushes the open chunk at least every ``flush_period_s`` of message
+time (and on :meth:`BagWriter.flush`), so a killed writer loses at most that; the
 bag's ``custom_data`` and topic list are also stored in an MCAP metadata record at the start of
 every file, so :func:`carbody_monitor.bag.recover.recover` can rebuild a bag from the files alone.
 """
@@ -26,7 +28,7 @@ from typing import Any
 import yaml
 
 from carbody_monitor.bag.errors import BagError
-from carbody_monitor.bag.mcap_writer import McapFileWriter
+from carbody_monitor.bag.mcap_writer import ROSBAG2_CHUNK_SIZE, McapFileWriter
 from carbody_monitor.contract import CustomKey
 from carbody_monitor.wire.qos import Qos, dump_profiles
 from carbody_monitor.wire.types import msgdef
@@ -67,9 +69,10 @@ class BagWriter:
     split_size_bytes, split_duration_s : int, float
         Start a new file when the current one exceeds this size / duration (0 = never).
     flush_period_s : float
-        Close and flush the open chunk at least this often, in message time (s); 0: by ``chunk_size`` only.
+        Close and flush the open chunk at least this often, in message time (s); 0 (default): by ``chunk_size``
+        only, as ``ros2 bag record`` does (a batch writer: ``dataset``, ``import``, ``recover``).
     chunk_size : int
-        Close a chunk when it holds this many bytes.
+        Close a chunk when it holds this many bytes (default rosbag2's, 768 KiB).
     custom_data : dict
         Key–value strings stored in ``metadata.yaml`` (``custom_data``).
     """
@@ -80,8 +83,8 @@ class BagWriter:
         compression: str = "none",
         split_size_bytes: int = 0,
         split_duration_s: float = 0.0,
-        flush_period_s: float = 1.0,
-        chunk_size: int = 1 << 20,
+        flush_period_s: float = 0.0,
+        chunk_size: int = ROSBAG2_CHUNK_SIZE,
         custom_data: dict[str, str] | None = None,
     ) -> None:
         self.path = Path(path)

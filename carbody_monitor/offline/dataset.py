@@ -43,6 +43,7 @@ def write_dataset(
     declared: VehicleConfig | None = None,
     custom_extra: dict[str, str] | None = None,
     progress: bool = True,
+    flush_period_s: float = 0.0,
 ) -> Path:
     """Write the scenario ``name`` as a bag folder ``out``; returns its path.
 
@@ -50,7 +51,9 @@ def write_dataset(
     its ``scenario`` and ``scenario_duration_s`` are set from ``name`` and ``duration_s``, its
     ``seed`` from ``seed`` when given. ``declared`` is the vehicle configuration stored in the bag when it
     is not the one the data come from (a real car the analysis knows only nominally); ``custom_extra``
-    adds ``custom_data`` entries (car, train, operating hours).
+    adds ``custom_data`` entries (car, train, operating hours). Chunks are closed by size as ``ros2 bag record``
+    closes them; ``flush_period_s`` also closes one every so much message time (s), as the recorder does (a bag
+    as a recording killed on a car leaves it).
     """
     p = dataclasses.replace(params or SimParams(), scenario=name, scenario_duration_s=duration_s or 0.0)
     if seed is not None:
@@ -71,7 +74,7 @@ def write_dataset(
         CustomKey.RATE_SOURCE: "stream_info",
         **extra,
     }
-    with BagWriter(out, compression=compression, custom_data=custom) as w:
+    with BagWriter(out, compression=compression, custom_data=custom, flush_period_s=flush_period_s) as w:
         topics = _Topics(w, p.format, cfg.monitored)
         info = [*stream_statuses(eng.stream_info(start_ns)), identity.status()]
         w.write(topics.info, start_ns, diagnostics_cdr(start_ns * 1e-9, info), 1)

@@ -22,7 +22,8 @@ from carbody_monitor.wire.qos import Qos, dump_profiles, parse_profiles
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return write_dataset("validation-initial", tmp_path_factory.mktemp("ds") / "vi", duration_s=12.0, seed=3)
+    return write_dataset("validation-initial", tmp_path_factory.mktemp("ds") / "vi", duration_s=12.0, seed=3,
+                         flush_period_s=1.0)  # chunked as the recorder chunks: a cut file keeps some
 
 
 def test_round_trip_split_and_metadata(tmp_path):

@@ -1,9 +1,10 @@
 """The chunk reader: the same messages as the general reader, as arrays; a damaged chunk is found; and analyze
-through it gives the answer the message reader gives, on blocks and on per-sample Imu."""
+through it gives the answer the message reader gives, on blocks and on per-sample Imu, however the bag is chunked."""
 
 from __future__ import annotations
 
 import json
+import mmap
 import shutil
 import subprocess
 import sys
@@ -13,8 +14,10 @@ import pytest
 from testpaths import ROOT
 
 from carbody_monitor.bag.chunks import ChunkError, chunk_batches
+from carbody_monitor.bag.mcap_summary import read_summary
 from carbody_monitor.bag.reader import open_bag
 from carbody_monitor.offline import analyze as offline_analyze
+from carbody_monitor.offline.dataset import write_dataset
 
 
 @pytest.fixture(scope="module")
@@ -154,3 +157,20 @@ def test_reports_skipped_between_epochs_change_nothing(monkeypatch):
     assert offline_analyze.analyze_bag(bag).to_json() == skipped
     assert len(made) >= 39  # a report each second of the 40 s bag
     assert len({r.data_time_s for r in made}) < len(made) / 2  # most of them on an epoch already reported
+
+
+def test_the_analysis_does_not_depend_on_how_the_bag_is_chunked(tmp_path):
+    """The same dataset written as ``ros2 bag record`` chunks it (768 KiB, the default) and as the recorder does
+    (a chunk a second) gives the same analysis, through the chunk reader as through the message reader."""
+    def chunks(bag):
+        with open(next(bag.glob("*.mcap")), "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            s = read_summary(mm)
+            assert s is not None
+            return len(s.chunk_indexes)
+
+    big = write_dataset("unbalance-growth", tmp_path / "big", 30.0, seed=7, progress=False)
+    small = write_dataset("unbalance-growth", tmp_path / "small", 30.0, seed=7, progress=False, flush_period_s=1.0)
+    assert chunks(big) <= 3 and chunks(small) >= 30
+    docs = [json.dumps(_analyze(b, fast).to_json(trends=True), sort_keys=True, default=str).replace(str(b), "BAG")
+            for b in (big, small) for fast in (True, False)]
+    assert docs[0] == docs[1] == docs[2] == docs[3]

@@ -31,7 +31,8 @@ ROSBAG2_BAGS = ROOT / "test" / "data" / "rosbag2-test-bags"
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    return write_dataset("validation-initial", tmp_path_factory.mktemp("r2") / "vi", duration_s=3.0, seed=2)
+    return write_dataset("validation-initial", tmp_path_factory.mktemp("r2") / "vi", duration_s=3.0, seed=2,
+                         flush_period_s=1.0)  # chunked as the recorder chunks: a cut file keeps some
 
 
 def _meta(bag: Path) -> dict:

@@ -14,7 +14,7 @@ from carbody_monitor.offline.dataset import write_dataset
 def small(tmp_path_factory):
     """A 6 s bag, uncompressed chunks of ~1.5 s, and the message count of each chunk."""
     bag = write_dataset("validation-initial", tmp_path_factory.mktemp("fz") / "small", duration_s=6.0, seed=5,
-                        compression="none")
+                        compression="none", flush_period_s=1.0)
     f = next(bag.glob("*.mcap"))
     with open(f, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
         summary = read_summary(mm)
