@@ -34,6 +34,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
+from carbody_monitor.bag.mcap_writer import ROSBAG2_CHUNK_SIZE  # noqa: E402
 from carbody_monitor.fleet.run import analyze_fleet  # noqa: E402
 from carbody_monitor.fleet.store import read_store, same_rows  # noqa: E402
 from carbody_monitor.fleet.synthetic import write_fleet  # noqa: E402
@@ -99,7 +100,8 @@ def main() -> int:
     ap.add_argument("--archive", default=str(Path(tempfile.gettempdir()) / "carbody_bench_fleet"))
     a = ap.parse_args()
     archive = Path(a.archive)
-    marker = archive / f".complete-{a.cars}x{a.days}x{a.snapshot_s:g}"
+    # an archive written with other chunks (before rosbag2's 768 KiB) is written again
+    marker = archive / f".complete-{a.cars}x{a.days}x{a.snapshot_s:g}-c{ROSBAG2_CHUNK_SIZE // 1024}k"
     if not marker.exists():
         shutil.rmtree(archive, ignore_errors=True)
         print(f"writing the archive {archive} ({a.cars} x {a.days} bags) ...", file=sys.stderr, flush=True)

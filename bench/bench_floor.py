@@ -10,7 +10,8 @@ Both sides run as whole processes (start-up included), on the same bags in the s
   ``scipy.signal.welch`` per channel over the whole record with the monitor's segment length: the least any
   reader in Python does to get a PSD out of the bag.
 
-The bags are written once into ``--cache`` (``dataset constant-300``: ``--imu-s`` seconds of 3 × 2048 Hz
+The bags are written once into ``--cache`` (``dataset constant-300``, chunked as ``ros2 bag record`` chunks:
+768 KiB; ``--imu-s`` seconds of 3 × 2048 Hz
 Imu per sample, ``--block-s`` of 256-sample blocks — the issue's case — and of 2048-sample blocks, what
 ``dataset`` and ``sim_node`` write by default) and kept for later runs. Targets (issue 27): Imu ≤ 0.1×,
 256-sample blocks ≤ 0.5× (2048-sample blocks: reported, the baseline reading 8× fewer messages too).
@@ -25,6 +26,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from carbody_monitor.bag.mcap_writer import ROSBAG2_CHUNK_SIZE
 
 BASELINE = r"""
 import sys, numpy as np
@@ -64,7 +67,8 @@ def cpu(cmd: list[str]) -> float:
 
 
 def bag(cache: Path, fmt: str, seconds: float, block: int) -> Path:
-    out = cache / f"floor_{fmt}_{seconds:g}s" if fmt == "imu" else cache / f"floor_{fmt}{block}_{seconds:g}s"
+    name = f"floor_{fmt}_{seconds:g}s" if fmt == "imu" else f"floor_{fmt}{block}_{seconds:g}s"
+    out = cache / f"{name}_c{ROSBAG2_CHUNK_SIZE // 1024}k"  # bags written with other chunks are not reused
     if not (out / "metadata.yaml").is_file():
         print(f"writing {out} ...", file=sys.stderr, flush=True)
         subprocess.run([sys.executable, "-m", "carbody_monitor.cli", "dataset", "constant-300", "--format", fmt,

@@ -30,6 +30,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from carbody_monitor.bag.mcap_writer import ROSBAG2_CHUNK_SIZE
+
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 50))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 BIN = Path(sys.executable).parent
@@ -42,7 +44,7 @@ def cpu_seconds(pid: int) -> float:
 
 
 def imu_bag(cache: Path, seconds: float) -> Path:
-    out = cache / f"onboard_imu_{seconds:g}s"
+    out = cache / f"onboard_imu_{seconds:g}s_c{ROSBAG2_CHUNK_SIZE // 1024}k"
     if not (out / "metadata.yaml").is_file():
         print(f"writing {out} ...", file=sys.stderr, flush=True)
         subprocess.run([sys.executable, "-m", "carbody_monitor.cli", "dataset", "constant-300", "--format", "imu",
