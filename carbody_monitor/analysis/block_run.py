@@ -26,7 +26,9 @@ def clipped_rows(x: Array) -> NDArray[np.bool_]:
     if x.shape[1] < 16 or x.shape[0] == 0:
         return out
     hi, lo = x.max(axis=1), x.min(axis=1)
-    at = np.count_nonzero(x == hi[:, None], axis=1) + np.count_nonzero(x == lo[:, None], axis=1)
+    # samples at either extreme, counted once (a sample is at both only where hi == lo, a row never judged):
+    # one bool sum costs half of two count_nonzero over an axis (numpy casts and sums in Python there)
+    at = ((x == hi[:, None]) | (x == lo[:, None])).sum(axis=1)
     need = max(MIN_CLIP_RUN, int(MIN_CLIP_FRACTION * x.shape[1]))
     for r in np.flatnonzero((at >= need) & (hi != lo)):  # the few that may sit on an extreme: looked at whole
         out[r] = is_clipped(x[r])
@@ -80,21 +82,35 @@ def _rate_windows(ch: Any, nows: Array, n_before: int, n: int, window_s: float) 
 
 def clip_pieces(ch: Any, blocks: Array, nows: Array, clip_samples: int) -> None:
     """Clipping on the groups the block-by-block check judges: the samples held from before and the blocks up to
-    the first that brings at least ``clip_samples``, then every ``ceil(clip_samples / n)`` blocks; the rest held."""
+    the first that brings at least ``clip_samples``, then every ``ceil(clip_samples / n)`` blocks; the rest held.
+
+    Held samples of whole blocks of this size (a stream's usual case) make the first group as long as the others:
+    all groups are then judged in one :func:`clipped_rows`."""
     k, n = blocks.shape
     held = sum(b.size for b in ch._clip_buf)
-    if n >= clip_samples and not held:
-        first = 0  # each block judged on its own
-    else:
-        first = -(-(clip_samples - held) // n)  # blocks that close the group begun by the held samples
+    g = 1 if n >= clip_samples else -(-clip_samples // n)  # blocks a group
+    if held % n == 0:  # j = held // n blocks held (j < g): the first group takes g - j blocks, g·n samples
+        first = g - held // n
         if first > k:
             ch._clip_buf.extend(blocks[j] for j in range(k))
             return
-        joined = np.concatenate([*ch._clip_buf, blocks[:first].reshape(-1)])
+        m = 1 + (k - first) // g  # groups, the first included
+        end = first + (m - 1) * g  # blocks used
+        head = blocks[:end].reshape(-1)
+        x = np.concatenate([*ch._clip_buf, head]) if held else head
         ch._clip_buf = []
-        if is_clipped(joined):
-            ch.health.report("clipped", float(nows[first - 1]))
-    g = 1 if n >= clip_samples else -(-clip_samples // n)
+        for r in np.flatnonzero(clipped_rows(x.reshape(m, g * n))):
+            ch.health.report("clipped", float(nows[first + r * g - 1]))
+        ch._clip_buf.extend(blocks[j] for j in range(end, k))
+        return
+    first = -(-(clip_samples - held) // n)  # blocks that close the group begun by the held samples
+    if first > k:
+        ch._clip_buf.extend(blocks[j] for j in range(k))
+        return
+    joined = np.concatenate([*ch._clip_buf, blocks[:first].reshape(-1)])
+    ch._clip_buf = []
+    if is_clipped(joined):
+        ch.health.report("clipped", float(nows[first - 1]))
     m = (k - first) // g
     if m:
         groups = blocks[first : first + m * g].reshape(m, g * n)

@@ -34,14 +34,16 @@ def _state(ch: ChannelInput) -> tuple:
 
 @pytest.mark.parametrize("n", [100, 256, 1024, 2048])
 @pytest.mark.parametrize("rate_scale", [1.0, 1.2])  # 1.2: blocks arriving 20 % too fast (rate_mismatch)
-def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: float) -> None:
-    fs, k = 1024.0, 600
+@pytest.mark.parametrize("first_size", ["same", "other"])  # the first blocks of another size: held samples that
+def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: float, first_size: str) -> None:
+    fs, k = 1024.0, 600  # are no whole number of the run's blocks
     x = _blocks(n, k, seed=n)
     nows = (np.arange(k) + 1) * n / fs / rate_scale
     one, run = _channel(fs), _channel(fs)
     for j in range(3):  # both started the same way, the run one with samples held for clipping
-        one.feed_block(x[j], float(nows[j]), seq=j)
-        run.feed_block(x[j], float(nows[j]), seq=j)
+        b = x[j] if first_size == "same" else x[j, : n // 3 + 1]
+        one.feed_block(b, float(nows[j]), seq=j)
+        run.feed_block(b, float(nows[j]), seq=j)
     for j in range(3, k):
         one.feed_block(x[j], float(nows[j]), seq=j)
     taken = 0
@@ -51,12 +53,15 @@ def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: floa
     assert taken == k - 3
     assert _state(run) == _state(one)
     assert one.health.counts["clipped"] >= 1
-    assert (one.health.counts["rate_mismatch"] > 0) == (rate_scale != 1.0)
+    if first_size == "same":  # (shorter first blocks are fewer samples in the first rate window)
+        assert (one.health.counts["rate_mismatch"] > 0) == (rate_scale != 1.0)
     np.testing.assert_array_equal(run.stage.welch.psd(), one.stage.welch.psd())
 
 
 def test_clipped_rows_is_is_clipped_of_each_row() -> None:
     x = _blocks(1024, 60, seed=3)
     x[10, 100:110] = x[10].max()  # one long run at the top: not twice
+    x[20] = 9.81  # a constant row: at both extremes everywhere, not clipped
+    x[30, ::2] = x[30].max()  # half the samples at the top, in runs of one
     assert clipped_rows(x).tolist() == [is_clipped(r) for r in x]
     assert clipped_rows(x).any()
