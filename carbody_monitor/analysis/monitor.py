@@ -6,8 +6,8 @@ build it with :mod:`carbody_monitor.analysis.factory`). It is assembled from par
 - ingest and health (:mod:`~carbody_monitor.analysis.ingest`): blocks or stamped IMU samples per
   channel, checked, into streaming Welch PSDs snapshotted at fixed points of the data clock;
 - spectra and lines (:mod:`~carbody_monitor.analysis.lines`): peaks, attribution, comfort values;
-- the items (:mod:`~carbody_monitor.analysis.items`), their detectors (:mod:`~carbody_monitor.analysis.detectors`);
-- the report (:mod:`~carbody_monitor.analysis.report`);
+- the items (:mod:`~carbody_monitor.analysis.items`), their detectors (:mod:`~carbody_monitor.analysis.detectors`),
+  the report (:mod:`~carbody_monitor.analysis.report`);
 - what it watches (:mod:`~carbody_monitor.analysis.subjects`): a car of the vehicle model, or machines of a
   machine file, whose items are followed by order tracks (:mod:`~carbody_monitor.analysis.orders`).
 
@@ -49,7 +49,6 @@ from carbody_monitor.analysis.unbalance import Influence
 from carbody_monitor.contract import EQUIPMENT, FLOOR, OK, STALE, kmh
 from carbody_monitor.model.vehicle import VehicleConfig
 
-Array = NDArray[np.float64]
 MOVING_KMH = 5.0  #: above this speed the track excites the car's modes
 MAX_LAG_S = 30.0  #: an epoch waits at most this much newer data for a channel that stopped delivering
 
@@ -57,7 +56,7 @@ MAX_LAG_S = 30.0  #: an epoch waits at most this much newer data for a channel t
 @dataclasses.dataclass
 class _Analysed:
     spectrum: Spectrum | None = None
-    psd: Array | None = None
+    psd: NDArray[np.float64] | None = None
     segments: int = 0
 
 
@@ -192,10 +191,11 @@ class Monitor:
         if n > 0:
             self._input(channel).health.report("malformed", now, n)
 
-    def set_rotor_hz(self, item: str, f_hz: float, t: float) -> None:
-        """Rotor frequency of ``item`` (Hz) from a tachometer reference valid at data time ``t`` (s)."""
-        if item in self.items and math.isfinite(f_hz) and f_hz > 0 and math.isfinite(t):
-            self.rotor_refs[item].add(t, float(f_hz))
+    def set_rotor_hz(self, item: str, f_hz: Any, t: Any) -> None:
+        """Rotor frequency of ``item`` (Hz) from a tachometer, valid at data time ``t`` (s); arrays of them in order."""
+        f, ts = np.atleast_1d(np.asarray(f_hz, np.float64)), np.atleast_1d(np.asarray(t, np.float64))
+        if item in self.items and (ok := np.isfinite(f) & (f > 0) & np.isfinite(ts)).any():
+            self.rotor_refs[item].extend(ts[ok].tolist(), f[ok].tolist())
 
     def set_speed(self, speed_mps: float, t: float, now: float | None = None) -> None:
         """Vehicle speed (m/s) valid at data time ``t``, received at ``now`` (the caller's clock, default

@@ -87,10 +87,13 @@ class _State:
             for t, v in times.items():
                 hi = int(np.searchsorted(v, self.next_report, "left"))
                 if hi > cur[t]:
-                    span = v[cur[t]:hi]
-                    idx = cur[t] + np.flatnonzero((span >= lo_w) & (span < hi_w))
-                    if idx.size:
-                        self._feed_fixed(feed, t, b.fixed[t], idx, v)
+                    # the window's messages among them: one run of them, the times being sorted
+                    lo, top = cur[t], hi
+                    if self.window:
+                        lo = max(lo, int(np.searchsorted(v, lo_w, "left")))
+                        top = min(top, int(np.searchsorted(v, hi_w, "left")))
+                    if top > lo:
+                        self._feed_fixed(feed, t, b.fixed[t], slice(lo, top), v)
                     cur[t] = hi
             hi = int(np.searchsorted(other_t, self.next_report, "left"))
             for k in range(cur_other, hi):
@@ -108,17 +111,18 @@ class _State:
                 return True
             self.next_report = reports_until(feed, self.next_report, e, self.period)
 
-    def _feed_fixed(self, feed: Any, topic: str, f: Fixed, idx: np.ndarray, t_s: np.ndarray) -> None:
-        sub = Fixed(f.log_time_ns[idx], f.sequence[idx], f.records, f.starts[idx], f.size)
+    def _feed_fixed(self, feed: Any, topic: str, f: Fixed, run: slice, t_s: np.ndarray) -> None:
+        """The messages ``run`` of a topic's (views, not copies)."""
+        sub = Fixed(f.log_time_ns[run], f.sequence[run], f.records, f.starts[run], f.size)
         if topic not in feed.by_topic:  # speed, rotor references, truth: as messages, in log-time order
-            self._feed_small(feed, topic, sub, t_s[idx])
+            self._feed_small(feed, topic, sub, t_s[run])
             return
         ch = feed.by_topic[topic]
-        self.now = float(t_s[idx[-1]])
-        feed.n_msgs += idx.size
+        self.now = float(t_s[run.stop - 1])
+        feed.n_msgs += run.stop - run.start
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
-            self._blocks(feed, ch, sub, t_s[idx])
+            self._blocks(feed, ch, sub, t_s[run])
             return
         out = decode_fixed(sub, feed.prep.roles[ch].axis)
         if out is None:  # not one layout: the general decoder, message by message
@@ -160,7 +164,12 @@ class _State:
         # the rows whose [t, f, angle] are all finite with f > 0, judged for all rows at once
         usable = [False] * rows.shape[0]
         if fast_rotor and tail is not None:
-            usable = (np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)).tolist()
+            good = np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)
+            if good.all():  # (the usual case) all of them in one call, as one by one
+                feed.monitor.set_rotor_hz(feed.rotor_topics[topic], tail[:, 1], tail[:, 0])
+                self.now = float(t_s[-1])
+                return
+            usable = good.tolist()
         for k in range(rows.shape[0]):
             self.now = float(t_s[k])
             if usable[k] and tail is not None:

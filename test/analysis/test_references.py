@@ -53,3 +53,22 @@ def test_set_speeds_is_set_speed_of_each_value():
     refused = Monitor(params, cfg, cat)
     refused.set_speeds([math.nan, -2.0], [1.0, 2.0])
     assert refused.speed_mps is None and refused.speed_time is None
+
+
+def test_rotor_references_in_an_array_are_each_one_taken_alone():
+    params, cfg, cat = load_analysis_params(), load_vehicle_config(), load_catalogue()
+    item = cfg.monitored
+    rng = np.random.default_rng(9)
+    t = np.arange(300) * 0.125 + 5.0
+    t[[40, 41]] = t[[41, 40]]  # one out of order
+    f = rng.uniform(20, 40, t.size)
+    f[[3, 70, 71]] = [math.nan, 0.0, -5.0]  # refused, as one by one
+    t[120] = math.inf
+    one, batch = Monitor(params, cfg, cat), Monitor(params, cfg, cat)
+    for a, b in zip(t.tolist(), f.tolist(), strict=True):
+        one.set_rotor_hz(item, b, a)
+    batch.set_rotor_hz(item, f, t)
+    assert _state(batch.rotor_refs[item]) == _state(one.rotor_refs[item])
+    assert len(one.rotor_refs[item]._t) == t.size - 4
+    batch.set_rotor_hz("no such item", f, t)  # an item the monitor does not watch: ignored
+    assert "no such item" not in batch.rotor_refs
