@@ -87,33 +87,23 @@ def clip_pieces(ch: Any, blocks: Array, nows: Array, clip_samples: int) -> None:
     Held samples of whole blocks of this size (a stream's usual case) make the first group as long as the others:
     all groups are then judged in one :func:`clipped_rows`."""
     k, n = blocks.shape
-    held = sum(b.size for b in ch._clip_buf)
+    held = sum(b.size for b in ch._clip_buf)  # fewer than clip_samples: a group is judged once it has them
     g = 1 if n >= clip_samples else -(-clip_samples // n)  # blocks a group
-    if held % n == 0:  # j = held // n blocks held (j < g): the first group takes g - j blocks, g·n samples
-        first = g - held // n
-        if first > k:
-            ch._clip_buf.extend(blocks[j] for j in range(k))
-            return
-        m = 1 + (k - first) // g  # groups, the first included
-        end = first + (m - 1) * g  # blocks used
-        head = blocks[:end].reshape(-1)
-        x = np.concatenate([*ch._clip_buf, head]) if held else head
-        ch._clip_buf = []
-        for r in np.flatnonzero(clipped_rows(x.reshape(m, g * n))):
-            ch.health.report("clipped", float(nows[first + r * g - 1]))
-        ch._clip_buf.extend(blocks[j] for j in range(end, k))
-        return
     first = -(-(clip_samples - held) // n)  # blocks that close the group begun by the held samples
     if first > k:
         ch._clip_buf.extend(blocks[j] for j in range(k))
         return
-    joined = np.concatenate([*ch._clip_buf, blocks[:first].reshape(-1)])
+    m = (k - first) // g  # whole groups after that one
+    head = blocks[: first + m * g].reshape(-1)
+    x = np.concatenate([*ch._clip_buf, head]) if held else head
     ch._clip_buf = []
-    if is_clipped(joined):
-        ch.health.report("clipped", float(nows[first - 1]))
-    m = (k - first) // g
-    if m:
-        groups = blocks[first : first + m * g].reshape(m, g * n)
-        for r in np.flatnonzero(clipped_rows(groups)):
-            ch.health.report("clipped", float(nows[first + (r + 1) * g - 1]))
+    lead = held + first * n  # samples of the first group
+    if lead == g * n:  # as long as the others: judged with them
+        groups, end_of_first = x.reshape(m + 1, g * n), first - 1
+    else:
+        if is_clipped(x[:lead]):
+            ch.health.report("clipped", float(nows[first - 1]))
+        groups, end_of_first = x[lead:].reshape(m, g * n), first - 1 + g
+    for r in np.flatnonzero(clipped_rows(groups)):
+        ch.health.report("clipped", float(nows[end_of_first + r * g]))
     ch._clip_buf.extend(blocks[j] for j in range(first + m * g, k))

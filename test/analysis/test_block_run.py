@@ -32,14 +32,30 @@ def _state(ch: ChannelInput) -> tuple:
             ch.index, ch.last_seq, sum(b.size for b in ch._clip_buf), ch.stage.welch.segments_total)
 
 
+def _recorded(ch: ChannelInput) -> list[tuple[str, float, int]]:
+    """The reports ``ch``'s health will receive, as (kind, time, count), in the order made."""
+    out: list[tuple[str, float, int]] = []
+    report = ch.health.report
+
+    def record(kind: str, now: float, n: int = 1) -> None:
+        out.append((kind, now, n))
+        report(kind, now, n)
+
+    ch.health.report = record  # type: ignore[method-assign]
+    return out
+
+
 @pytest.mark.parametrize("n", [100, 256, 1024, 2048])
 @pytest.mark.parametrize("rate_scale", [1.0, 1.2])  # 1.2: blocks arriving 20 % too fast (rate_mismatch)
 @pytest.mark.parametrize("first_size", ["same", "other"])  # the first blocks of another size: held samples that
 def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: float, first_size: str) -> None:
     fs, k = 1024.0, 600  # are no whole number of the run's blocks
     x = _blocks(n, k, seed=n)
+    if first_size == "other":  # saturated in the first run too, after the group the held samples begin
+        x[10:20] = np.clip(x[10:20], 9.7, 9.9)
     nows = (np.arange(k) + 1) * n / fs / rate_scale
     one, run = _channel(fs), _channel(fs)
+    reported = {"one": _recorded(one), "run": _recorded(run)}  # every report with its time, not only each kind's last
     for j in range(3):  # both started the same way, the run one with samples held for clipping
         b = x[j] if first_size == "same" else x[j, : n // 3 + 1]
         one.feed_block(b, float(nows[j]), seq=j)
@@ -52,6 +68,7 @@ def test_a_run_reports_what_one_block_at_a_time_reports(n: int, rate_scale: floa
         taken += run.feed_blocks(x[lo:hi], nows[lo:hi], np.arange(lo, hi))
     assert taken == k - 3
     assert _state(run) == _state(one)
+    assert sorted(reported["run"]) == sorted(reported["one"])  # (a run reports its rate windows first)
     assert one.health.counts["clipped"] >= 1
     if first_size == "same":  # (shorter first blocks are fewer samples in the first rate window)
         assert (one.health.counts["rate_mismatch"] > 0) == (rate_scale != 1.0)
