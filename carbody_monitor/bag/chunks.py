@@ -73,6 +73,10 @@ class Fixed:
         """Every message's data: (messages, size)."""
         return self.column(0, self.size)
 
+    def part(self, run: slice) -> Fixed:
+        """The messages ``run`` of these (views of the arrays, the same records)."""
+        return Fixed(self.log_time_ns[run], self.sequence[run], self.records, self.starts[run], self.size)
+
 
 @dataclasses.dataclass
 class ChunkBatch:

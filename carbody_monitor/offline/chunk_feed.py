@@ -62,6 +62,7 @@ class _State:
         # the array's dimensions, its count), so its values are read at the same offset without decoding it
         self._rotor_layouts: set[tuple[str, int, bytes]] = set()
         self._block_layouts: dict[tuple[str, int], tuple[bytes, int, int | None]] = {}
+        self._decoded: dict[str, Any] = {}
 
     def feed_batch(self, b: ChunkBatch, feed: Any, reports_until: Any) -> bool:
         """Feed one chunk; True once the window's end is passed."""
@@ -80,6 +81,7 @@ class _State:
             self.next_report = self.t0 + (self.window[0] if self.window else 0.0) + self.period
         lo_w, hi_w = (self.t0 + self.window[0], self.t0 + self.window[1]) if self.window else (-math.inf, math.inf)
         other_t = np.asarray(other)
+        self._decoded = {}  # a topic's messages of this chunk decoded once, for all its reports (_blocks, _small)
         cur = dict.fromkeys(times, 0)  # each topic's times are sorted (chunk_batches): a cursor per topic
         cur_other = 0
         while True:
@@ -113,16 +115,18 @@ class _State:
 
     def _feed_fixed(self, feed: Any, topic: str, f: Fixed, run: slice, t_s: np.ndarray) -> None:
         """The messages ``run`` of a topic's (views, not copies)."""
-        sub = Fixed(f.log_time_ns[run], f.sequence[run], f.records, f.starts[run], f.size)
+        sub = f.part(run)
         if topic not in feed.by_topic:  # speed, rotor references, truth: as messages, in log-time order
-            self._feed_small(feed, topic, sub, t_s[run])
+            self._feed_small(feed, topic, f, run, t_s)
             return
         ch = feed.by_topic[topic]
         self.now = float(t_s[run.stop - 1])
         feed.n_msgs += run.stop - run.start
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
-            self._blocks(feed, ch, sub, t_s[run])
+            if topic not in self._decoded:
+                self._decoded[topic] = self._block_chunk(ch, f)
+            self._blocks(feed, ch, sub, t_s[run], self._decoded[topic], run)
             return
         out = decode_fixed(sub, feed.prep.roles[ch].axis)
         if out is None:  # not one layout: the general decoder, message by message
@@ -134,49 +138,62 @@ class _State:
         if stamps.size:
             feed.monitor.feed_imu(ch, stamps, x, self.now)
 
-    def _feed_small(self, feed: Any, topic: str, sub: Fixed, t_s: np.ndarray) -> None:
-        """A topic other than the accelerometers' as the message reader feeds it. Rotor references
-        (Float64MultiArray ``[t, f, angle]``) are read at the end of the message when the first one decodes to the
-        same numbers there (one layout), else each is decoded; the others message by message."""
-        meta = feed.prep.bag.topics.get(topic)
-        kind = meta.msgtype if meta is not None else ""
-        rows = sub.rows()
-        tail = rows[:, -24:].copy().view("<f8") if sub.size >= 28 else None
-        fast_rotor = False
-        if topic in feed.rotor_topics and kind == FLOAT64_ARRAY and tail is not None:
-            key = (topic, sub.size, rows[0, :-24].tobytes())
-            fast_rotor = key in self._rotor_layouts
-            if not fast_rotor:
-                try:
-                    fast_rotor = np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0])
-                except ValueError:
-                    fast_rotor = False
-                if fast_rotor:
-                    self._rotor_layouts.add(key)
-        if (topic == feed.speed_topic and kind == FLOAT64 and sub.size == 12
-                and bool(np.all(sub.scalar(0, "<u4") == CDR_LE_U4))):
-            speeds = sub.scalar(4, "<f8")  # std_msgs/Float64: the CDR header and the value
-            # as _Feed.feed does with each message's value, all of them at once
-            feed.monitor.set_speeds(speeds, t_s)
-            feed.speeds.extend(speeds.tolist(), float(t_s[0]))
+    def _feed_small(self, feed: Any, topic: str, f: Fixed, run: slice, t_all: np.ndarray) -> None:
+        """The messages ``run`` of a topic other than the accelerometers' as the message reader feeds them. Speeds
+        (``std_msgs/Float64``) and rotor references (Float64MultiArray ``[t, f, angle]``, read at the end of the
+        message when every message of the chunk has the bytes before them of one that decodes to the same numbers
+        there) go in arrays; the others message by message."""
+        if topic not in self._decoded:
+            self._decoded[topic] = self._small_chunk(feed, topic, f)
+        kind, speeds, tail = self._decoded[topic]
+        t_s = t_all[run]
+        if speeds is not None:  # as _Feed.feed does with each message's value, all of them at once
+            feed.monitor.set_speeds(speeds[run], t_s)
+            feed.speeds.extend(speeds[run].tolist(), float(t_s[0]))
             self.now = float(t_s[-1])
             return
-        # the rows whose [t, f, angle] are all finite with f > 0, judged for all rows at once
-        usable = [False] * rows.shape[0]
-        if fast_rotor and tail is not None:
+        usable = [False] * t_s.size
+        if tail is not None:  # the rows whose [t, f, angle] are all finite with f > 0, judged all at once
+            tail = tail[run]
             good = np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)
             if good.all():  # (the usual case) all of them in one call, as one by one
                 feed.monitor.set_rotor_hz(feed.rotor_topics[topic], tail[:, 1], tail[:, 0])
                 self.now = float(t_s[-1])
                 return
             usable = good.tolist()
-        for k in range(rows.shape[0]):
+        rows = f.part(run).rows() if tail is None or not all(usable) else None
+        for k in range(t_s.size):
             self.now = float(t_s[k])
             if usable[k] and tail is not None:
                 feed.monitor.set_rotor_hz(feed.rotor_topics[topic], float(tail[k, 1]), float(tail[k, 0]))
-            else:
-                feed.feed(RawMessage(topic, kind, int(sub.log_time_ns[k]), 0, int(sub.sequence[k]),
-                                     rows[k].tobytes()), self.now)
+            elif rows is not None:
+                i = run.start + k
+                feed.feed(RawMessage(topic, kind, int(f.log_time_ns[i]), 0, int(f.sequence[i]), rows[k].tobytes()),
+                          self.now)
+
+    def _small_chunk(self, feed: Any, topic: str, f: Fixed) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+        """(message type, every speed, every rotor reference's [t, f, angle]) of a topic's messages of a chunk;
+        None where they are not read as arrays."""
+        meta = feed.prep.bag.topics.get(topic)
+        kind = meta.msgtype if meta is not None else ""
+        if (topic == feed.speed_topic and kind == FLOAT64 and f.size == 12
+                and bool(np.all(f.scalar(0, "<u4") == CDR_LE_U4))):
+            return kind, f.scalar(4, "<f8"), None  # std_msgs/Float64: the CDR header and the value
+        if topic not in feed.rotor_topics or kind != FLOAT64_ARRAY or f.size < 28:
+            return kind, None, None
+        rows = f.rows()
+        head, tail = rows[0, :-24], rows[:, -24:].copy().view("<f8")
+        if not bool(np.all(rows[:, :-24] == head)):
+            return kind, None, None
+        key = (topic, f.size, head.tobytes())
+        if key not in self._rotor_layouts:
+            try:
+                if not np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0]):
+                    return kind, None, None
+            except ValueError:
+                return kind, None, None
+            self._rotor_layouts.add(key)
+        return kind, None, tail
 
     def _block_layout(self, ch: str, size: int, row: np.ndarray) -> tuple[int, int | None]:
         """(samples, declared size) of a block message of ``size`` bytes, from its decoding or a verified layout
@@ -193,23 +210,40 @@ class _State:
             self._block_layouts[(ch, size)] = (row[: size - 4 * n].tobytes(), n, declared)
         return n, declared
 
-    def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray) -> None:
-        rows = sub.rows()
-        n, declared = self._block_layout(ch, sub.size, rows[0])
-        tail = sub.size - 4 * n
-        prefix_ok = n > 0 and tail >= 4 and bool(np.all(rows[:, :tail] == rows[0, :tail]))
+    def _block_chunk(self, ch: str, f: Fixed) -> tuple[np.ndarray, int | None] | None:
+        """(samples, the size declared) of every block of a topic's chunk when they all have the bytes before
+        their samples of a verified layout; None: their runs are looked at one by one."""
+        rows = f.rows()
+        n, declared = self._block_layout(ch, f.size, rows[0])
+        tail = f.size - 4 * n
+        if n <= 0 or tail < 4 or not bool(np.all(rows[:, :tail] == rows[0, :tail])):
+            return None
+        return rows[:, tail:].copy().view("<f4").astype(np.float64), declared
+
+    def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray,
+                chunk: tuple[np.ndarray, int | None] | None, run: slice) -> None:
+        """The blocks ``sub`` (the messages ``run`` of their chunk, whose samples ``chunk`` holds when it could
+        read them all at once)."""
+        rows, x_all = sub.rows() if chunk is None else None, None
+        if chunk is not None:
+            x_all, declared = chunk[0][run], chunk[1]
+            n = x_all.shape[1]
+        elif rows is not None:
+            n, declared = self._block_layout(ch, sub.size, rows[0])
+            tail = sub.size - 4 * n
+            if n > 0 and tail >= 4 and bool(np.all(rows[:, :tail] == rows[0, :tail])):
+                x_all = rows[:, tail:].copy().view("<f4").astype(np.float64)
         si = feed.prep.info.get(ch)
         taken = 0
-        if prefix_ok and declared == n and rows.shape[0] > 1:  # the stream's next blocks in one piece, once it
+        if x_all is not None and declared == n and t_s.size > 1:  # the stream's next blocks in one piece, once it
             # has started (one block goes the one-by-one way: the same checks, without the run's array set-up)
-            x_all = rows[:, tail:].copy().view("<f4").astype(np.float64)
             taken = feed.monitor.feed_blocks(ch, x_all, t_s, sub.sequence.astype(np.int64))
-        for k in range(taken, rows.shape[0]):
+        for k in range(taken, t_s.size):
             seq = int(sub.sequence[k]) or None
             t_first = si.block_start_s(seq) if si is not None and seq is not None else None
-            if prefix_ok:
-                x = rows[k, tail:].view("<f4").astype(np.float64)
-            else:
+            if x_all is not None:
+                x = x_all[k]
+            elif rows is not None:
                 try:
                     x, declared = decode_block(rows[k].tobytes())
                 except Exception:

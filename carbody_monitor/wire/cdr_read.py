@@ -1,4 +1,5 @@
-"""``diagnostic_msgs/DiagnosticArray`` and ``std_msgs/Float32MultiArray`` read straight from their CDR bytes.
+"""``diagnostic_msgs/DiagnosticArray`` and ``std_msgs/Float32MultiArray`` (and Float64MultiArray) read straight
+from their CDR bytes.
 
 Why our own reader: rosbags' generic deserializer builds a Python object per header, status and key–value
 pair — 280 µs for one simulator truth message, a second of every recorded hour at 1 Hz — where walking the
@@ -14,7 +15,7 @@ encapsulation header; ROS 2 ``string`` = uint32 length including the NUL, the by
 
     layout   uint32 count, then per MultiArrayDimension: string label, uint32 size, uint32 stride;
              uint32 data_offset
-    data     uint32 count, then count float32
+    data     uint32 count, then count float32 (float64: first padded to 8)
 """
 
 from __future__ import annotations
@@ -83,6 +84,16 @@ def read_diagnostics(data: bytes | memoryview) -> tuple[float, list[tuple[int, s
 def read_block(data: bytes | memoryview) -> tuple[NDArray[np.float64], int | None] | None:
     """(samples, the size the layout's first dimension declares or None) of a Float32MultiArray; None when it is
     not plain little-endian CDR or does not read cleanly to its end."""
+    return _multi_array(data, "<f4")
+
+
+def read_float64_array(data: bytes | memoryview) -> tuple[NDArray[np.float64], int | None] | None:
+    """:func:`read_block` of a Float64MultiArray (a tachometer's ``[t, f, angle]``): its values are aligned to 8
+    bytes, not 4."""
+    return _multi_array(data, "<f8")
+
+
+def _multi_array(data: bytes | memoryview, dtype: str) -> tuple[NDArray[np.float64], int | None] | None:
     buf = bytes(data)
     if buf[:4] != CDR_LE or len(buf) < 16:
         return None
@@ -98,6 +109,9 @@ def read_block(data: bytes | memoryview) -> tuple[NDArray[np.float64], int | Non
         n = c.u32()
     except (struct.error, ValueError, UnicodeDecodeError):
         return None
-    if n < 0 or c.pos + 4 * n > len(buf) or len(buf) - (c.pos + 4 * n) > 3:
+    item = np.dtype(dtype).itemsize
+    if n:  # (an empty sequence is not padded)
+        c.pos += (-(c.pos - 4)) % item
+    if c.pos + item * n > len(buf) or len(buf) - (c.pos + item * n) > 3:
         return None
-    return np.frombuffer(buf, "<f4", n, c.pos).astype(np.float64), declared
+    return np.frombuffer(buf, dtype, n, c.pos).astype(np.float64), declared

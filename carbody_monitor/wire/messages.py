@@ -23,7 +23,7 @@ from carbody_monitor.contract import (
     TWIST_STAMPED,
     split_time,
 )
-from carbody_monitor.wire.cdr_read import read_block, read_diagnostics
+from carbody_monitor.wire.cdr_read import read_block, read_diagnostics, read_float64_array
 from carbody_monitor.wire.diagnostics import (
     Status,
     StreamIdentity,
@@ -62,7 +62,8 @@ def rotor_cdr(t_s: float, f_hz: float, angle_rad: float) -> bytes:
 
 def decode_rotor(data: bytes) -> tuple[float, float, float]:
     """(t_s, f_hz, angle_rad) of a tachometer reference; ValueError when it is not one."""
-    x = np.asarray(deserialize(data, FLOAT64_ARRAY).data, dtype=np.float64)
+    fast = read_float64_array(data)  # (rosbags builds its deserializer at the first message: 0.16 s)
+    x = fast[0] if fast is not None else np.asarray(deserialize(data, FLOAT64_ARRAY).data, dtype=np.float64)
     if x.size != 3 or not np.all(np.isfinite(x)) or x[1] <= 0:
         raise ValueError(f"not a rotor reference [t_s, f_hz, angle_rad]: {x[:4]!r}")
     return float(x[0]), float(x[1]), float(x[2])

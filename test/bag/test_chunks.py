@@ -174,3 +174,63 @@ def test_the_analysis_does_not_depend_on_how_the_bag_is_chunked(tmp_path):
     docs = [json.dumps(_analyze(b, fast).to_json(trends=True), sort_keys=True, default=str).replace(str(b), "BAG")
             for b in (big, small) for fast in (True, False)]
     assert docs[0] == docs[1] == docs[2] == docs[3]
+
+
+def _altered_copy(src, dst, alter):
+    """``src`` rewritten with chunks of ~5 s of its messages, each message's bytes through ``alter`` (with its
+    index and its log time after the first message's, s)."""
+    from carbody_monitor.bag.writer import BagWriter
+
+    bag, t0 = open_bag(src), None
+    with BagWriter(dst, compression="zstd", flush_period_s=5.0, custom_data=bag.custom_data) as w:
+        for k, m in enumerate(bag.messages()):
+            if m.topic not in w.topics:
+                t = bag.topics[m.topic]
+                w.add_topic(m.topic, m.msgtype, t.qos, (t.schema_data.decode("utf-8", "replace"), ""))
+            t0 = m.log_time_ns if t0 is None else t0
+            w.write(m.topic, m.log_time_ns, alter(m.topic, k, (m.log_time_ns - t0) * 1e-9, m.data), m.sequence)
+    return dst
+
+
+def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(tmp_path):
+    """A chunk is decoded at once only when every message of a topic has one layout. Here some chunks hold
+    messages of the same size in another layout (Float64MultiArrays of two values, not a rotor reference; blocks
+    with another label), blocks that do not decode or declare another size, and refused values (a rotor frequency
+    and a speed not finite): the chunk reader's answer is still the message reader's."""
+    from carbody_monitor.contract import FLOAT64_ARRAY
+    from carbody_monitor.wire.types import serialize, typestore
+
+    types = typestore().types
+
+    def two_values(x):
+        dim = types["std_msgs/msg/MultiArrayDimension"](label="t_f_angle_but_two", size=2, stride=2)
+        layout = types["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0)
+        return serialize(types[FLOAT64_ARRAY](layout=layout, data=np.array(x)), FLOAT64_ARRAY)
+
+    refused: dict[str, int] = {}
+
+    def alter(topic, k, t, data):
+        late = t > 12.0  # the first chunks are left as recorded
+        if topic.startswith("/rotor/") and late and k % 5 == 0:  # [t, f] with a longer label: the same size
+            refused[topic] = refused.get(topic, 0) + 1
+            return two_values(np.frombuffer(data, "<f8", 2, len(data) - 24))
+        if topic.startswith("/rotor/") and k % 37 == 0:
+            refused[topic] = refused.get(topic, 0) + 1
+            return data[:-16] + np.array([np.nan], "<f8").tobytes() + data[-8:]
+        if topic == "/vehicle/speed" and k % 41 == 0:
+            return data[:4] + np.array([np.inf], "<f8").tobytes()
+        if topic == "/accel/floor" and late and k % 11 == 0:
+            return data.replace(b"samples", b"sampleS", 1)
+        if topic == "/accel/center" and late and k % 13 == 0:
+            refused[topic] = refused.get(topic, 0) + 1
+            return data[:4] + bytes([9]) + data[5:]  # nine dimensions: the bytes do not hold them
+        if topic == "/accel/equipment" and late and k % 17 == 0:
+            return data.replace((256).to_bytes(4, "little") * 2, (255).to_bytes(4, "little") * 2, 1)
+        return data
+
+    bag = _altered_copy(ROOT / "bags" / "unbalance-growth", tmp_path / "mixed", alter)
+    fast, slow = (_analyze(bag, f) for f in (True, False))
+    doc = json.dumps(fast.to_json(trends=True), sort_keys=True, default=str)
+    assert doc == json.dumps(slow.to_json(trends=True), sort_keys=True, default=str)
+    assert fast.losses.undecodable == refused and min(refused.values()) > 5
+    assert "malformed" in json.dumps(fast.to_json()["channels"]["/accel/equipment"])

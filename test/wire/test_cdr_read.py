@@ -1,16 +1,16 @@
-"""The DiagnosticArray and block byte readers give what rosbags' deserializer gives, and decline what they cannot
-read."""
+"""The DiagnosticArray and multi-array byte readers give what rosbags' deserializer gives, and decline what they
+cannot read."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from carbody_monitor.contract import BLOCK, DIAG
-from carbody_monitor.wire.cdr_read import read_block, read_diagnostics
+from carbody_monitor.contract import BLOCK, DIAG, FLOAT64_ARRAY
+from carbody_monitor.wire.cdr_read import read_block, read_diagnostics, read_float64_array
 from carbody_monitor.wire.diagnostics import Status
 from carbody_monitor.wire.messages import block_cdr, diagnostics_cdr
-from carbody_monitor.wire.types import deserialize
+from carbody_monitor.wire.types import deserialize, serialize, typestore
 
 
 def _rosbags(data: bytes) -> tuple[float, list]:
@@ -59,3 +59,24 @@ def test_blocks_read_as_rosbags_reads_them() -> None:
     data = block_cdr(np.ones(8, np.float32))
     assert read_block(data[:-4]) is None and read_block(data + bytes(4)) is None
     assert read_block(b"\x01\x01" + data[2:]) is None
+
+
+def test_float64_arrays_read_as_rosbags_reads_them() -> None:
+    """Labels of every length mod 4 and 8 before values aligned to 8, empty arrays and layouts included."""
+    types, rng = typestore().types, np.random.default_rng(13)
+    for _ in range(200):
+        dims = [types["std_msgs/msg/MultiArrayDimension"](label="l" * int(rng.integers(0, 9)),
+                                                          size=int(rng.integers(0, 9)), stride=1)
+                for _ in range(int(rng.integers(0, 3)))]
+        layout = types["std_msgs/msg/MultiArrayLayout"](dim=dims, data_offset=int(rng.integers(0, 3)))
+        x = rng.standard_normal(int(rng.integers(0, 6)))
+        data = serialize(types[FLOAT64_ARRAY](layout=layout, data=x), FLOAT64_ARRAY)
+        got = read_float64_array(data)
+        assert got is not None
+        assert np.array_equal(got[0], np.asarray(deserialize(data, FLOAT64_ARRAY).data))
+        assert got[1] == (dims[0].size if dims else None)
+    data = serialize(types[FLOAT64_ARRAY](layout=types["std_msgs/msg/MultiArrayLayout"](dim=dims, data_offset=0),
+                                          data=np.array([1.5, 20.0, 0.25])), FLOAT64_ARRAY)
+    for cut in range(len(data) - 3):
+        assert read_float64_array(data[:cut]) is None  # truncated anywhere
+    assert read_float64_array(data + bytes(8)) is None and read_float64_array(b"\x01\x01" + data[2:]) is None
