@@ -26,18 +26,26 @@ def start(exe: str, *params: str, args: tuple[str, ...] = (), params_file: str |
         cmd += ["--params-file", str(params_file)]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    # faulthandler on: a process that hangs at stop() prints every thread's stack when it is aborted
+    env = dict(os.environ, PYTHONFAULTHANDLER="1")
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
 def stop(proc: subprocess.Popen[str], timeout: float = 10.0) -> tuple[int, str, str]:
-    """SIGINT the process and collect its exit code and output."""
+    """SIGINT the process and collect its exit code and output. One that has not exited within ``timeout`` is
+    aborted (SIGABRT: its threads' stacks on stderr, from faulthandler), then killed."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
+        proc.send_signal(signal.SIGABRT)
+        try:
+            out, err = proc.communicate(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+        err = f"(no exit {timeout:g} s after SIGINT: aborted)\n{err}"
     return proc.returncode, out, err
 
 
