@@ -62,10 +62,28 @@ def _zstd() -> Any:
     return _ZSTD[0]
 
 
+# The last chunk decompressed and CRC-checked: (compression, sizes and CRC, its compressed bytes, its records).
+# The stream description reads a bag's first message and the chunk reader then reads every chunk; with rosbag2's
+# 768 KiB chunks a short bag is one chunk, decompressed twice before this. Keyed by the chunk's exact bytes, it
+# cannot give one file's records for another's; chunks above _LAST_MAX bytes are not kept.
+_LAST_MAX = 8 << 20
+_LAST: list[tuple[tuple[str, int, int], bytes, bytes]] = []
+
+
 def chunk_records(chunk: Chunk, check_crc: bool = True) -> tuple[bytes | None, str]:
     """The uncompressed records of a chunk, or None and why not."""
     if chunk.uncompressed_size > MAX_CHUNK_UNCOMPRESSED:
         return None, f"chunk claims {chunk.uncompressed_size} bytes uncompressed"
+    key = (chunk.compression, chunk.uncompressed_size, chunk.uncompressed_crc)
+    if _LAST and _LAST[0][0] == key and _LAST[0][1] == chunk.data:
+        return _LAST[0][2], ""
+    data, why = _decompressed(chunk, check_crc)
+    if data is not None and (check_crc or not chunk.uncompressed_crc) and chunk.compression and len(data) <= _LAST_MAX:
+        _LAST[:] = [(key, bytes(chunk.data), data)]
+    return data, why
+
+
+def _decompressed(chunk: Chunk, check_crc: bool) -> tuple[bytes | None, str]:
     try:
         if chunk.compression == "zstd":
             data = _zstd().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
