@@ -75,8 +75,9 @@ def chunk_records(chunk: Chunk, check_crc: bool = True) -> tuple[bytes | None, s
     if chunk.uncompressed_size > MAX_CHUNK_UNCOMPRESSED:
         return None, f"chunk claims {chunk.uncompressed_size} bytes uncompressed"
     key = (chunk.compression, chunk.uncompressed_size, chunk.uncompressed_crc)
-    if _LAST and _LAST[0][0] == key and _LAST[0][1] == chunk.data:
-        return _LAST[0][2], ""
+    last = _LAST[0] if _LAST else None  # one entry read once: another thread may replace it
+    if last is not None and last[0] == key and last[1] == chunk.data:
+        return last[2], ""
     data, why = _decompressed(chunk, check_crc)
     if data is not None and (check_crc or not chunk.uncompressed_crc) and chunk.compression and len(data) <= _LAST_MAX:
         _LAST[:] = [(key, bytes(chunk.data), data)]
