@@ -37,7 +37,6 @@ from typing import Any  # noqa: E402
 from carbody_monitor.bag.mcap_writer import ROSBAG2_CHUNK_SIZE  # noqa: E402
 from carbody_monitor.fleet.run import analyze_fleet  # noqa: E402
 from carbody_monitor.fleet.store import read_store, same_rows  # noqa: E402
-from carbody_monitor.fleet.synthetic import write_fleet  # noqa: E402
 
 
 def baseline_loop(archive: Path, nperseg: int, noverlap: int) -> tuple[float, int]:
@@ -105,6 +104,12 @@ def main() -> int:
     if not marker.exists():
         shutil.rmtree(archive, ignore_errors=True)
         print(f"writing the archive {archive} ({a.cars} x {a.days} bags) ...", file=sys.stderr, flush=True)
+        # imported here, not at the top: a local cluster's worker imports this file again as its main module
+        # (multiprocessing's forkserver children do), and the archive writer brings the simulator and
+        # scipy.signal (0.4 s a worker, for nothing). The `carbody-monitor` script's main module adds 0.02 s
+        # to what the worker server preloads, so a worker here starts as a user's does.
+        from carbody_monitor.fleet.synthetic import write_fleet
+
         write_fleet(archive, a.cars, a.days, seed=11, snapshot_s=a.snapshot_s)
         marker.touch()
     results = {}
