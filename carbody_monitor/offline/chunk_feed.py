@@ -126,7 +126,8 @@ class _State:
         if meta is not None and meta.msgtype == BLOCK:
             if topic not in self._decoded:
                 self._decoded[topic] = self._block_chunk(ch, f)
-            self._blocks(feed, ch, sub, t_s[run], self._decoded[topic], run)
+            whole = self._decoded[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
+            self._blocks(feed, ch, sub, t_s[run], (whole[0][run], whole[1]) if whole else self._block_chunk(ch, sub))
             return
         out = decode_fixed(sub, feed.prep.roles[ch].axis)
         if out is None:  # not one layout: the general decoder, message by message
@@ -211,8 +212,8 @@ class _State:
         return n, declared
 
     def _block_chunk(self, ch: str, f: Fixed) -> tuple[np.ndarray, int | None] | None:
-        """(samples, the size declared) of every block of a topic's chunk when they all have the bytes before
-        their samples of a verified layout; None: their runs are looked at one by one."""
+        """(samples, the size declared) of every block of ``f`` when they all have the bytes before their samples
+        of a verified layout; None: each block is decoded on its own."""
         rows = f.rows()
         n, declared = self._block_layout(ch, f.size, rows[0])
         tail = f.size - 4 * n
@@ -221,22 +222,15 @@ class _State:
         return rows[:, tail:].copy().view("<f4").astype(np.float64), declared
 
     def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray,
-                chunk: tuple[np.ndarray, int | None] | None, run: slice) -> None:
-        """The blocks ``sub`` (the messages ``run`` of their chunk, whose samples ``chunk`` holds when it could
-        read them all at once)."""
-        rows, x_all = sub.rows() if chunk is None else None, None
-        if chunk is not None:
-            x_all, declared = chunk[0][run], chunk[1]
-            n = x_all.shape[1]
-        elif rows is not None:
-            n, declared = self._block_layout(ch, sub.size, rows[0])
-            tail = sub.size - 4 * n
-            if n > 0 and tail >= 4 and bool(np.all(rows[:, :tail] == rows[0, :tail])):
-                x_all = rows[:, tail:].copy().view("<f4").astype(np.float64)
+                one: tuple[np.ndarray, int | None] | None) -> None:
+        """The blocks ``sub``: with ``one`` (their samples and declared size, one layout) the stream's next ones in
+        one piece, else decoded one by one."""
+        x_all, declared = one if one is not None else (None, None)
+        rows = sub.rows() if x_all is None else None
         si = feed.prep.info.get(ch)
         taken = 0
-        if x_all is not None and declared == n and t_s.size > 1:  # the stream's next blocks in one piece, once it
-            # has started (one block goes the one-by-one way: the same checks, without the run's array set-up)
+        if x_all is not None and declared == x_all.shape[1] and t_s.size > 1:  # the stream's next blocks in one
+            # piece, once it has started (one block goes the one-by-one way: the same checks, without the run's set-up)
             taken = feed.monitor.feed_blocks(ch, x_all, t_s, sub.sequence.astype(np.int64))
         for k in range(taken, t_s.size):
             seq = int(sub.sequence[k]) or None
