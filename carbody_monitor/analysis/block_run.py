@@ -6,6 +6,10 @@ times as feeding the blocks one by one — the rate windows closed where the one
 clipping judged on the same groups of at least ``CLIP_SAMPLES`` samples, the common case of every group (each
 extreme reached a few times: no run to look for) decided for all groups in one array operation — and hands
 the samples to the spectrum stage in one piece.
+
+A bag's chunk holds a few hundred of a topic's blocks, fed in runs of a handful (those between two reports):
+:class:`BlockChunk` checks the whole chunk once and judges its clipping groups in one operation, so a run costs
+a few scalar steps besides its spectrum.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.health import MIN_CLIP_FRACTION, MIN_CLIP_RUN, is_clipped, is_flat
+from carbody_monitor.analysis.health import MIN_CLIP_FRACTION, MIN_CLIP_RUN, is_clipped
 
 Array = NDArray[np.float64]
 
@@ -30,41 +34,107 @@ def clipped_rows(x: Array) -> NDArray[np.bool_]:
     # one bool sum costs half of two count_nonzero over an axis (numpy casts and sums in Python there)
     at = ((x == hi[:, None]) | (x == lo[:, None])).sum(axis=1)
     need = max(MIN_CLIP_RUN, int(MIN_CLIP_FRACTION * x.shape[1]))
-    for r in np.flatnonzero((at >= need) & (hi != lo)):  # the few that may sit on an extreme: looked at whole
+    maybe = (at >= need) & (hi != lo)  # the few that may sit on an extreme: looked at whole
+    for r in maybe.nonzero()[0] if maybe.any() else ():
         out[r] = is_clipped(x[r])
     return out
 
 
-def feed_run(ch: Any, blocks: Array, nows: Array, seqs: Any, clip_samples: int, rate_window_s: float) -> int:
-    """Feed the stream's next blocks of one size to ``ch`` (see :meth:`ChannelInput.feed_blocks`)."""
-    (k, n), last, seq = blocks.shape, ch.last_seq, np.asarray(seqs, dtype=np.int64)
-    if (k == 0 or ch.index is None or last is None or seq.size != k or seq[0] != last + 1
-            or np.any(np.diff(seq) != 1) or (ch.p.expected_block_size and n != ch.p.expected_block_size)
-            or not np.all(np.isfinite(blocks))):
+class BlockChunk:
+    """A stream's consecutive blocks of one size (rows of ``x``, received at ``nows``, sequence numbers ``seqs``),
+    as a bag's chunk holds them, fed in runs (a run: the blocks between two reports) by :func:`feed_run`.
+
+    What does not depend on where the runs split is computed once for the chunk: each row's range (its
+    finiteness: max and min carry any nan or inf; the flat check of a run's last block), the steps of the
+    sequence, whether the times are sorted — and clipping, judged on the groups the block-by-block check
+    judges: once a run leaves the samples held for clipping at the start of a group made of the chunk's rows,
+    every whole group after it in the chunk is judged in one :func:`clipped_rows`, and the later runs report the
+    groups that end in them (``_grid``).
+    """
+
+    def __init__(self, x: Array, nows: Any, seqs: Any) -> None:
+        self.x, self.nows, self.seqs = x, np.asarray(nows, dtype=np.float64), np.asarray(seqs, dtype=np.int64)
+        k = x.shape[0]
+        hi, lo = (x.max(axis=1), x.min(axis=1)) if x.size else (np.zeros(k), np.zeros(k))
+        self.span = hi - lo  # as is_flat computes it
+        self.bad = np.concatenate([[0], np.cumsum(~(np.isfinite(hi) & np.isfinite(lo)))])  # rows with a nan or inf
+        self.steps = np.concatenate([[0], np.cumsum(self.seqs[1:] - self.seqs[:-1] != 1)])  # steps other than +1
+        self.sorted = bool((self.nows[1:] >= self.nows[:-1]).all())
+        self._grid: tuple[int, int, NDArray[np.bool_]] | None = None  # (first row, rows a group, clipped) of groups
+        self._held: tuple[list[Array], int] | None = None  # the list a grid run left held, and its length
+        self.next_row = -1  # the row after the last run fed
+
+    def ok(self, lo: int, hi: int) -> bool:
+        """Do rows ``lo:hi`` follow each other (sequence +1) with every sample finite?"""
+        return bool(self.steps[hi - 1] == self.steps[lo] and self.bad[hi] == self.bad[lo])
+
+    def clip(self, ch: Any, lo: int, hi: int, clip_samples: int) -> None:
+        """Clipping of rows ``lo:hi``, fed next to ``ch``: by the grid when the run continues the last one fed by
+        it, else as :func:`clip_pieces` judges them (the grid then set up for the chunk's rows after them)."""
+        held = self._held
+        if self._grid is None or self.next_row != lo or held is None or ch._clip_buf is not held[0] \
+                or len(held[0]) != held[1]:
+            clip_pieces(ch, self.x[lo:hi], self.nows[lo:hi], clip_samples)
+            self._grid_from(ch, hi, clip_samples)
+        else:
+            s0, g, clipped = self._grid
+            i_lo, i_hi = (lo - s0) // g, (hi - s0) // g  # groups that end before rows lo, hi: those between end here
+            for i in range(i_lo, i_hi):
+                if clipped[i]:
+                    ch.health.report("clipped", float(self.nows[s0 + (i + 1) * g - 1]))
+            ch._clip_buf = [self.x[j] for j in range(s0 + i_hi * g, hi)]
+        self._held = (ch._clip_buf, len(ch._clip_buf)) if self._grid is not None else None
+        self.next_row = hi
+
+    def _grid_from(self, ch: Any, hi: int, clip_samples: int) -> None:
+        """The grid of groups from the one ``ch``'s held samples begin, when they are the chunk's rows before
+        ``hi`` (by value); else none."""
+        self._grid = None
+        n = self.x.shape[1]
+        held = sum(b.size for b in ch._clip_buf)
+        g = 1 if n >= clip_samples else -(-clip_samples // n)
+        s0 = hi - held // n
+        if held % n or s0 < 0 or held >= g * n:
+            return
+        if held and not np.array_equal(np.concatenate(ch._clip_buf), self.x[s0:hi].reshape(-1)):
+            return
+        m = (self.x.shape[0] - s0) // g  # the chunk's whole groups from s0
+        self._grid = (s0, g, clipped_rows(self.x[s0 : s0 + m * g].reshape(m, g * n)))
+
+
+def feed_run(ch: Any, run: BlockChunk, lo: int, hi: int, clip_samples: int, rate_window_s: float) -> int:
+    """Feed rows ``lo:hi`` of ``run``, the stream's next blocks of one size, to ``ch`` (see
+    :meth:`ChannelInput.feed_blocks`)."""
+    k, n, last = hi - lo, run.x.shape[1], ch.last_seq
+    if (k <= 0 or ch.index is None or last is None or run.seqs[lo] != last + 1 or not run.ok(lo, hi)
+            or (ch.p.expected_block_size and n != ch.p.expected_block_size)):
         return 0
     h = ch.health
-    nows = np.asarray(nows, dtype=np.float64)
+    nows = run.nows[lo:hi]
     n_before = h.received_samples
-    _rate_windows(ch, nows, n_before, n, rate_window_s)
+    _rate_windows(ch, nows, n_before, n, rate_window_s, float(nows[-1]) if run.sorted else float(nows.max()))
     h.received(float(nows[-1]), k * n)
-    clip_pieces(ch, blocks, nows, clip_samples)
+    run.clip(ch, lo, hi, clip_samples)
+    blocks = run.x[lo:hi]
     for j in range(k) if ch.raw_hooks else ():
         for hook in ch.raw_hooks:
             hook(ch.name, blocks[j], ch.index + j * n, ch.fs)
-    ch.last_seq, h.flat = int(seq[-1]), is_flat(blocks[-1], ch.p.flat_threshold)  # as the last block's
-    ch.index += k * n
+    ch.last_seq, h.flat = int(run.seqs[hi - 1]), bool(n >= 8 and run.span[hi - 1] < ch.p.flat_threshold)  # as
+    ch.index += k * n  # the last block's (is_flat)
     ch._last_x = float(blocks[-1, -1])
     ch.stage.feed(blocks.reshape(-1))
     return k
 
 
-def _rate_windows(ch: Any, nows: Array, n_before: int, n: int, window_s: float) -> None:
+def _rate_windows(ch: Any, nows: Array, n_before: int, n: int, window_s: float, t_max: float) -> None:
     """The received rate over every window of ``window_s`` that closes in the run, where the block-by-block check
     closes it (at the first block at least ``window_s`` after the window's start)."""
     j0 = 0
     if ch.rate_ref is None:
         ch.rate_ref = (float(nows[0]), n_before + n)
         j0 = 1
+    elif t_max - ch.rate_ref[0] < window_s:  # the usual run (t_max: its latest arrival): no window closes in it
+        return
     while j0 < nows.size:
         t_ref, n_ref = ch.rate_ref
         hit = np.flatnonzero(nows[j0:] - t_ref >= window_s)
@@ -104,6 +174,7 @@ def clip_pieces(ch: Any, blocks: Array, nows: Array, clip_samples: int) -> None:
         if is_clipped(x[:lead]):
             ch.health.report("clipped", float(nows[first - 1]))
         groups, end_of_first = x[lead:].reshape(m, g * n), first - 1 + g
-    for r in np.flatnonzero(clipped_rows(groups)):
+    clipped = clipped_rows(groups)
+    for r in clipped.nonzero()[0] if clipped.any() else ():
         ch.health.report("clipped", float(nows[end_of_first + r * g]))
     ch._clip_buf.extend(blocks[j] for j in range(first + m * g, k))

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.block_run import clip_pieces, feed_run
+from carbody_monitor.analysis.block_run import BlockChunk, clip_pieces, feed_run
 from carbody_monitor.analysis.epochs import DataClock, SpectrumStage
 from carbody_monitor.analysis.health import MAX_GAP_S, ChannelHealth, Extremes, is_clipped, is_flat
 from carbody_monitor.analysis.params import AnalysisParams
@@ -216,12 +216,11 @@ class ChannelInput:
         self._check_block_rate(now)
         self._accept(x, now)
 
-    def feed_blocks(self, blocks: Array, nows: Array, seqs: Any) -> int:
-        """The stream's next blocks of one size (rows of ``blocks``, received at ``nows``, sequence numbers ``seqs``)
-        as :meth:`feed_block` takes each, checked and analysed as one run (:func:`~carbody_monitor.analysis.
-        block_run.feed_run`); how many it took (0: a gap, a size or a non-finite sample, the stream's first
-        block — the caller feeds them one by one)."""
-        return feed_run(self, blocks, nows, seqs, CLIP_SAMPLES, RATE_WINDOW_S)
+    def feed_blocks(self, run: BlockChunk, lo: int = 0, hi: int | None = None) -> int:
+        """The stream's next blocks of one size (rows ``lo:hi`` of ``run``) as :meth:`feed_block` takes each,
+        checked and analysed as one run (:func:`~carbody_monitor.analysis.block_run.feed_run`); how many it took
+        (0: a gap, a size or a non-finite sample, the stream's first block — the caller feeds them one by one)."""
+        return feed_run(self, run, lo, run.x.shape[0] if hi is None else hi, CLIP_SAMPLES, RATE_WINDOW_S)
 
     def _check_block_rate(self, now: float) -> None:
         """Blocks: compare the samples received with the elapsed time over windows of RATE_WINDOW_S."""

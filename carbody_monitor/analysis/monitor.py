@@ -169,8 +169,8 @@ class Monitor:
         """A block of ``channel`` received at ``now`` (see :meth:`ChannelInput.feed_block`)."""
         self._input(channel).feed_block(samples, now, seq, declared_size, t_first)
 
-    def feed_blocks(self, channel: str, blocks: Any, nows: Any, seqs: Any) -> int:  # ChannelInput.feed_blocks
-        return self._input(channel).feed_blocks(blocks, nows, seqs)
+    def feed_blocks(self, channel: str, run: Any, lo: int = 0, hi: int | None = None) -> int:  # ChannelInput's
+        return self._input(channel).feed_blocks(run, lo, hi)
 
     def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:
         """New Welch segments of a channel: the floor's and the equipment's paired for the mount, the item

@@ -13,11 +13,13 @@ the losses.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import numpy as np
 
+from carbody_monitor.analysis.block_run import BlockChunk
 from carbody_monitor.bag.chunks import ChunkBatch, ChunkError, Fixed, chunk_batches
 from carbody_monitor.bag.reader import RawMessage
 from carbody_monitor.contract import BLOCK, FLOAT64, FLOAT64_ARRAY
@@ -46,6 +48,14 @@ def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
     if not ended:
         prep.bag._check_counts(state.counts, set(feed.wanted))  # what metadata.yaml declares, as the reader does
     return state.t0, state.now, state.t_last
+
+
+@dataclasses.dataclass(frozen=True)
+class _Blocks:
+    """A topic's blocks of a chunk that share one layout: their samples and the size their layout declares."""
+
+    chunk: BlockChunk
+    declared: int | None
 
 
 class _State:
@@ -125,9 +135,11 @@ class _State:
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
             if topic not in self._decoded:
-                self._decoded[topic] = self._block_chunk(ch, f)
+                self._decoded[topic] = self._block_chunk(ch, f, t_s)
             whole = self._decoded[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
-            self._blocks(feed, ch, sub, t_s[run], (whole[0][run], whole[1]) if whole else self._block_chunk(ch, sub))
+            part = None if whole else self._block_chunk(ch, sub, t_s[run])
+            one = (whole, run.start, run.stop) if whole else (part, 0, run.stop - run.start) if part else None
+            self._blocks(feed, ch, sub, t_s[run], one)
             return
         out = decode_fixed(sub, feed.prep.roles[ch].axis)
         if out is None:  # not one layout: the general decoder, message by message
@@ -211,27 +223,31 @@ class _State:
             self._block_layouts[(ch, size)] = (row[: size - 4 * n].tobytes(), n, declared)
         return n, declared
 
-    def _block_chunk(self, ch: str, f: Fixed) -> tuple[np.ndarray, int | None] | None:
-        """(samples, the size declared) of every block of ``f`` when they all have the bytes before their samples
-        of a verified layout; None: each block is decoded on its own."""
+    def _block_chunk(self, ch: str, f: Fixed, t_s: np.ndarray) -> _Blocks | None:
+        """Every block of ``f`` (received at ``t_s``) when they all have the bytes before their samples of a
+        verified layout, with the size they declare; None: each block is decoded on its own."""
         rows = f.rows()
         n, declared = self._block_layout(ch, f.size, rows[0])
         tail = f.size - 4 * n
         if n <= 0 or tail < 4 or not bool(np.all(rows[:, :tail] == rows[0, :tail])):
             return None
-        return rows[:, tail:].copy().view("<f4").astype(np.float64), declared
+        x = rows[:, tail:].copy().view("<f4").astype(np.float64)
+        return _Blocks(BlockChunk(x, t_s, f.sequence.astype(np.int64)), declared)
 
     def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray,
-                one: tuple[np.ndarray, int | None] | None) -> None:
-        """The blocks ``sub``: with ``one`` (their samples and declared size, one layout) the stream's next ones in
-        one piece, else decoded one by one."""
-        x_all, declared = one if one is not None else (None, None)
+                one: tuple[_Blocks, int, int] | None) -> None:
+        """The blocks ``sub``: with ``one`` (their rows of a chunk of blocks of one layout) the stream's next ones
+        in one piece, else decoded one by one."""
+        blocks, lo, hi = one if one is not None else (None, 0, 0)
+        x_all = blocks.chunk.x[lo:hi] if blocks is not None else None
+        declared = blocks.declared if blocks is not None else None
         rows = sub.rows() if x_all is None else None
         si = feed.prep.info.get(ch)
         taken = 0
-        if x_all is not None and declared == x_all.shape[1] and t_s.size > 1:  # the stream's next blocks in one
-            # piece, once it has started (one block goes the one-by-one way: the same checks, without the run's set-up)
-            taken = feed.monitor.feed_blocks(ch, x_all, t_s, sub.sequence.astype(np.int64))
+        if blocks is not None and declared == blocks.chunk.x.shape[1] and t_s.size > 1:  # the stream's next blocks
+            # in one piece, once it has started (one block goes the one-by-one way: the same checks, without the
+            # run's set-up)
+            taken = feed.monitor.feed_blocks(ch, blocks.chunk, lo, hi)
         for k in range(taken, t_s.size):
             seq = int(sub.sequence[k]) or None
             t_first = si.block_start_s(seq) if si is not None and seq is not None else None
