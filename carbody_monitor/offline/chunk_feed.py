@@ -244,9 +244,8 @@ class _State:
         rows = sub.rows() if x_all is None else None
         si = feed.prep.info.get(ch)
         taken = 0
-        if blocks is not None and declared == blocks.chunk.x.shape[1] and t_s.size > 1:  # the stream's next blocks
-            # in one piece, once it has started (one block goes the one-by-one way: the same checks, without the
-            # run's set-up)
+        if blocks is not None and declared == blocks.chunk.x.shape[1]:  # the stream's next blocks in one piece, once
+            # it has started (a run of one block too: the chunk's checks are made once for all its runs)
             taken = feed.monitor.feed_blocks(ch, blocks.chunk, lo, hi)
         for k in range(taken, t_s.size):
             seq = int(sub.sequence[k]) or None

@@ -208,6 +208,7 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
         return serialize(types[FLOAT64_ARRAY](layout=layout, data=np.array(x)), FLOAT64_ARRAY)
 
     refused: dict[str, int] = {}
+    limits: dict[str, tuple[float, float]] = {}
 
     def alter(topic, k, t, data):
         late = t > 12.0  # the first chunks are left as recorded
@@ -219,6 +220,14 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
             return data[:-16] + np.array([np.nan], "<f8").tobytes() + data[-8:]
         if topic == "/vehicle/speed" and k % 41 == 0:
             return data[:4] + np.array([np.inf], "<f8").tobytes()
+        if topic == "/accel/floor" and (3.0 < t < 4.5 or k % 23 == 0):  # clipped: runs at both extremes (a chunk's
+            # grid of groups judges the first ones)
+            n = int.from_bytes(data[-4 * 256 - 4 : -4 * 256], "little")
+            x = np.frombuffer(data, "<f4", n, len(data) - 4 * n)
+            lim = limits.setdefault(topic, tuple(np.quantile(x, [0.2, 0.8])))  # the sensor's range: one for all
+            return data[: len(data) - 4 * n] + np.clip(x, *lim).astype("<f4").tobytes()
+        if topic == "/accel/equipment" and k % 29 == 0:  # a sample not finite: the block dropped, the PSD restarted
+            return data[:-8] + np.array([np.nan], "<f4").tobytes() + data[-4:]
         if topic == "/accel/floor" and late and k % 11 == 0:
             return data.replace(b"samples", b"sampleS", 1)
         if topic == "/accel/center" and late and k % 13 == 0:
@@ -233,4 +242,6 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
     doc = json.dumps(fast.to_json(trends=True), sort_keys=True, default=str)
     assert doc == json.dumps(slow.to_json(trends=True), sort_keys=True, default=str)
     assert fast.losses.undecodable == refused and min(refused.values()) > 5
-    assert "malformed" in json.dumps(fast.to_json()["channels"]["/accel/equipment"])
+    channels = fast.to_json()["channels"]
+    assert "malformed" in json.dumps(channels["/accel/equipment"])
+    assert "nonfinite" in json.dumps(channels["/accel/equipment"]) and "clipped" in json.dumps(channels["/accel/floor"])
