@@ -3,8 +3,10 @@
 The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 bags) is written once
 into ``--archive`` (kept for later runs). Each run analyses every bag into a fresh store; bags per
 second of wall time are compared: Dask with 1 worker against serial (the scheduler's overhead, target
-within 15 %) and 2 workers against 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The stores of all
-three runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker server and no
+within 15 %) and 2 workers against 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The same two rows are
+also measured on a cluster that is already running, as a depot keeps one (``--scheduler tcp://``, its workers
+having run the archive once): the scheduler and the scaling without the cluster's start. The stores of all
+five runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker server and no
 cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
 thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the
 scheduler, not two BLAS threads against one (with numpy's default threads the serial run is ~10 % faster
@@ -86,6 +88,39 @@ def one_run(scheduler: str, workers: int, archive: str, store: str) -> dict[str,
     return {"seconds": time.perf_counter() - t0, "bags": run.bags_new}
 
 
+#: a cluster as a depot keeps one running: a scheduler and N worker processes with the local cluster's settings,
+#: in a process of its own, its address printed, open until its stdin closes
+CLUSTER = r"""
+import sys
+import dask
+from dask.distributed import LocalCluster
+from carbody_monitor.fleet.run import worker_settings
+with dask.config.set(worker_settings()):
+    cluster = LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    print(cluster.scheduler_address, flush=True)
+    sys.stdin.read()
+    cluster.close()
+"""
+
+
+def warm_run(workers: int, archive: str, tmp: Path) -> dict[str, float]:
+    """``analyze_fleet`` on a cluster that is already running (``--scheduler tcp://``, a depot's), after one run
+    of the whole archive on it (its workers have imported the analysis, as after a depot's first job)."""
+    proc = subprocess.Popen([sys.executable, "-c", CLUSTER, str(workers)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    assert proc.stdin is not None and proc.stdout is not None
+    try:
+        address = proc.stdout.readline().strip()
+        if not address.startswith("tcp://"):
+            raise SystemExit(f"the benchmark's cluster did not start (it printed {address!r})")
+        one_run(address, workers, archive, str(tmp / f"warm{workers}_first"))
+        return one_run(address, workers, archive, str(tmp / f"warm{workers}"))
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=60)
+
+
 def main() -> int:
     if sys.argv[1:2] == ["--run"]:  # one configuration, in its own process (see below)
         sched, workers, archive_s, store_s = sys.argv[2:6]
@@ -125,7 +160,14 @@ def main() -> int:
             results[name] = {"seconds": dt, "bags": run["bags"], "bags_per_s": run["bags"] / dt}
             stores[name] = read_store(store).to_pylist()
             print(f"{name}: {run['bags']} bags in {dt:.1f} s", file=sys.stderr, flush=True)
-    equal = all(same_rows(stores[n], stores["serial"]) for n in ("dask1", "dask2"))
+        for workers in (1, 2):
+            run = warm_run(workers, str(archive), Path(tmp))
+            results[f"warm{workers}"] = {"seconds": run["seconds"], "bags": run["bags"],
+                                         "bags_per_s": run["bags"] / run["seconds"]}
+            stores[f"warm{workers}"] = read_store(Path(tmp) / f"warm{workers}").to_pylist()
+            print(f"warm cluster, {workers} worker(s): {run['bags']} bags in {run['seconds']:.1f} s", file=sys.stderr,
+                  flush=True)
+    equal = all(same_rows(stores[n], stores["serial"]) for n in ("dask1", "dask2", "warm1", "warm2"))
     from carbody_monitor.analysis.params import load_analysis_params
 
     p = load_analysis_params()
@@ -140,6 +182,10 @@ def main() -> int:
         "dask2_bags_per_s": results["dask2"]["bags_per_s"],
         "dask1_vs_serial": results["dask1"]["bags_per_s"] / results["serial"]["bags_per_s"],
         "scaling": results["dask2"]["bags_per_s"] / results["dask1"]["bags_per_s"],
+        "warm1_bags_per_s": results["warm1"]["bags_per_s"],
+        "warm2_bags_per_s": results["warm2"]["bags_per_s"],
+        "warm1_vs_serial": results["warm1"]["bags_per_s"] / results["serial"]["bags_per_s"],
+        "warm_scaling": results["warm2"]["bags_per_s"] / results["warm1"]["bags_per_s"],
         "stores_equal": equal,
         "cpu_s_per_recorded_hour": results["serial"]["seconds"] / hours,
         "serial_ms_per_bag": 1e3 * results["serial"]["seconds"] / results["serial"]["bags"],
@@ -151,7 +197,9 @@ def main() -> int:
     else:
         print(f"fleet analyze, {doc['bags']} bags: serial {doc['serial_bags_per_s']:.2f} bags/s, Dask 1 worker "
               f"{doc['dask1_bags_per_s']:.2f} ({doc['dask1_vs_serial']:.2f} of serial), 2 workers "
-              f"{doc['dask2_bags_per_s']:.2f} ({doc['scaling']:.2f}x of 1); stores equal: {equal}; "
+              f"{doc['dask2_bags_per_s']:.2f} ({doc['scaling']:.2f}x of 1); on a running cluster 1 worker "
+              f"{doc['warm1_bags_per_s']:.2f} ({doc['warm1_vs_serial']:.2f} of serial), 2 workers "
+              f"{doc['warm2_bags_per_s']:.2f} ({doc['warm_scaling']:.2f}x of 1); stores equal: {equal}; "
               f"{doc['cpu_s_per_recorded_hour']:.0f} CPU s per recorded hour; serial {doc['serial_ms_per_bag']:.1f} "
               f"ms/bag against the mcap+welch loop's {doc['baseline_ms_per_bag']:.1f}: "
               f"{doc['serial_vs_baseline']:.2f}x (target <= 1.0x)")

@@ -121,6 +121,10 @@ def main() -> int:
              ">= 0.85"),
             ("fleet: Dask 2 workers vs 1", f"{f['dask2_bags_per_s']:.2f}", "Dask 1 worker", f"{f['scaling']:.2f}",
              ">= 1.8x"),
+            ("fleet, running cluster: 1 worker vs serial", f"{f['warm1_bags_per_s']:.2f}", "serial",
+             f"{f['warm1_vs_serial']:.2f}", "(reported)"),
+            ("fleet, running cluster: 2 workers vs 1", f"{f['warm2_bags_per_s']:.2f}", "1 worker",
+             f"{f['warm_scaling']:.2f}", "(reported)"),
             ("fleet: serial time per bag", f"{f['serial_ms_per_bag']:.1f} ms",
              f"mcap+welch {f['baseline_ms_per_bag']:.1f} ms", f"{f['serial_vs_baseline']:.2f}", "<= 1.0x"),
         ]

@@ -27,7 +27,7 @@ from carbody_monitor.fleet.rows import analyze_many, analyze_one
 from carbody_monitor.fleet.store import stored_bags, write_part
 
 SCHEDULER_TIMEOUT_S = 10.0  #: a scheduler address that does not answer within this is an error
-WORKER_MALLOC_TRIM_BYTES = 128 << 20  #: glibc's trim threshold in the local cluster's workers (see _run)
+WORKER_MALLOC_TRIM_BYTES = 128 << 20  #: glibc's trim threshold in the local cluster's workers (see worker_settings)
 WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker processes (see _preload_forkserver)
 
 
@@ -43,6 +43,17 @@ class FleetRun:
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def worker_settings() -> dict[str, Any]:
+    """The Dask settings of the local cluster's workers. The workers' statistical profiler (a thread sampling
+    every 10 ms) is off: it holds the GIL of a Python-heavy task for nothing here. The nanny's
+    MALLOC_TRIM_THRESHOLD_ of 64 kB (set so that workers give memory back) is raised to 128 MiB: with it glibc
+    handed the heap back and faulted it in again for every PSD's arrays, and a bag took 1.5x the CPU it takes in
+    one process (2.3 s against 1.5 s for 40 bags)."""
+    return {"distributed.worker.profile.enabled": False,
+            "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES,
+            "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
 
 
 def _preload_forkserver() -> None:
@@ -69,15 +80,8 @@ def _run(
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
-    # a task per few bags (about 8 per worker): the scheduler's round trip per task is then negligible;
-    # the workers' statistical profiler (a thread sampling every 10 ms) is off: it holds the GIL of a
-    # Python-heavy task for nothing here; and the nanny's MALLOC_TRIM_THRESHOLD_ of 64 kB (set so that workers
-    # give memory back) is raised to 128 MiB: with it glibc handed the heap back and faulted it in again for
-    # every PSD's arrays, and a bag took 1.5x the CPU it takes in one process (2.3 s against 1.5 s for 40 bags)
-    settings = {"distributed.worker.profile.enabled": False,
-                "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES,
-                "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
-    with dask.config.set(settings):
+    # a task per few bags (about 8 per worker): the scheduler's round trip per task is then negligible
+    with dask.config.set(worker_settings()):
         cluster = None
         if scheduler == "local":
             _preload_forkserver()
