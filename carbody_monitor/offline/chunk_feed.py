@@ -58,6 +58,16 @@ class _Blocks:
     declared: int | None
 
 
+@dataclasses.dataclass(frozen=True)
+class _Small:
+    """A topic's messages of a chunk other than the accelerometers': their type, and their speeds or their rotor
+    references' ``[t, f, angle]`` rows when they are read as arrays (else None: message by message)."""
+
+    kind: str
+    speeds: np.ndarray | None
+    tail: np.ndarray | None
+
+
 class _State:
     def __init__(self, period: float, window: tuple[float, float] | None) -> None:
         self.period, self.window = period, window
@@ -72,7 +82,9 @@ class _State:
         # the array's dimensions, its count), so its values are read at the same offset without decoding it
         self._rotor_layouts: set[tuple[str, int, bytes]] = set()
         self._block_layouts: dict[tuple[str, int], tuple[bytes, int, int | None]] = {}
-        self._decoded: dict[str, Any] = {}
+        # a topic's messages of this chunk decoded once, for all its reports: blocks (_blocks), the others (_small)
+        self._blocks_of: dict[str, _Blocks | None] = {}
+        self._small_of: dict[str, _Small] = {}
 
     def feed_batch(self, b: ChunkBatch, feed: Any, reports_until: Any) -> bool:
         """Feed one chunk; True once the window's end is passed."""
@@ -91,7 +103,7 @@ class _State:
             self.next_report = self.t0 + (self.window[0] if self.window else 0.0) + self.period
         lo_w, hi_w = (self.t0 + self.window[0], self.t0 + self.window[1]) if self.window else (-math.inf, math.inf)
         other_t = np.asarray(other)
-        self._decoded = {}  # a topic's messages of this chunk decoded once, for all its reports (_blocks, _small)
+        self._blocks_of, self._small_of = {}, {}
         cur = dict.fromkeys(times, 0)  # each topic's times are sorted (chunk_batches): a cursor per topic
         cur_other = 0
         while True:
@@ -134,9 +146,9 @@ class _State:
         feed.n_msgs += run.stop - run.start
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
-            if topic not in self._decoded:
-                self._decoded[topic] = self._block_chunk(ch, f, t_s)
-            whole = self._decoded[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
+            if topic not in self._blocks_of:
+                self._blocks_of[topic] = self._block_chunk(ch, f, t_s)
+            whole = self._blocks_of[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
             part = None if whole else self._block_chunk(ch, sub, t_s[run])
             one = (whole, run.start, run.stop) if whole else (part, 0, run.stop - run.start) if part else None
             self._blocks(feed, ch, sub, t_s[run], one)
@@ -156,9 +168,10 @@ class _State:
         (``std_msgs/Float64``) and rotor references (Float64MultiArray ``[t, f, angle]``, read at the end of the
         message when every message of the chunk has the bytes before them of one that decodes to the same numbers
         there) go in arrays; the others message by message."""
-        if topic not in self._decoded:
-            self._decoded[topic] = self._small_chunk(feed, topic, f)
-        kind, speeds, tail = self._decoded[topic]
+        if topic not in self._small_of:
+            self._small_of[topic] = self._small_chunk(feed, topic, f)
+        small = self._small_of[topic]
+        kind, speeds, tail = small.kind, small.speeds, small.tail
         t_s = t_all[run]
         if speeds is not None:  # as _Feed.feed does with each message's value, all of them at once
             feed.monitor.set_speeds(speeds[run], t_s)
@@ -184,29 +197,29 @@ class _State:
                 feed.feed(RawMessage(topic, kind, int(f.log_time_ns[i]), 0, int(f.sequence[i]), rows[k].tobytes()),
                           self.now)
 
-    def _small_chunk(self, feed: Any, topic: str, f: Fixed) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+    def _small_chunk(self, feed: Any, topic: str, f: Fixed) -> _Small:
         """(message type, every speed, every rotor reference's [t, f, angle]) of a topic's messages of a chunk;
         None where they are not read as arrays."""
         meta = feed.prep.bag.topics.get(topic)
         kind = meta.msgtype if meta is not None else ""
         if (topic == feed.speed_topic and kind == FLOAT64 and f.size == 12
                 and bool(np.all(f.scalar(0, "<u4") == CDR_LE_U4))):
-            return kind, f.scalar(4, "<f8"), None  # std_msgs/Float64: the CDR header and the value
+            return _Small(kind, f.scalar(4, "<f8"), None)  # std_msgs/Float64: the CDR header and the value
         if topic not in feed.rotor_topics or kind != FLOAT64_ARRAY or f.size < 28:
-            return kind, None, None
+            return _Small(kind, None, None)
         rows = f.rows()
         head, tail = rows[0, :-24], rows[:, -24:].copy().view("<f8")
         if not bool(np.all(rows[:, :-24] == head)):
-            return kind, None, None
+            return _Small(kind, None, None)
         key = (topic, f.size, head.tobytes())
         if key not in self._rotor_layouts:
             try:
                 if not np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0]):
-                    return kind, None, None
+                    return _Small(kind, None, None)
             except ValueError:
-                return kind, None, None
+                return _Small(kind, None, None)
             self._rotor_layouts.add(key)
-        return kind, None, tail
+        return _Small(kind, None, tail)
 
     def _block_layout(self, ch: str, size: int, row: np.ndarray) -> tuple[int, int | None]:
         """(samples, declared size) of a block message of ``size`` bytes, from its decoding or a verified layout
