@@ -169,7 +169,7 @@ class Monitor:
         """A block of ``channel`` received at ``now`` (see :meth:`ChannelInput.feed_block`)."""
         self._input(channel).feed_block(samples, now, seq, declared_size, t_first)
 
-    def feed_blocks(self, channel: str, run: Any, lo: int = 0, hi: int | None = None) -> int:  # ChannelInput's
+    def feed_blocks(self, channel: str, run: Any, lo: int = 0, hi: int | None = None) -> int:  # see ChannelInput
         return self._input(channel).feed_blocks(run, lo, hi)
 
     def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:

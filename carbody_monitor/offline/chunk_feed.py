@@ -198,8 +198,8 @@ class _State:
                           self.now)
 
     def _small_chunk(self, feed: Any, topic: str, f: Fixed) -> _Small:
-        """(message type, every speed, every rotor reference's [t, f, angle]) of a topic's messages of a chunk;
-        None where they are not read as arrays."""
+        """A topic's messages of a chunk as :class:`_Small`: their type, every speed or every rotor reference's
+        ``[t, f, angle]`` (None where they are not read as arrays)."""
         meta = feed.prep.bag.topics.get(topic)
         kind = meta.msgtype if meta is not None else ""
         if (topic == feed.speed_topic and kind == FLOAT64 and f.size == 12
