@@ -146,6 +146,7 @@ def test_the_cli_reports_json_and_figures(fleet, tmp_path):
 
 def test_a_real_scheduler_address_gives_the_same_store(fleet, tmp_path):
     """`--scheduler tcp://HOST:PORT`: a `dask scheduler` and a `dask worker` as their own processes."""
+    import contextlib
     import time
 
     tmp, archive, _, _, _ = fleet
@@ -155,10 +156,11 @@ def test_a_real_scheduler_address_gives_the_same_store(fleet, tmp_path):
                               "--host", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     worker = None
     try:
-        end = time.monotonic() + 30
-        while not sched_file.exists() and time.monotonic() < end:
+        end, address = time.monotonic() + 30, ""
+        while not address and time.monotonic() < end:  # the file appears before the scheduler has written it
             time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
+            with contextlib.suppress(OSError, ValueError):
+                address = json.loads(sched_file.read_text()).get("address", "")
         worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                    "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         run = analyze_fleet(archive, tmp_path / "store", scheduler=address, workers=1, progress=QUIET)
