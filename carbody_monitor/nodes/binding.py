@@ -225,6 +225,7 @@ class HeldSignals:
             signal.pthread_sigmask(signal.SIG_SETMASK, self.saved)
 
 
+SPIN_SLICE_S = 0.2  #: the longest a node's executor waits before it looks whether the context was shut down
 HELD_SIGNALS = HeldSignals()  #: the process's: a batch taken (nodes/adaptive.py) and each bag write hold it
 
 
@@ -272,6 +273,7 @@ def run_node(
     executor to spin the node with (default: rclpy's). Several factories: their nodes in this one process,
     made in that order, on rclpy's default executor (``closer`` is called for each, in the same order).
     """
+    from rclpy.clock import Clock, ClockType
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -298,6 +300,11 @@ def run_node(
         if ex is None:
             for n in nodes:
                 default.add_node(n)
+            # a steady timer that does nothing wakes the wait set every SPIN_SLICE_S: spin() waits without end
+            # between callbacks, and player_node once waited there 10 s after a SIGINT whose wake-up was lost,
+            # its context shut down and its playing thread gone; woken, spin() sees the context shut down (or
+            # the KeyboardInterrupt is raised). One timer, not spin_once(timeout): that makes a timer every wait
+            node.create_timer(SPIN_SLICE_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
             default.spin()
         else:  # the events executor's spin() does not see the context shut down by a signal: spin in slices of
             # 0.2 s, each in C++ (a future never done; spin_once would come back to Python after every message)
@@ -306,7 +313,7 @@ def run_node(
             ex.add_node(node)
             never = Future()
             while rclpy.ok():
-                ex.spin_until_future_complete(never, timeout_sec=0.2)
+                ex.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except rclpy_implementation.RCLError:
