@@ -137,10 +137,10 @@ class _State:
 
     def _feed_fixed(self, feed: Any, topic: str, f: Fixed, run: slice, t_s: np.ndarray) -> None:
         """The messages ``run`` of a topic's (views, not copies)."""
-        sub = f.part(run)
         if topic not in feed.by_topic:  # speed, rotor references, truth: as messages, in log-time order
             self._feed_small(feed, topic, f, run, t_s)
             return
+        sub = f.part(run)
         ch = feed.by_topic[topic]
         self.now = float(t_s[run.stop - 1])
         feed.n_msgs += run.stop - run.start
