@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -27,8 +28,11 @@ from carbody_monitor.fleet.rows import analyze_many, analyze_one
 from carbody_monitor.fleet.store import stored_bags, write_part
 
 SCHEDULER_TIMEOUT_S = 10.0  #: a scheduler address that does not answer within this is an error
-WORKER_MALLOC_TRIM_BYTES = 128 << 20  #: glibc's trim threshold in the local cluster's workers (see worker_settings)
-WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker processes (see _preload_forkserver)
+WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker processes (see _start_forkserver)
+#: what the fork server imports once for every worker: distributed and the analysis (the rows and their bag's
+#: analysis, which the rows import at their first bag: 0.3 s of each worker's first task else)
+PRELOAD = ["distributed", "carbody_monitor.fleet.rows", "carbody_monitor.offline.analyze"]
+PRE_SPAWN = "distributed.nanny.pre-spawn-environ"  #: Dask's key of the environment a worker process starts with
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,25 +50,49 @@ class FleetRun:
 
 
 def worker_settings() -> dict[str, Any]:
-    """The Dask settings of the local cluster's workers. The workers' statistical profiler (a thread sampling
-    every 10 ms) is off: it holds the GIL of a Python-heavy task for nothing here. The nanny's
-    MALLOC_TRIM_THRESHOLD_ of 64 kB (set so that workers give memory back) is raised to 128 MiB: with it glibc
-    handed the heap back and faulted it in again for every PSD's arrays, and a bag took 1.5x the CPU it takes in
-    one process (2.3 s against 1.5 s for 40 bags)."""
+    """The Dask settings of the local cluster's workers.
+
+    - The workers' statistical profiler (a thread sampling every 10 ms) is off: it holds the GIL of a
+      Python-heavy task for nothing here.
+    - No MALLOC_TRIM_THRESHOLD_ (Dask's is 64 kB, so that workers give memory back): any threshold set turns off
+      glibc's dynamic mmap threshold (mallopt(3)), so every array over 128 KiB (a PSD's segments) was mapped and
+      faulted in afresh. With 64 kB a bag took 1.5x the CPU it takes in one process (2.3 s against 1.5 s for 40
+      bags); with 128 MiB one worker still took 233,000 page faults for the 280 bags of ``bench_fleet`` against
+      69,000 without one (the scheduler's, the fork server's and the worker's processes; 26,000 in one process
+      for all of them, 20,000 of which its imports). A worker's allocator is then one process's.
+    - The numerical libraries run one thread a worker (Dask's defaults, declared here because the fork server
+      takes them from us: see :func:`_start_forkserver`).
+    """
+    env = {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
     return {"distributed.worker.profile.enabled": False,
-            "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": WORKER_MALLOC_TRIM_BYTES,
+            **{f"{PRE_SPAWN}.{k}": v for k, v in env.items()},  # None: not set (Dask leaves such a variable out)
             "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
 
 
-def _preload_forkserver() -> None:
-    """The local workers are forked from a server that has imported the analysis once (``forkserver``):
-    spawned workers each imported it again at their first bag, and a spawned cluster took 0.25 s to close
-    against 0.03 s. Dask sets the server's preload list (``distributed``) at its first use of the context;
-    it is set here first, with the analysis added, so Dask leaves it as it is."""
-    from distributed.utils import get_mp_context
+def worker_environment() -> dict[str, str]:
+    """The environment variables the workers are given (the ``pre-spawn-environ`` of :func:`worker_settings`
+    that are set)."""
+    return {k[len(PRE_SPAWN) + 1 :]: str(v) for k, v in worker_settings().items()
+            if k.startswith(PRE_SPAWN + ".") and v is not None}
 
-    if WORKER_START_METHOD == "forkserver":
-        get_mp_context().set_forkserver_preload(["distributed", "carbody_monitor.fleet.rows"])
+
+def _start_forkserver() -> None:
+    """Start the server the local workers are forked from (``forkserver``) before this process imports Dask.
+
+    The server imports distributed and the analysis once (spawned workers each imported it again at their first
+    bag, and a spawned cluster took 0.25 s to close against 0.03 s). Started here, it does so (about 1 s) while
+    this process imports Dask and starts the scheduler, not after them: Dask would start it at its first worker.
+    A forked worker has the server's environment, not the one the nanny sets before it starts a worker, so the
+    server is given the workers' environment here. Dask's own preload list, set at its first use of the context,
+    does not change a server that is running."""
+    if WORKER_START_METHOD != "forkserver":
+        return
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    os.environ.update(worker_environment())
+    multiprocessing.get_context("forkserver").set_forkserver_preload(PRELOAD)
+    forkserver.ensure_running()
 
 
 def _run(
@@ -77,6 +105,8 @@ def _run(
             rows.extend(analyze_one(p, root, None, config))
             progress(i + 1, len(paths), p)
         return rows
+    if scheduler == "local":
+        _start_forkserver()
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -84,7 +114,6 @@ def _run(
     with dask.config.set(worker_settings()):
         cluster = None
         if scheduler == "local":
-            _preload_forkserver()
             cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
             )

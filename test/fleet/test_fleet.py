@@ -201,3 +201,38 @@ def test_the_robust_z_needs_five_cars_and_a_mad_no_smaller_than_the_measurement(
     assert not _robust_z(np.array([1.0, 1.0001, 50.0])).any()  # 3 cars: no z (it was 1100 before)
     z = _robust_z(np.array([4.0, 4.01, 3.99, 4.0, 6.0]), floor=0.5)
     assert z[-1] == pytest.approx(0.6745 * 2.0 / 0.5)  # the MAD (0.01) floored at the estimates' own 0.5
+
+
+def _start_environment() -> dict[str, str]:
+    """The environment this process's image started with: glibc's malloc and OpenBLAS read it then (in a forked
+    worker, the fork server's), and what Dask's nanny puts in ``os.environ`` later changes neither."""
+    with open("/proc/self/environ", "rb") as f:
+        return dict(v.decode().partition("=")[::2] for v in f.read().split(b"\0") if v)
+
+
+def _worker_state() -> tuple[dict[str, str], bool]:
+    """A worker's start environment, and whether the analysis was imported before its first task."""
+    return _start_environment(), "carbody_monitor.offline.analyze" in sys.modules
+
+
+def test_local_workers_start_with_their_environment_and_the_analysis_imported():
+    """The fork server, started before Dask is imported, gives the workers the environment of worker_settings
+    (one numerical thread; no trim threshold, which would turn glibc's dynamic mmap threshold off) and the
+    analysis already imported."""
+    import cloudpickle
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    from carbody_monitor.fleet.run import _start_forkserver, worker_environment, worker_settings
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import the tests
+    _start_forkserver()
+    with dask.config.set(worker_settings()), LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster, Client(cluster) as client:
+        states = list(client.run(_worker_state).values())
+    assert len(states) == 2
+    ours = _start_environment().get("MALLOC_TRIM_THRESHOLD_")  # a threshold of the user's own stays theirs
+    for env, imported in states:
+        assert {k: env.get(k) for k in worker_environment()} == worker_environment()
+        assert env["OMP_NUM_THREADS"] == "1" and env.get("MALLOC_TRIM_THRESHOLD_") == ours and imported
