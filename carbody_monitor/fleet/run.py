@@ -95,6 +95,18 @@ def _start_forkserver() -> None:
     forkserver.ensure_running()
 
 
+def task_sizes(bags: int, workers: int) -> list[int]:
+    """Bags per task, in the order they are given out: a quarter of each worker's share of the bags left, down to
+    one bag at the end. Large first tasks make the scheduler's round trip per task negligible (32 tasks for
+    280 bags on 2 workers); small last ones let the workers end together. Tasks of an eighth of a worker's share
+    throughout (18 bags, 0.7 s) left one of two workers idle for up to 0.4 s at the end of ``bench_fleet``."""
+    sizes, left = [], bags
+    while left > 0:
+        sizes.append(max(1, math.ceil(left / (4 * workers))))
+        left -= sizes[-1]
+    return sizes
+
+
 def _run(
     paths: list[str], root: str, scheduler: str, workers: int, progress: Callable[[int, int, str], None],
     config: str | None = None,
@@ -110,7 +122,6 @@ def _run(
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
-    # a task per few bags (about 8 per worker): the scheduler's round trip per task is then negligible
     with dask.config.set(worker_settings()):
         cluster = None
         if scheduler == "local":
@@ -125,8 +136,10 @@ def _run(
                 raise CarbodyMonitorError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or workers)
-            size = max(1, math.ceil(len(paths) / (8 * n_workers)))
-            chunks = [paths[i : i + size] for i in range(0, len(paths), size)]
+            chunks, i = [], 0
+            for size in task_sizes(len(paths), n_workers):
+                chunks.append(paths[i : i + size])
+                i += size
             futures = client.map(analyze_many, chunks, root=root, config=config, pure=False)
             index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
             done = 0

@@ -236,3 +236,16 @@ def test_local_workers_start_with_their_environment_and_the_analysis_imported():
     for env, imported in states:
         assert {k: env.get(k) for k in worker_environment()} == worker_environment()
         assert env["OMP_NUM_THREADS"] == "1" and env.get("MALLOC_TRIM_THRESHOLD_") == ours and imported
+
+
+@pytest.mark.parametrize("bags,workers", [(280, 2), (280, 1), (24, 2), (7, 3), (1, 2), (0, 2), (1000, 8)])
+def test_task_sizes_cover_every_bag_once_largest_first_and_end_in_single_bags(bags, workers):
+    from carbody_monitor.fleet.run import task_sizes
+
+    sizes = task_sizes(bags, workers)
+    assert sum(sizes) == bags and all(s >= 1 for s in sizes)
+    assert sizes == sorted(sizes, reverse=True)
+    if bags:
+        assert sizes[0] == math.ceil(bags / (4 * workers)) and sizes[-1] == 1
+        # few tasks: about 4 per worker for every factor e of bags a worker has
+        assert len(sizes) <= 4 * workers * (2 + math.log(max(bags / workers, 1)))
