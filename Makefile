@@ -44,7 +44,10 @@ test-slow: $(STAMP)
 params: $(STAMP)
 	$(PY) -m carbody_monitor.nodes.param_files
 
+# the package byte-compiled first, as pip and colcon install it: the benchmarks' processes then start as a user's
+# do, and as the baselines' libraries do, where PYTHONDONTWRITEBYTECODE keeps an editable checkout uncompiled
 bench: $(STAMP)
+	$(PY) -m compileall -q carbody_monitor sim_node
 	$(PY) bench/run_all.py
 
 clean:
