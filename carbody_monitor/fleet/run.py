@@ -33,6 +33,10 @@ WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker p
 #: analysis, which the rows import at their first bag: 0.3 s of each worker's first task else)
 PRELOAD = ["distributed", "carbody_monitor.fleet.rows", "carbody_monitor.offline.analyze"]
 PRE_SPAWN = "distributed.nanny.pre-spawn-environ"  #: Dask's key of the environment a worker process starts with
+#: the environment the workers start with (see worker_settings); None: not set (Dask leaves such a variable out)
+WORKER_ENVIRONMENT: dict[str, int | None] = {
+    "MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,17 +67,14 @@ def worker_settings() -> dict[str, Any]:
     - The numerical libraries run one thread a worker (Dask's defaults, declared here because the fork server
       takes them from us: see :func:`_start_forkserver`).
     """
-    env = {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
     return {"distributed.worker.profile.enabled": False,
-            **{f"{PRE_SPAWN}.{k}": v for k, v in env.items()},  # None: not set (Dask leaves such a variable out)
+            **{f"{PRE_SPAWN}.{k}": v for k, v in WORKER_ENVIRONMENT.items()},
             "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
 
 
 def worker_environment() -> dict[str, str]:
-    """The environment variables the workers are given (the ``pre-spawn-environ`` of :func:`worker_settings`
-    that are set)."""
-    return {k[len(PRE_SPAWN) + 1 :]: str(v) for k, v in worker_settings().items()
-            if k.startswith(PRE_SPAWN + ".") and v is not None}
+    """The environment variables the workers are given (those of :data:`WORKER_ENVIRONMENT` that are set)."""
+    return {k: str(v) for k, v in WORKER_ENVIRONMENT.items() if v is not None}
 
 
 def _start_forkserver() -> None:
