@@ -40,7 +40,7 @@ from carbody_monitor.analysis.lines import LineAnalysis, Spectrum
 from carbody_monitor.analysis.machine_items import MachineItemWatch, order_trackers
 from carbody_monitor.analysis.orders import OrderTracker
 from carbody_monitor.analysis.params import LIVE, AnalysisParams
-from carbody_monitor.analysis.references import TimedValues
+from carbody_monitor.analysis.references import SpeedInput, TimedValues
 from carbody_monitor.analysis.report import ChannelReport, ItemReport, Report
 from carbody_monitor.analysis.reporting import channel_report, short_of
 from carbody_monitor.analysis.subjects import CarSubject, Subject
@@ -122,9 +122,7 @@ class Monitor:
             if name in self.items:
                 self.items[name].judge.growth.load_baselines(by)
         self.queue: dict[int, dict[str, Snapshot]] = {}  # epoch -> channel -> snapshot, not yet analysed
-        self.speeds = TimedValues()
-        self.speed_mps: float | None = None
-        self.speed_time: float | None = None
+        self.speed = SpeedInput()
         self.t_data: float | None = None  # data time of the last epoch analysed (s, the stream's clock)
 
     @property
@@ -200,17 +198,11 @@ class Monitor:
     def set_speed(self, speed_mps: float, t: float, now: float | None = None) -> None:
         """Vehicle speed (m/s) valid at data time ``t``, received at ``now`` (the caller's clock, default
         ``t``: a stamped speed is in the data's clock, its freshness in the caller's); bad values are ignored."""
-        if math.isfinite(speed_mps) and speed_mps >= 0 and math.isfinite(t):
-            self.speed_mps = float(speed_mps)
-            self.speed_time = now if now is not None else t
-            self.speeds.add(t, float(speed_mps))
+        self.speed.add(speed_mps, t, now)
 
     def set_speeds(self, speeds_mps: Any, t: Any) -> None:
         """:meth:`set_speed` of each speed (m/s) at its data time ``t`` (s, in time order, each received then)."""
-        v, ts = np.asarray(speeds_mps, dtype=np.float64), np.asarray(t, dtype=np.float64)
-        if (ok := np.isfinite(v) & (v >= 0) & np.isfinite(ts)).any():
-            self.speeds.extend(ts[ok].tolist(), v[ok].tolist())
-            self.speed_mps, self.speed_time = float(v[ok][-1]), float(ts[ok][-1])
+        self.speed.extend(speeds_mps, t)
 
     # ------------------------------------------------------------------ analysis
     def update(self, now: float, final: bool = False) -> Report:
@@ -250,7 +242,7 @@ class Monitor:
     def _analyse_epoch(self, snaps: dict[str, Snapshot]) -> None:
         t_end = next(iter(snaps.values())).t_end
         timeout = self.p.speed_timeout_s
-        v = self.speeds.at(t_end, timeout, lead_s=0.5)
+        v = self.speed.values.at(t_end, timeout, lead_s=0.5)
         speed_kmh = kmh(v) if v is not None else None
         for tr in self.trackers.values():
             tr.advance(t_end)
@@ -304,7 +296,7 @@ class Monitor:
         return self.t_data - self.clock.origin_s
 
     def _speed_status(self, now: float) -> str:
-        return STALE if self.speed_time is None or now - self.speed_time > self.p.speed_timeout_s else OK
+        return STALE if self.speed.stale(now, self.p.speed_timeout_s) else OK
 
     def report(self, now: float) -> Report:
         """The state at ``now`` (the caller's clock) of what has been analysed (see :meth:`advance`)."""
@@ -312,7 +304,7 @@ class Monitor:
         items = {n: self._item_report(it, channels) for n, it in self.items.items()}
         origin = self.clock.origin_s or 0.0
         return Report(
-            now, channels, items, self._speed_status(now), self.speed_mps, self.f,
+            now, channels, items, self._speed_status(now), self.speed.latest_mps, self.f,
             self.grid.input_rate_hz, self.clock.origin_s, self.data_seconds(), self.subject.name, self.monitored,
             analysis_rate_hz=self.grid.rate_hz, f_max_hz=self.p.f_max_hz, subject=self.subject.kind,
             tracks={n: tr.to_json(origin) for n, tr in self.trackers.items()},

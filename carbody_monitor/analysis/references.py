@@ -11,6 +11,10 @@ from __future__ import annotations
 import bisect
 import collections
 import itertools
+import math
+from typing import Any
+
+import numpy as np
 
 
 class TimedValues:
@@ -58,3 +62,31 @@ class TimedValues:
         if t - self._t[i - 1] > max_age_s:
             return None
         return self._v[i - 1]
+
+
+class SpeedInput:
+    """The vehicle speed (m/s) as it arrives: every valid value at its data time (``values``, read at an epoch's
+    time), and the latest one with the time it was received (its staleness, on the receiver's clock)."""
+
+    def __init__(self) -> None:
+        self.values = TimedValues()
+        self.latest_mps: float | None = None
+        self.received_s: float | None = None
+
+    def add(self, speed_mps: float, t: float, now: float | None = None) -> None:
+        """A speed valid at data time ``t`` received at ``now`` (default ``t``); negative or non-finite: ignored."""
+        if math.isfinite(speed_mps) and speed_mps >= 0 and math.isfinite(t):
+            self.latest_mps = float(speed_mps)
+            self.received_s = now if now is not None else t
+            self.values.add(t, float(speed_mps))
+
+    def extend(self, speeds_mps: Any, t: Any) -> None:
+        """:meth:`add` of each speed at its data time (in time order, each received then)."""
+        v, ts = np.asarray(speeds_mps, dtype=np.float64), np.asarray(t, dtype=np.float64)
+        if (ok := np.isfinite(v) & (v >= 0) & np.isfinite(ts)).any():
+            self.values.extend(ts[ok].tolist(), v[ok].tolist())
+            self.latest_mps, self.received_s = float(v[ok][-1]), float(ts[ok][-1])
+
+    def stale(self, now: float, timeout_s: float) -> bool:
+        """No speed received in the ``timeout_s`` before ``now``."""
+        return self.received_s is None or now - self.received_s > timeout_s

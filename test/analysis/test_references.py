@@ -48,11 +48,11 @@ def test_set_speeds_is_set_speed_of_each_value():
     for a, b in zip(t.tolist(), v.tolist(), strict=True):
         one.set_speed(b, a, a)
     batch.set_speeds(v, t)
-    assert _state(batch.speeds) == _state(one.speeds)
-    assert (batch.speed_mps, batch.speed_time) == (one.speed_mps, one.speed_time)
+    assert _state(batch.speed.values) == _state(one.speed.values)
+    assert (batch.speed.latest_mps, batch.speed.received_s) == (one.speed.latest_mps, one.speed.received_s)
     refused = Monitor(params, cfg, cat)
     refused.set_speeds([math.nan, -2.0], [1.0, 2.0])
-    assert refused.speed_mps is None and refused.speed_time is None
+    assert refused.speed.latest_mps is None and refused.speed.received_s is None
 
 
 def test_rotor_references_in_an_array_are_each_one_taken_alone():
