@@ -124,6 +124,8 @@ class Monitor:
         self.queue: dict[int, dict[str, Snapshot]] = {}  # epoch -> channel -> snapshot, not yet analysed
         self.speed = SpeedInput()
         self.t_data: float | None = None  # data time of the last epoch analysed (s, the stream's clock)
+        self.version = 0  # counts the changes of what the items' reports show, but their channels' staleness
+        self._item_reports: dict[str, tuple[tuple[Any, ...], ItemReport]] = {}  # item -> (what it shows, it)
 
     @property
     def vehicle(self) -> VehicleConfig | None:
@@ -137,6 +139,7 @@ class Monitor:
     def retune(self, params: AnalysisParams) -> None:
         """Apply new live settings (structural settings stay as they were)."""
         self.p = dataclasses.replace(self.p, **{k: getattr(params, k) for k in LIVE})
+        self.version += 1
         self.lines.retune(self.p)
         self.test.retune(self.p)
         for it in self.items.values():
@@ -242,6 +245,7 @@ class Monitor:
     def _analyse_epoch(self, snaps: dict[str, Snapshot]) -> None:
         t_end = next(iter(snaps.values())).t_end
         timeout = self.p.speed_timeout_s
+        self.version += 1
         v = self.speed.values.at(t_end, timeout, lead_s=0.5)
         speed_kmh = kmh(v) if v is not None else None
         for tr in self.trackers.values():
@@ -332,10 +336,14 @@ class Monitor:
         status = it.judge.status
         if sensor not in channels or channels[sensor].status == STALE:
             status = STALE
+        key = (self.version, sensors, status, short := self._short_of(it, sensors), self.clock.origin_s)
+        if (kept := self._item_reports.get(it.name)) is not None and kept[0] == key:
+            return kept[1]
         mount = self.mount.to_json() if self.mount is not None and it.name == self.monitored else {}
         error_level = self.p.limit_gm * (1 + self.p.error_margin)
-        short = self._short_of(it, sensors)
-        return it.report(sensors, status, error_level, self.clock.origin_s or 0.0, mount, short)
+        rep = it.report(sensors, status, error_level, self.clock.origin_s or 0.0, mount, short)
+        self._item_reports[it.name] = (key, rep)
+        return rep
 
     def baselines(self) -> dict[str, dict[str, Baseline]]:
         """Learned baselines (item → sensor), to save and load later."""

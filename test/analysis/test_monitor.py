@@ -196,3 +196,40 @@ def test_block_rate_mismatch_is_detected(params, cfg, data):
     for k in range(40):
         ok.feed_block("floor", data[k % len(data)]["floor"], 1.0 * (k + 1), seq=k)
     assert ok.update(40.0).channels["floor"].counts["rate_mismatch"] == 0
+
+
+def test_reused_item_reports_are_those_made_afresh(params, cfg):
+    """An item's report is remade only when what it shows may have changed (an epoch, a retune, its channel
+    going stale): every report equals one made with nothing kept, through growth, a stalled sensor and a retune."""
+    sim = CarSimulation(cfg, FS, seed=9, speed_kmh=300.0, track_points=1 << 20)
+    sim.set_unbalance_gm(cfg.monitored, 4.0)
+    mon = make(params, cfg)
+    reused, states, messages = 0, set(), set()
+    last = None
+    for k in range(120):
+        if k == 50:
+            sim.set_unbalance_gm(cfg.monitored, 9.0)
+        if k == 90:  # the limit the estimate is judged against moves: the message must follow
+            mon.retune(dataclasses.replace(mon.p, limit_gm=2.0))
+        chans = sim.step(BLOCK)
+        now = (k + 1) * BLOCK / FS
+        for name, x in chans.items():
+            if not (name == "equipment" and 70 <= k < 80):  # stalls, then delivers again
+                mon.feed_block(name, x, now, seq=k)
+        mon.set_speed(300 / 3.6, now)
+        for t in (now, now + 0.5):  # a report between two blocks too
+            mon.advance(t)
+            rep = mon.report(t)
+            kept = dict(mon._item_reports)
+            mon._item_reports.clear()
+            fresh = mon.report(t)
+            mon._item_reports.update(kept)
+            for name, it in rep.items.items():
+                assert repr(it) == repr(fresh.items[name]), (k, t, name)
+                reused += last is not None and it is last.items[name]
+                states.add(it.status)
+                messages.add(it.message)
+            last = rep
+    assert {"OK", "STALE", "ERROR"} <= states  # the changes went by
+    assert any("> 2.4 g*m" in m for m in messages)  # the retuned limit (x 1.2 margin) reached the message
+    assert reused > 200  # most reports between epochs are reused
