@@ -102,13 +102,20 @@ class BlockChunk:
         self._grid = (s0, g, clipped_rows(self.x[s0 : s0 + m * g].reshape(m, g * n)))
 
 
+def takes(ch: Any, run: BlockChunk, lo: int, hi: int) -> bool:
+    """Would :func:`feed_run` take rows ``lo:hi`` of ``run`` as ``ch``'s next blocks (it has started, they follow
+    its last block and each other, every sample is finite, their size is the one expected)?"""
+    n, last = run.x.shape[1], ch.last_seq
+    return not (hi <= lo or ch.index is None or last is None or run.seqs[lo] != last + 1 or not run.ok(lo, hi)
+                or (ch.p.expected_block_size and n != ch.p.expected_block_size))
+
+
 def feed_run(ch: Any, run: BlockChunk, lo: int, hi: int, clip_samples: int, rate_window_s: float) -> int:
     """Feed rows ``lo:hi`` of ``run``, the stream's next blocks of one size, to ``ch`` (see
     :meth:`ChannelInput.feed_blocks`)."""
-    k, n, last = hi - lo, run.x.shape[1], ch.last_seq
-    if (k <= 0 or ch.index is None or last is None or run.seqs[lo] != last + 1 or not run.ok(lo, hi)
-            or (ch.p.expected_block_size and n != ch.p.expected_block_size)):
+    if not takes(ch, run, lo, hi):
         return 0
+    k, n = hi - lo, run.x.shape[1]
     h = ch.health
     nows = run.nows[lo:hi]
     n_before = h.received_samples

@@ -193,6 +193,14 @@ class SpectrumStage:
                 t_end = (self.clock.origin_s or 0.0) + due_end / self.wp.fs
                 self.pending.append(Snapshot(due_end, self.welch.psd(), self.welch.n_segments, t_end))
 
+    def quiet_samples(self) -> int:
+        """Input samples that can be fed without completing a snapshot: those before the next one's last sample
+        (0 while a run of segments waits for the grid, and behind a decimator, whose output lags its input)."""
+        if self._seg0 < 0 or self.decimator is not None:
+            return 0
+        due = self._next_due(self.welch.segments_total)
+        return max(0, self._seg0 + (due - 1) * self.wp.hop + self.wp.nperseg - self.index - 1)
+
     def take_pending(self) -> list[Snapshot]:
         """The snapshots waiting for analysis, oldest first, once."""
         snaps, self.pending = self.pending, []

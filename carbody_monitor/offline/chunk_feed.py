@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from carbody_monitor.analysis.block_run import BlockChunk
+from carbody_monitor.analysis.block_run import BlockChunk, takes
 from carbody_monitor.bag.chunks import ChunkBatch, ChunkError, Fixed, chunk_batches
 from carbody_monitor.bag.reader import RawMessage
 from carbody_monitor.contract import BLOCK, FLOAT64, FLOAT64_ARRAY
@@ -85,6 +85,10 @@ class _State:
         # a topic's messages of this chunk decoded once, for all its reports: blocks (_blocks), the others (_small)
         self._blocks_of: dict[str, _Blocks | None] = {}
         self._small_of: dict[str, _Small] = {}
+        # channel -> (its chunk's blocks, rows lo:hi): blocks held back while they cannot complete a snapshot (_run)
+        self._held: dict[str, tuple[BlockChunk, int, int]] = {}
+        # topic -> (its chunk's speeds or references, rows lo:hi, their times): held back as the blocks are
+        self._held_small: dict[str, tuple[_Small, int, int, np.ndarray]] = {}
 
     def feed_batch(self, b: ChunkBatch, feed: Any, reports_until: Any) -> bool:
         """Feed one chunk; True once the window's end is passed."""
@@ -128,6 +132,9 @@ class _State:
             rest = [float(v[cur[t]]) for t, v in times.items() if cur[t] < v.size]
             if cur_other < other_t.size:
                 rest.append(float(other_t[cur_other]))
+            mon = feed.monitor
+            if not rest or rest[0] >= hi_w or mon.queue or any(i.pending for i in mon.inputs.values()):
+                self._release(feed)  # an epoch may be analysed at the next report: every block before it fed
             if not rest:
                 return False
             e = min(rest)  # the next message at or after the report: the reports due before it
@@ -173,20 +180,16 @@ class _State:
         small = self._small_of[topic]
         kind, speeds, tail = small.kind, small.speeds, small.tail
         t_s = t_all[run]
-        if speeds is not None:  # as _Feed.feed does with each message's value, all of them at once
-            feed.monitor.set_speeds(speeds[run], t_s)
-            feed.speeds.extend(speeds[run].tolist(), float(t_s[0]))
-            self.now = float(t_s[-1])
-            return
         usable = [False] * t_s.size
         if tail is not None:  # the rows whose [t, f, angle] are all finite with f > 0, judged all at once
             tail = tail[run]
             good = np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)
-            if good.all():  # (the usual case) all of them in one call, as one by one
-                feed.monitor.set_rotor_hz(feed.rotor_topics[topic], tail[:, 1], tail[:, 0])
-                self.now = float(t_s[-1])
-                return
             usable = good.tolist()
+        if speeds is not None or (tail is not None and good.all()):  # (the usual case) all at once, as one by one
+            self._hold_small(feed, topic, small, run, t_all)
+            self.now = float(t_s[-1])
+            return
+        self._release_small(feed, topic)
         rows = f.part(run).rows() if tail is None or not all(usable) else None
         for k in range(t_s.size):
             self.now = float(t_s[k])
@@ -259,7 +262,9 @@ class _State:
         taken = 0
         if blocks is not None and declared == blocks.chunk.x.shape[1]:  # the stream's next blocks in one piece, once
             # it has started (a run of one block too: the chunk's checks are made once for all its runs)
-            taken = feed.monitor.feed_blocks(ch, blocks.chunk, lo, hi)
+            taken = self._run(feed, ch, blocks.chunk, lo, hi)
+        else:
+            self._release(feed, ch)
         for k in range(taken, t_s.size):
             seq = int(sub.sequence[k]) or None
             t_first = si.block_start_s(seq) if si is not None and seq is not None else None
@@ -273,6 +278,60 @@ class _State:
                     feed.decode_errors[topic] = feed.decode_errors.get(topic, 0) + 1
                     continue
             feed.monitor.feed_block(ch, x, float(t_s[k]), seq=seq, declared_size=declared, t_first=t_first)
+
+    def _run(self, feed: Any, ch: str, run: BlockChunk, lo: int, hi: int) -> int:
+        """Rows ``lo:hi`` of ``run`` fed as one run (how many taken, as ``feed_blocks``), or held back with those
+        held before them while together they cannot complete a snapshot of the channel.
+
+        Until a snapshot is completed the monitor's reports analyse nothing and are not made (``_Feed.report``):
+        the blocks between reports ~8 s apart go in one run instead of one a report. They are fed before any
+        report that may analyse an epoch (a snapshot pending or queued), the chunk's end or the window's.
+        """
+        held = self._held.pop(ch, None)
+        if held is not None and (held[0] is not run or held[2] != lo):
+            feed.monitor.feed_blocks(ch, *held)
+            held = None
+        first = held[1] if held is not None else lo
+        inp = feed.monitor.inputs.get(ch)
+        if inp is None or not takes(inp, run, first, hi):
+            if held is not None:
+                feed.monitor.feed_blocks(ch, run, first, lo)
+            return feed.monitor.feed_blocks(ch, run, lo, hi)
+        if self.window is None and (hi - first) * run.x.shape[1] <= inp.stage.quiet_samples():
+            self._held[ch] = (run, first, hi)
+            return hi - lo
+        feed.monitor.feed_blocks(ch, run, first, hi)
+        return hi - lo
+
+    def _release(self, feed: Any, ch: str | None = None) -> None:
+        """Feed the blocks held back (of ``ch``, default every channel's, and every speed and reference)."""
+        for c in [ch] if ch is not None else list(self._held):
+            if (held := self._held.pop(c, None)) is not None:
+                feed.monitor.feed_blocks(c, *held)
+        for topic in list(self._held_small) if ch is None else ():
+            self._release_small(feed, topic)
+
+    def _hold_small(self, feed: Any, topic: str, small: _Small, run: slice, t_all: np.ndarray) -> None:
+        """Speeds or references ``run`` of a topic held back, with those held before them (the monitor reads them
+        at an epoch's time, or at a report made: both after :meth:`_release`)."""
+        held = self._held_small.get(topic)
+        if self.window is None and held is not None and held[0] is small and held[2] == run.start:
+            self._held_small[topic] = (small, held[1], run.stop, t_all)
+            return
+        self._release_small(feed, topic)
+        self._held_small[topic] = (small, run.start, run.stop, t_all)
+
+    def _release_small(self, feed: Any, topic: str) -> None:
+        """Feed a topic's speeds or references held back, all at once, as ``_Feed.feed`` does each message's."""
+        if (held := self._held_small.pop(topic, None)) is None:
+            return
+        small, lo, hi, t_all = held
+        t_s = t_all[lo:hi]
+        if small.speeds is not None:
+            feed.monitor.set_speeds(small.speeds[lo:hi], t_s)
+            feed.speeds.extend(small.speeds[lo:hi].tolist(), float(t_s[0]))
+        elif small.tail is not None:
+            feed.monitor.set_rotor_hz(feed.rotor_topics[topic], small.tail[lo:hi, 1], small.tail[lo:hi, 0])
 
 
 __all__ = ["ChunkError", "feed_chunks"]

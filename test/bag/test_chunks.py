@@ -245,3 +245,29 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
     channels = fast.to_json()["channels"]
     assert "malformed" in json.dumps(channels["/accel/equipment"])
     assert "nonfinite" in json.dumps(channels["/accel/equipment"]) and "clipped" in json.dumps(channels["/accel/floor"])
+
+
+@pytest.mark.parametrize("flush_period_s", [None, 1.0])
+def test_the_chunk_reader_analyses_each_epoch_at_the_message_readers_report(tmp_path, monkeypatch, flush_period_s):
+    """Blocks and speeds are held back between reports that analyse nothing (in chunks of several reports, as
+    ``ros2 bag record`` writes them, and of one): every epoch is still analysed at the report the message reader
+    analyses it at, with the channels and the speed in the same state."""
+    bag = write_dataset("unbalance-growth", tmp_path / "bag", 30.0, seed=7, progress=False,
+                        **({"flush_period_s": flush_period_s} if flush_period_s else {}))
+    orig = offline_analyze._Feed.report
+    made: list = []
+
+    def record(self, now, final=False):
+        r = orig(self, now, final)
+        if r is not None:
+            made.append((now, r.data_time_s, {c: (ch.data_time_s, ch.status) for c, ch in r.channels.items()},
+                         r.speed_mps))
+        return r
+
+    monkeypatch.setattr(offline_analyze._Feed, "report", record)
+    runs = []
+    for fast in (True, False):
+        made.clear()
+        _analyze(bag, fast)
+        runs.append(list(made))
+    assert len(runs[0]) >= 4 and runs[0] == runs[1]
