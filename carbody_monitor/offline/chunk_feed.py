@@ -13,7 +13,6 @@ the losses.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any
 
@@ -22,9 +21,10 @@ import numpy as np
 from carbody_monitor.analysis.block_run import BlockChunk, takes
 from carbody_monitor.bag.chunks import ChunkBatch, ChunkError, Fixed, chunk_batches
 from carbody_monitor.bag.reader import RawMessage
-from carbody_monitor.contract import BLOCK, FLOAT64, FLOAT64_ARRAY
-from carbody_monitor.wire.imu_cdr import CDR_LE_U4, decode_batch, decode_fixed
-from carbody_monitor.wire.messages import decode_block, decode_rotor
+from carbody_monitor.contract import BLOCK
+from carbody_monitor.offline.chunk_layouts import Blocks, Layouts, Small
+from carbody_monitor.wire.imu_cdr import decode_batch, decode_fixed
+from carbody_monitor.wire.messages import decode_block
 
 
 def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
@@ -50,24 +50,6 @@ def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
     return state.t0, state.now, state.t_last
 
 
-@dataclasses.dataclass(frozen=True)
-class _Blocks:
-    """A topic's blocks of a chunk that share one layout: their samples and the size their layout declares."""
-
-    chunk: BlockChunk
-    declared: int | None
-
-
-@dataclasses.dataclass(frozen=True)
-class _Small:
-    """A topic's messages of a chunk other than the accelerometers': their type, and their speeds or their rotor
-    references' ``[t, f, angle]`` rows when they are read as arrays (else None: message by message)."""
-
-    kind: str
-    speeds: np.ndarray | None
-    tail: np.ndarray | None
-
-
 class _State:
     def __init__(self, period: float, window: tuple[float, float] | None) -> None:
         self.period, self.window = period, window
@@ -77,18 +59,14 @@ class _State:
         self.t_last = -math.inf
         self.counts: dict[str, int] = {}
         self.done = False
-        # layouts verified by decoding one message, by (topic, message size, the bytes before the values):
-        # a message whose bytes before its values are those of a verified one has its layout (the CDR header,
-        # the array's dimensions, its count), so its values are read at the same offset without decoding it
-        self._rotor_layouts: set[tuple[str, int, bytes]] = set()
-        self._block_layouts: dict[tuple[str, int], tuple[bytes, int, int | None]] = {}
+        self.layouts = Layouts()  # the layouts verified, to read the chunks' messages as arrays
         # a topic's messages of this chunk decoded once, for all its reports: blocks (_blocks), the others (_small)
-        self._blocks_of: dict[str, _Blocks | None] = {}
-        self._small_of: dict[str, _Small] = {}
+        self._blocks_of: dict[str, Blocks | None] = {}
+        self._small_of: dict[str, Small] = {}
         # channel -> (its chunk's blocks, rows lo:hi): blocks held back while they cannot complete a snapshot (_run)
         self._held: dict[str, tuple[BlockChunk, int, int]] = {}
         # topic -> (its chunk's speeds or references, rows lo:hi, their times): held back as the blocks are
-        self._held_small: dict[str, tuple[_Small, int, int, np.ndarray]] = {}
+        self._held_small: dict[str, tuple[Small, int, int, np.ndarray]] = {}
 
     def feed_batch(self, b: ChunkBatch, feed: Any, reports_until: Any) -> bool:
         """Feed one chunk; True once the window's end is passed."""
@@ -154,9 +132,9 @@ class _State:
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
             if topic not in self._blocks_of:
-                self._blocks_of[topic] = self._block_chunk(ch, f, t_s)
+                self._blocks_of[topic] = self.layouts.blocks(ch, f, t_s)
             whole = self._blocks_of[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
-            part = None if whole else self._block_chunk(ch, sub, t_s[run])
+            part = None if whole else self.layouts.blocks(ch, sub, t_s[run])
             one = (whole, run.start, run.stop) if whole else (part, 0, run.stop - run.start) if part else None
             self._blocks(feed, ch, sub, t_s[run], one)
             return
@@ -176,7 +154,7 @@ class _State:
         message when every message of the chunk has the bytes before them of one that decodes to the same numbers
         there) go in arrays; the others message by message."""
         if topic not in self._small_of:
-            self._small_of[topic] = self._small_chunk(feed, topic, f)
+            self._small_of[topic] = self.layouts.small(feed, topic, f)
         small = self._small_of[topic]
         kind, speeds, tail = small.kind, small.speeds, small.tail
         t_s = t_all[run]
@@ -200,58 +178,8 @@ class _State:
                 feed.feed(RawMessage(topic, kind, int(f.log_time_ns[i]), 0, int(f.sequence[i]), rows[k].tobytes()),
                           self.now)
 
-    def _small_chunk(self, feed: Any, topic: str, f: Fixed) -> _Small:
-        """A topic's messages of a chunk as :class:`_Small`: their type, every speed or every rotor reference's
-        ``[t, f, angle]`` (None where they are not read as arrays)."""
-        meta = feed.prep.bag.topics.get(topic)
-        kind = meta.msgtype if meta is not None else ""
-        if (topic == feed.speed_topic and kind == FLOAT64 and f.size == 12
-                and bool(np.all(f.scalar(0, "<u4") == CDR_LE_U4))):
-            return _Small(kind, f.scalar(4, "<f8"), None)  # std_msgs/Float64: the CDR header and the value
-        if topic not in feed.rotor_topics or kind != FLOAT64_ARRAY or f.size < 28:
-            return _Small(kind, None, None)
-        rows = f.rows()
-        head, tail = rows[0, :-24], rows[:, -24:].copy().view("<f8")
-        if not bool(np.all(rows[:, :-24] == head)):
-            return _Small(kind, None, None)
-        key = (topic, f.size, head.tobytes())
-        if key not in self._rotor_layouts:
-            try:
-                if not np.array_equal(np.asarray(decode_rotor(rows[0].tobytes())), tail[0]):
-                    return _Small(kind, None, None)
-            except ValueError:
-                return _Small(kind, None, None)
-            self._rotor_layouts.add(key)
-        return _Small(kind, None, tail)
-
-    def _block_layout(self, ch: str, size: int, row: np.ndarray) -> tuple[int, int | None]:
-        """(samples, declared size) of a block message of ``size`` bytes, from its decoding or a verified layout
-        (-1 samples: it does not decode)."""
-        known = self._block_layouts.get((ch, size))
-        if known is not None and row[: len(known[0])].tobytes() == known[0]:
-            return known[1], known[2]
-        try:
-            x0, declared = decode_block(row.tobytes())
-        except Exception:
-            return -1, None
-        n = x0.size
-        if n > 0 and size - 4 * n >= 4:
-            self._block_layouts[(ch, size)] = (row[: size - 4 * n].tobytes(), n, declared)
-        return n, declared
-
-    def _block_chunk(self, ch: str, f: Fixed, t_s: np.ndarray) -> _Blocks | None:
-        """Every block of ``f`` (received at ``t_s``) when they all have the bytes before their samples of a
-        verified layout, with the size they declare; None: each block is decoded on its own."""
-        rows = f.rows()
-        n, declared = self._block_layout(ch, f.size, rows[0])
-        tail = f.size - 4 * n
-        if n <= 0 or tail < 4 or not bool(np.all(rows[:, :tail] == rows[0, :tail])):
-            return None
-        x = rows[:, tail:].copy().view("<f4").astype(np.float64)
-        return _Blocks(BlockChunk(x, t_s, f.sequence.astype(np.int64)), declared)
-
     def _blocks(self, feed: Any, ch: str, sub: Fixed, t_s: np.ndarray,
-                one: tuple[_Blocks, int, int] | None) -> None:
+                one: tuple[Blocks, int, int] | None) -> None:
         """The blocks ``sub``: with ``one`` (their rows of a chunk of blocks of one layout) the stream's next ones
         in one piece, else decoded one by one."""
         blocks, lo, hi = one if one is not None else (None, 0, 0)
@@ -311,7 +239,7 @@ class _State:
         for topic in list(self._held_small) if ch is None else ():
             self._release_small(feed, topic)
 
-    def _hold_small(self, feed: Any, topic: str, small: _Small, run: slice, t_all: np.ndarray) -> None:
+    def _hold_small(self, feed: Any, topic: str, small: Small, run: slice, t_all: np.ndarray) -> None:
         """Speeds or references ``run`` of a topic held back, with those held before them (the monitor reads them
         at an epoch's time, or at a report made: both after :meth:`_release`)."""
         held = self._held_small.get(topic)
