@@ -28,7 +28,7 @@ from carbody_monitor.bag.reader import Bag, RawMessage, open_bag
 from carbody_monitor.contract import BLOCK, DIAG, FLOAT64, IMU, TopicRole
 from carbody_monitor.errors import CarbodyMonitorError
 from carbody_monitor.offline.bag_stream import bag_identity, stream_description, topic_of
-from carbody_monitor.offline.chunk_feed import ChunkError, feed_chunks
+from carbody_monitor.offline.chunk_feed import ChunkError, feed_chunks, reports_due
 from carbody_monitor.offline.results import BagAnalysis, BagFailure, SpeedSummary, Trend, TruthRecord
 from carbody_monitor.offline.topics import channel_topics, rotor_topics, speed_topic, stamped_rate
 from carbody_monitor.wire.diagnostics import StreamIdentity, StreamInfo, parse_truth
@@ -288,7 +288,7 @@ def _feed_messages(prep: _Prepared, feed: _Feed, window: tuple[float, float] | N
 def _reports_until(feed: _Feed, next_report: float, now: float, period: float) -> float:
     """The reports due before ``now`` (one per ``period``), at most ``MAX_CATCHUP`` of them: a jump of the log
     time (a message stamped 2^64 - 1 ns) is one report, not billions. Returns the next report's time."""
-    due = math.floor((now - next_report) / period) + 1
+    due = reports_due(next_report, now, period)
     for k in range(min(due, MAX_CATCHUP)):
         feed.report(next_report + k * period)
     return next_report + due * period

@@ -4,11 +4,15 @@
 (a chunk decompressed once, its CRC checked, each channel's messages gathered through the chunk's message
 index) and feeds the monitor what the message-by-message path feeds it, in the same data-time order and with
 the same reports: every message before a report is fed before it (per-sample Imu as one array per channel,
-decoded at its fixed offsets, blocks one by one), the other topics (speed, truth, rotor references) as
-messages. It returns None — nothing fed — when a file is not eligible, and raises
-:class:`~carbody_monitor.bag.chunks.ChunkError` when a chunk turns out damaged or the summary's counts are
-not met; :func:`carbody_monitor.offline.analyze.analyze_bag` then reads the bag the general way, which counts
-the losses.
+decoded at its fixed offsets, blocks of one layout in runs, speeds and rotor references as arrays, the other
+topics as messages). Between two epochs, the reports of a recording's every second analyse nothing: their
+blocks, speeds and references are fed in one run each (held back, or the reports passed over), before the
+report that may analyse an epoch — the state it reports on is the message path's.
+
+It returns None — nothing fed — when a file is not eligible, and raises
+:class:`~carbody_monitor.bag.chunks.ChunkError` when a chunk turns out damaged or the summary's counts are not
+met; :func:`carbody_monitor.offline.analyze.analyze_bag` then reads the bag the general way, which counts the
+losses.
 """
 
 from __future__ import annotations
@@ -25,6 +29,11 @@ from carbody_monitor.contract import BLOCK
 from carbody_monitor.offline.chunk_layouts import Blocks, Layouts, Small
 from carbody_monitor.wire.imu_cdr import decode_batch, decode_fixed
 from carbody_monitor.wire.messages import decode_block
+
+
+def reports_due(next_report: float, now: float, period: float) -> int:
+    """How many reports of the grid (one each ``period`` s from ``next_report``) fall before ``now``."""
+    return math.floor((now - next_report) / period) + 1
 
 
 def feed_chunks(prep: Any, feed: Any, window: tuple[float, float] | None,
@@ -88,7 +97,11 @@ class _State:
         self._blocks_of, self._small_of = {}, {}
         cur = dict.fromkeys(times, 0)  # each topic's times are sorted (chunk_batches): a cursor per topic
         cur_other = 0
+        # every message's time, sorted, where the reports that would analyse nothing may be passed over (_quiet)
+        order = np.sort(allt) if self.window is None and not any(m.topic in feed.by_topic for m in b.other) else None
         while True:
+            if order is not None:
+                self.next_report = self._quiet(feed, b, times, cur, order)
             # everything before the next report, inside the window, not fed yet
             for t, v in times.items():
                 hi = int(np.searchsorted(v, self.next_report, "left"))
@@ -110,15 +123,59 @@ class _State:
             rest = [float(v[cur[t]]) for t, v in times.items() if cur[t] < v.size]
             if cur_other < other_t.size:
                 rest.append(float(other_t[cur_other]))
+            e = min(rest) if rest else math.inf  # the next message at or after the report: the reports due before it
             mon = feed.monitor
-            if not rest or rest[0] >= hi_w or mon.queue or any(i.pending for i in mon.inputs.values()):
+            if e >= hi_w or mon.queue or any(i.pending for i in mon.inputs.values()):
                 self._release(feed)  # an epoch may be analysed at the next report: every block before it fed
             if not rest:
                 return False
-            e = min(rest)  # the next message at or after the report: the reports due before it
             if e >= hi_w:
                 return True
             self.next_report = reports_until(feed, self.next_report, e, self.period)
+
+    def _quiet(self, feed: Any, b: ChunkBatch, times: dict[str, np.ndarray], cur: dict[str, int],
+               order: np.ndarray) -> float:
+        """The next report's time once the steps of reports that would analyse nothing are passed over.
+
+        A step is what the loop does from a report's time ``r``: feed the messages before ``r``, make the reports
+        due before the next message (``reports_until``). Its reports analyse nothing when no snapshot is pending
+        or queued and no block before ``r`` completes one (:meth:`_completing`): they make no report and change
+        nothing (``_Feed.report``), so the step is passed over, its next report's time computed as
+        ``reports_until`` computes it. Its messages are fed with the next step's, as one run a topic.
+        """
+        r, mon = self.next_report, feed.monitor
+        if mon.queue or any(i.pending for i in mon.inputs.values()):
+            return r
+        t_safe = min((self._completing(feed, t, b.fixed[t], v, cur[t]) for t, v in times.items()
+                      if t in feed.by_topic and cur[t] < v.size), default=math.inf)
+        while r <= t_safe:
+            j = int(np.searchsorted(order, r, "left"))
+            if j >= order.size:
+                break
+            r += reports_due(r, float(order[j]), self.period) * self.period
+        return r
+
+    def _completing(self, feed: Any, topic: str, f: Fixed, v: np.ndarray, lo: int) -> float:
+        """The time of the first block from row ``lo`` on that may complete a snapshot of its channel: after the
+        blocks that the channel's stage takes without completing one (``quiet_samples``, those held back counted),
+        when they follow each other in one layout; else the next block's (math.inf: none in the chunk)."""
+        meta, inp = feed.prep.bag.topics.get(topic), feed.monitor.inputs.get(feed.by_topic[topic])
+        if meta is None or meta.msgtype != BLOCK or inp is None:
+            return float(v[lo])
+        if topic not in self._blocks_of:
+            self._blocks_of[topic] = self.layouts.blocks(feed.by_topic[topic], f, v)
+        blocks, held = self._blocks_of[topic], self._held.get(feed.by_topic[topic])
+        if blocks is None or blocks.declared != blocks.chunk.x.shape[1]:
+            return float(v[lo])
+        first = lo
+        if held is not None:
+            if held[0] is not blocks.chunk or held[2] != lo:
+                return float(v[lo])
+            first = held[1]
+        hi = min(first + inp.stage.quiet_samples() // blocks.chunk.x.shape[1], v.size)
+        if hi <= lo or not takes(inp, blocks.chunk, first, hi):
+            return float(v[lo])
+        return float(v[hi]) if hi < v.size else math.inf
 
     def _feed_fixed(self, feed: Any, topic: str, f: Fixed, run: slice, t_s: np.ndarray) -> None:
         """The messages ``run`` of a topic's (views, not copies)."""

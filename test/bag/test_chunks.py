@@ -141,8 +141,10 @@ def test_an_index_pointing_outside_its_chunk_names_its_channel(tmp_path, offset)
 
 
 def test_reports_skipped_between_epochs_change_nothing(monkeypatch):
-    """The offline feed makes a report only after a new epoch (and the final one); making one every second as
-    well, as the node does, gives the same analysis (a report changes nothing it reports on)."""
+    """The offline feed makes a report only after a new epoch (and the final one), and the chunk reader passes
+    over the reports that would analyse nothing; making one every second as well, as the node does (here through
+    the message reader, which steps through every report), gives the same analysis (a report changes nothing
+    it reports on)."""
     bag = str(ROOT / "bags" / "unbalance-growth")
     skipped = offline_analyze.analyze_bag(bag).to_json()
     made = []
@@ -154,7 +156,7 @@ def test_reports_skipped_between_epochs_change_nothing(monkeypatch):
         return r
 
     monkeypatch.setattr(offline_analyze._Feed, "report", every)
-    assert offline_analyze.analyze_bag(bag).to_json() == skipped
+    assert _analyze(bag, False).to_json() == skipped
     assert len(made) >= 39  # a report each second of the 40 s bag
     assert len({r.data_time_s for r in made}) < len(made) / 2  # most of them on an epoch already reported
 
@@ -247,13 +249,39 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
     assert "nonfinite" in json.dumps(channels["/accel/equipment"]) and "clipped" in json.dumps(channels["/accel/floor"])
 
 
-@pytest.mark.parametrize("flush_period_s", [None, 1.0])
-def test_the_chunk_reader_analyses_each_epoch_at_the_message_readers_report(tmp_path, monkeypatch, flush_period_s):
-    """Blocks and speeds are held back between reports that analyse nothing (in chunks of several reports, as
-    ``ros2 bag record`` writes them, and of one): every epoch is still analysed at the report the message reader
-    analyses it at, with the channels and the speed in the same state."""
+def _late_copy(src, dst, topic, delay_s):
+    """``src`` with ``topic``'s messages received ``delay_s`` later, stored in the order received (chunks of ~5 s)."""
+    from carbody_monitor.bag.writer import BagWriter
+
+    bag = open_bag(src)
+    msgs = sorted(bag.messages(), key=lambda m: m.log_time_ns + (round(delay_s * 1e9) if m.topic == topic else 0))
+    with BagWriter(dst, compression="zstd", flush_period_s=5.0, custom_data=bag.custom_data) as w:
+        for m in msgs:
+            if m.topic not in w.topics:
+                t = bag.topics[m.topic]
+                w.add_topic(m.topic, m.msgtype, t.qos, (t.schema_data.decode("utf-8", "replace"), ""))
+            w.write(m.topic, m.log_time_ns + (round(delay_s * 1e9) if m.topic == topic else 0), m.data, m.sequence)
+    return dst
+
+
+@pytest.mark.parametrize("case", ["chunks of many reports", "a chunk a second", "a channel restarting",
+                                  "a channel received late"])
+def test_the_chunk_reader_analyses_each_epoch_at_the_message_readers_report(tmp_path, monkeypatch, case):
+    """The chunk reader holds blocks and speeds back and passes over the reports that would analyse nothing (in
+    chunks of many reports, as ``ros2 bag record`` writes them, and of one; with a channel whose spectrum restarts
+    after a block with a sample not finite, also received late, the others' epochs waiting for it): every epoch
+    is still analysed at the report the message reader analyses it at, with the channels and the speed in the
+    same state."""
     bag = write_dataset("unbalance-growth", tmp_path / "bag", 30.0, seed=7, progress=False,
-                        **({"flush_period_s": flush_period_s} if flush_period_s else {}))
+                        **({"flush_period_s": 1.0} if case == "a chunk a second" else {}))
+    if case in ("a channel restarting", "a channel received late"):
+        def nan_block(topic, k, t, data):
+            bad = topic == "/accel/equipment" and k % 97 == 0
+            return data[:-8] + np.array([np.nan], "<f4").tobytes() + data[-4:] if bad else data
+
+        bag = _altered_copy(bag, tmp_path / "restarts", nan_block)
+    if case == "a channel received late":  # restarting too: epochs queued for it that it passes on another grid
+        bag = _late_copy(bag, tmp_path / "late", "/accel/equipment", 1.0)  # less than the epochs' step
     orig = offline_analyze._Feed.report
     made: list = []
 
