@@ -124,8 +124,7 @@ class _State:
             if cur_other < other_t.size:
                 rest.append(float(other_t[cur_other]))
             e = min(rest) if rest else math.inf  # the next message at or after the report: the reports due before it
-            mon = feed.monitor
-            if e >= hi_w or mon.queue or any(i.pending for i in mon.inputs.values()):
+            if e >= hi_w or _epoch_waiting(feed.monitor):
                 self._release(feed)  # an epoch may be analysed at the next report: every block before it fed
             if not rest:
                 return False
@@ -143,8 +142,8 @@ class _State:
         nothing (``_Feed.report``), so the step is passed over, its next report's time computed as
         ``reports_until`` computes it. Its messages are fed with the next step's, as one run a topic.
         """
-        r, mon = self.next_report, feed.monitor
-        if mon.queue or any(i.pending for i in mon.inputs.values()):
+        r = self.next_report
+        if _epoch_waiting(feed.monitor):
             return r
         t_safe = min((self._completing(feed, t, b.fixed[t], v, cur[t]) for t, v in times.items()
                       if t in feed.by_topic and cur[t] < v.size), default=math.inf)
@@ -162,9 +161,7 @@ class _State:
         meta, inp = feed.prep.bag.topics.get(topic), feed.monitor.inputs.get(feed.by_topic[topic])
         if meta is None or meta.msgtype != BLOCK or inp is None:
             return float(v[lo])
-        if topic not in self._blocks_of:
-            self._blocks_of[topic] = self.layouts.blocks(feed.by_topic[topic], f, v)
-        blocks, held = self._blocks_of[topic], self._held.get(feed.by_topic[topic])
+        blocks, held = self._chunk_blocks(feed.by_topic[topic], topic, f, v), self._held.get(feed.by_topic[topic])
         if blocks is None or blocks.declared != blocks.chunk.x.shape[1]:
             return float(v[lo])
         first = lo
@@ -177,6 +174,12 @@ class _State:
             return float(v[lo])
         return float(v[hi]) if hi < v.size else math.inf
 
+    def _chunk_blocks(self, ch: str, topic: str, f: Fixed, t_s: np.ndarray) -> Blocks | None:
+        """The chunk's blocks of ``topic`` (channel ``ch``) when they share one layout, decoded once a chunk."""
+        if topic not in self._blocks_of:
+            self._blocks_of[topic] = self.layouts.blocks(ch, f, t_s)
+        return self._blocks_of[topic]
+
     def _feed_fixed(self, feed: Any, topic: str, f: Fixed, run: slice, t_s: np.ndarray) -> None:
         """The messages ``run`` of a topic's (views, not copies)."""
         if topic not in feed.by_topic:  # speed, rotor references, truth: as messages, in log-time order
@@ -188,9 +191,8 @@ class _State:
         feed.n_msgs += run.stop - run.start
         meta = feed.prep.bag.topics.get(topic)
         if meta is not None and meta.msgtype == BLOCK:
-            if topic not in self._blocks_of:
-                self._blocks_of[topic] = self.layouts.blocks(ch, f, t_s)
-            whole = self._blocks_of[topic]  # the chunk's blocks of one layout, else these blocks' when they have one
+            # the chunk's blocks of one layout, else these blocks' when they have one
+            whole = self._chunk_blocks(ch, topic, f, t_s)
             part = None if whole else self.layouts.blocks(ch, sub, t_s[run])
             one = (whole, run.start, run.stop) if whole else (part, 0, run.stop - run.start) if part else None
             self._blocks(feed, ch, sub, t_s[run], one)
@@ -317,6 +319,11 @@ class _State:
             feed.speeds.extend(small.speeds[lo:hi].tolist(), float(t_s[0]))
         elif small.tail is not None:
             feed.monitor.set_rotor_hz(feed.rotor_topics[topic], small.tail[lo:hi, 1], small.tail[lo:hi, 0])
+
+
+def _epoch_waiting(mon: Any) -> bool:
+    """May the monitor's next report analyse an epoch (a snapshot pending in a channel, or queued)?"""
+    return bool(mon.queue) or any(i.pending for i in mon.inputs.values())
 
 
 __all__ = ["ChunkError", "feed_chunks"]
