@@ -178,19 +178,23 @@ def test_the_analysis_does_not_depend_on_how_the_bag_is_chunked(tmp_path):
     assert docs[0] == docs[1] == docs[2] == docs[3]
 
 
-def _altered_copy(src, dst, alter):
+def _altered_copy(src, dst, alter=None, late=None):
     """``src`` rewritten with chunks of ~5 s of its messages, each message's bytes through ``alter`` (with its
-    index and its log time after the first message's, s)."""
+    index and its log time after the first message's, s); ``late``: (topic, s), that topic's messages received so
+    much later, stored in the order received."""
     from carbody_monitor.bag.writer import BagWriter
 
-    bag, t0 = open_bag(src), None
+    bag = open_bag(src)
+    msgs = list(bag.messages())
+    t0, (topic, delay_s) = msgs[0].log_time_ns, late or ("", 0.0)
+    rows = [(m.log_time_ns + (round(delay_s * 1e9) if m.topic == topic else 0), k, m) for k, m in enumerate(msgs)]
     with BagWriter(dst, compression="zstd", flush_period_s=5.0, custom_data=bag.custom_data) as w:
-        for k, m in enumerate(bag.messages()):
+        for t_ns, k, m in sorted(rows, key=lambda r: r[0]) if late else rows:
             if m.topic not in w.topics:
                 t = bag.topics[m.topic]
                 w.add_topic(m.topic, m.msgtype, t.qos, (t.schema_data.decode("utf-8", "replace"), ""))
-            t0 = m.log_time_ns if t0 is None else t0
-            w.write(m.topic, m.log_time_ns, alter(m.topic, k, (m.log_time_ns - t0) * 1e-9, m.data), m.sequence)
+            data = alter(m.topic, k, (m.log_time_ns - t0) * 1e-9, m.data) if alter else m.data
+            w.write(m.topic, t_ns, data, m.sequence)
     return dst
 
 
@@ -249,21 +253,6 @@ def test_chunks_of_mixed_layouts_and_bad_values_give_the_message_readers_answer(
     assert "nonfinite" in json.dumps(channels["/accel/equipment"]) and "clipped" in json.dumps(channels["/accel/floor"])
 
 
-def _late_copy(src, dst, topic, delay_s):
-    """``src`` with ``topic``'s messages received ``delay_s`` later, stored in the order received (chunks of ~5 s)."""
-    from carbody_monitor.bag.writer import BagWriter
-
-    bag = open_bag(src)
-    msgs = sorted(bag.messages(), key=lambda m: m.log_time_ns + (round(delay_s * 1e9) if m.topic == topic else 0))
-    with BagWriter(dst, compression="zstd", flush_period_s=5.0, custom_data=bag.custom_data) as w:
-        for m in msgs:
-            if m.topic not in w.topics:
-                t = bag.topics[m.topic]
-                w.add_topic(m.topic, m.msgtype, t.qos, (t.schema_data.decode("utf-8", "replace"), ""))
-            w.write(m.topic, m.log_time_ns + (round(delay_s * 1e9) if m.topic == topic else 0), m.data, m.sequence)
-    return dst
-
-
 @pytest.mark.parametrize("case", ["chunks of many reports", "a chunk a second", "a channel restarting",
                                   "a channel received late"])
 def test_the_chunk_reader_analyses_each_epoch_at_the_message_readers_report(tmp_path, monkeypatch, case):
@@ -279,9 +268,9 @@ def test_the_chunk_reader_analyses_each_epoch_at_the_message_readers_report(tmp_
             bad = topic == "/accel/equipment" and k % 97 == 0
             return data[:-8] + np.array([np.nan], "<f4").tobytes() + data[-4:] if bad else data
 
-        bag = _altered_copy(bag, tmp_path / "restarts", nan_block)
-    if case == "a channel received late":  # restarting too: epochs queued for it that it passes on another grid
-        bag = _late_copy(bag, tmp_path / "late", "/accel/equipment", 1.0)  # less than the epochs' step
+        # received late too: epochs queued for it that it passes on another grid (1 s: less than the epochs' step)
+        late = ("/accel/equipment", 1.0) if case == "a channel received late" else None
+        bag = _altered_copy(bag, tmp_path / "altered", nan_block, late)
     orig = offline_analyze._Feed.report
     made: list = []
 
