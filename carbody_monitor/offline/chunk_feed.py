@@ -217,16 +217,16 @@ class _State:
         small = self._small_of[topic]
         kind, speeds, tail = small.kind, small.speeds, small.tail
         t_s = t_all[run]
-        usable = [False] * t_s.size
+        good = None
         if tail is not None:  # the rows whose [t, f, angle] are all finite with f > 0, judged all at once
             tail = tail[run]
             good = np.isfinite(tail).all(axis=1) & (tail[:, 1] > 0)
-            usable = good.tolist()
-        if speeds is not None or (tail is not None and good.all()):  # (the usual case) all at once, as one by one
+        if speeds is not None or (good is not None and good.all()):  # (the usual case) all at once, as one by one
             self._hold_small(feed, topic, small, run, t_all)
             self.now = float(t_s[-1])
             return
         self._release_small(feed, topic)
+        usable = good.tolist() if good is not None else [False] * t_s.size
         rows = f.part(run).rows() if tail is None or not all(usable) else None
         for k in range(t_s.size):
             self.now = float(t_s[k])
