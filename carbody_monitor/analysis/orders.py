@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import median_filter
 
 from carbody_monitor.analysis.references import TimedValues
 from carbody_monitor.analysis.spectrum import WelchParams
@@ -119,6 +118,8 @@ class OrderTracker:
             return None
         pad = self.floor_bins // 2
         a, b = max(k_lo - pad, 0), min(k_hi + pad + 1, psd.size)
+        from scipy.ndimage import median_filter  # here: only a rotor reference's order test needs scipy.ndimage
+
         region = psd[a:b]
         floor = median_filter(region, size=self.floor_bins, mode="nearest")[k_lo - a : k_hi + 1 - a]
         ratio = psd[k_lo : k_hi + 1] / np.maximum(floor, 1e-300)

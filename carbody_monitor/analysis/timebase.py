@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import minimum_filter1d
 
 Array = NDArray[np.float64]
 CHUNK = 64  #: samples placed per step
@@ -250,6 +249,8 @@ class SampleClock:
             # window, min(lead[i:i + w]), computed once for what is held: the phase only shifts them (min(x - c) =
             # min(x) - c exactly, rounding being monotone), a hole or a jump computes them anew. scipy's running
             # minimum is O(n) in C, where a sliding view per CHUNK cost w comparisons a sample
+            from scipy.ndimage import minimum_filter1d  # here: only a stamped stream's clock needs scipy.ndimage
+
             m = self._t.size
             base = self._t - (self._t_ref + (self._next + np.arange(m)) * self.period)
             runmin = minimum_filter1d(np.concatenate([base, np.full(w - 1, np.inf)]), size=w, mode="constant",

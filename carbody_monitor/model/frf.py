@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
 from carbody_monitor.model.assembly import Output, StructuralModel
 from carbody_monitor.model.track import temporal_psd
@@ -172,6 +171,8 @@ def rms_response(
         psd = np.abs(h) ** 2 * temporal_psd(track, f, speed_mps)[None, :]
         if weighting is not None:
             psd = psd * (np.asarray(weighting(f)) ** 2)[None, :]
+        from scipy.integrate import trapezoid  # here: np.trapezoid needs numpy 2 (Jazzy has 1.26); see track.band_rms
+
         tr = np.sqrt(trapezoid(psd, f, axis=1))
     else:
         tr = np.zeros(len(outputs))

@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import trapezoid  # np.trapezoid needs numpy 2; Jazzy (Ubuntu 24.04) has 1.26
 
 from carbody_monitor.model.spectra import SPECTRA
 from carbody_monitor.model.vehicle import TrackParams
@@ -53,6 +52,10 @@ def temporal_psd(track: TrackParams, f: ArrayLike, speed_mps: float) -> Array:
 
 def band_rms(track: TrackParams, n: int = 200_000) -> float:
     """RMS (m) of the irregularity over its wavelength band, by integration of the PSD."""
+    # imported here, not at the module's top: np.trapezoid needs numpy 2 (Jazzy, Ubuntu 24.04, has 1.26), and
+    # scipy.integrate at every start of `analyze`, which never integrates, cost ~45 ms of CPU
+    from scipy.integrate import trapezoid
+
     f = np.geomspace(1 / track.wavelength_max_m, 1 / track.shortest_m, n)
     return math.sqrt(float(trapezoid(spatial_psd(track, f), f)))
 
