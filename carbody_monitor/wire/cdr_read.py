@@ -53,30 +53,50 @@ class _Cursor:
 
 def read_diagnostics(data: bytes | memoryview) -> tuple[float, list[tuple[int, str, str, str, dict[str, str]]]] | None:
     """(stamp s, [(level byte, name, message, hardware_id, values)]) of a DiagnosticArray, None when it is not
-    plain little-endian CDR or does not read cleanly to its end (the caller then uses the general decoder)."""
+    plain little-endian CDR or does not read cleanly to its end (the caller then uses the general decoder).
+
+    Positions are kept in local variables, not a :class:`_Cursor`: a simulator truth message holds ~14 strings,
+    and the method calls were half of its decoding (27 → 12 µs a message, measured on an hour's 3,600).
+    """
     buf = bytes(data)
-    if buf[:4] != CDR_LE or len(buf) < 16:
+    size = len(buf)
+    if buf[:4] != CDR_LE or size < 16:
         return None
+    u32 = _U32.unpack_from
+
+    def string(pos: int) -> tuple[str, int]:
+        pos += -pos & 3  # aligned to 4 after the 4-byte encapsulation header: the same as from the start
+        (n,) = u32(buf, pos)
+        end = pos + 4 + n
+        if n < 1 or end > size or buf[end - 1] != 0:
+            raise ValueError("string")
+        return buf[pos + 4 : end - 1].decode(), end
+
+    def count(pos: int) -> tuple[int, int]:
+        pos += -pos & 3
+        return int(u32(buf, pos)[0]), pos + 4
+
     try:
         sec, nsec = _STAMP.unpack_from(buf, 4)
-        c = _Cursor(buf)
-        c.pos = 12
-        c.string()  # frame_id
+        _, pos = string(12)  # frame_id
+        n_status, pos = count(pos)
         out = []
-        for _ in range(c.u32()):
-            if c.pos >= len(buf):
+        for _ in range(n_status):
+            if pos >= size:
                 return None
-            level = buf[c.pos]
-            c.pos += 1
-            name, message, hw = c.string(), c.string(), c.string()
+            level = buf[pos]
+            name, pos = string(pos + 1)
+            message, pos = string(pos)
+            hw, pos = string(pos)
+            n_values, pos = count(pos)
             values = {}
-            for _ in range(c.u32()):
-                key = c.string()
-                values[key] = c.string()
+            for _ in range(n_values):
+                key, pos = string(pos)
+                values[key], pos = string(pos)
             out.append((level, name, message, hw, values))
     except (struct.error, ValueError, UnicodeDecodeError):
         return None
-    if len(buf) - c.pos > 3:  # CDR pads to 4 at most: more left over is not this message
+    if size - pos > 3:  # CDR pads to 4 at most: more left over is not this message
         return None
     return sec + nsec * 1e-9, out
 
