@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from carbody_monitor.analysis.peak_finding import find_peaks_prominence
 
 Array = NDArray[np.float64]
+_PARABOLA = np.arange(-1, 2)  #: a peak bin's offsets to itself and its two neighbours
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,30 +99,31 @@ class ToneFinder:
         if idx.size == 0:
             return []
         k = idx + self.lo
+        # per peak, from here on, in Python floats: the peaks are a handful of an 800-bin band, and the ~40 numpy
+        # calls on arrays of a few elements they took were half the finder's cost (the same IEEE operations in
+        # the same order, so the same values; tested against the array form)
         # noise floor: median of the prominence window without the tone's main lobe (±2·lobe)
-        floor = self._median_floor(psd, k)
-        # tone power: main-lobe sum minus the floor under it (Parseval); std from the average
-        total = psd[self._at(k, self.lobe_offsets)].sum(axis=1) * df
-        p_noise = floor * self.lobe_offsets.size * df
-        p_tone = np.maximum(total - p_noise, 0.0)
-        amp = np.sqrt(2 * p_tone)
-        keep = (amp >= p.min_amplitude) & (p_tone > 0)
-        if not keep.any():
-            return []
-        k, amp, p_tone, p_noise, floor = k[keep], amp[keep], p_tone[keep], p_noise[keep], floor[keep]
-        prom = prominences[keep]
-        rel = 0.5 * np.sqrt((2 * p_tone * p_noise + p_noise**2) / max(n_averages, 1)) / p_tone
-        snr = 10 * np.log10(p_tone / np.maximum(p_noise, 1e-300))
-        # sub-bin frequency: parabola through the log power of the three top bins
-        la = np.log(np.maximum(psd[np.maximum(k - 1, 0)], 1e-300))
-        lb = np.log(np.maximum(psd[k], 1e-300))
-        lc = np.log(np.maximum(psd[np.minimum(k + 1, n - 1)], 1e-300))
-        den = la - 2 * lb + lc
-        delta = np.minimum(np.maximum(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5), 0.5)  # a clip
-        freq = (k + delta) * df
-        order = np.argsort(-amp, kind="stable")[: p.max_peaks]
-        rows = np.array([freq, amp, prom, floor, snr, rel]).T[order].tolist()  # Python floats, one call
-        return [Peak(*row) for row in rows]
+        floors = self._median_floor(psd, k).tolist()
+        # tone power: main-lobe sum minus the floor under it (Parseval)
+        totals = (psd[self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
+        tops = psd[self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
+        lobe_n, n_avg = self.lobe_offsets.size, max(n_averages, 1)
+        found = []
+        for kk, floor, total, prom, top in zip(k.tolist(), floors, totals, prominences.tolist(), tops, strict=True):
+            p_noise = floor * lobe_n * df
+            p_tone = max(total - p_noise, 0.0)  # (NaN stays NaN: the first of max's arguments, as np.maximum)
+            amp = math.sqrt(2 * p_tone)
+            if not (amp >= p.min_amplitude and p_tone > 0):
+                continue
+            rel = 0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone  # std from the average
+            snr = 10 * math.log10(p_tone / max(p_noise, 1e-300))
+            # sub-bin frequency: parabola through the log power of the three top bins
+            la, lb, lc = (math.log(max(v, 1e-300)) for v in top)
+            den = la - 2 * lb + lc
+            delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
+            found.append(Peak((kk + delta) * df, amp, prom, floor, snr, rel))
+        found.sort(key=lambda pk: -pk.amplitude)  # strongest first; stable, as the array form's argsort
+        return found[: p.max_peaks]
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:

@@ -41,3 +41,48 @@ def test_noise_alone_gives_no_peak_and_band_is_respected():
     x = np.sin(2 * np.pi * 300.0 * T)
     f, p = welch(x, fs=FS, nperseg=8192)
     assert find_tones(f, p, PeakParams(f_max_hz=200.0), 19) == []
+
+
+def _array_form(f, psd, params, n_averages):
+    """The finder's formulas on whole arrays of peaks (np.median for the floor), as a reference."""
+    from carbody_monitor.analysis.peak_finding import find_peaks_prominence
+
+    df, lobe = f[1] - f[0], params.lobe_bins
+    sel = np.flatnonzero((f >= params.f_min_hz) & (f <= params.f_max_hz))
+    lo, hi = sel[0], sel[-1] + 1
+    wlen = max(round(params.wlen_hz / df) | 1, 3)
+    half = max(wlen // 2, 2 * lobe + 4)
+    idx, prom = find_peaks_prominence(10 * np.log10(np.maximum(psd[lo:hi], 1e-300)), params.prominence_db, wlen)
+    k = idx + lo
+    at = lambda offsets: np.clip(k[:, None] + offsets, 0, f.size - 1)  # noqa: E731
+    floor = np.median(psd[at(np.r_[np.arange(-half, -2 * lobe), np.arange(2 * lobe + 1, half + 1)])], axis=1)
+    p_noise = floor * (2 * lobe + 1) * df
+    p_tone = np.maximum(psd[at(np.arange(-lobe, lobe + 1))].sum(axis=1) * df - p_noise, 0.0)
+    amp = np.sqrt(2 * p_tone)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        keep = (amp >= params.min_amplitude) & (p_tone > 0)
+        k, amp, p_tone, p_noise, floor, prom = (v[keep] for v in (k, amp, p_tone, p_noise, floor, prom))
+        rel = 0.5 * np.sqrt((2 * p_tone * p_noise + p_noise**2) / max(n_averages, 1)) / p_tone
+        snr = 10 * np.log10(p_tone / np.maximum(p_noise, 1e-300))
+        la, lb, lc = (np.log(np.maximum(psd[np.clip(k + d, 0, f.size - 1)], 1e-300)) for d in (-1, 0, 1))
+        den = la - 2 * lb + lc
+        delta = np.clip(0.5 * (la - lc) / np.where(den < 0, den, -np.inf), -0.5, 0.5)
+    order = np.argsort(-amp, kind="stable")[: params.max_peaks]
+    return np.array([(k + delta) * df, amp, prom, floor, snr, rel]).T[order]
+
+
+@pytest.mark.parametrize("params", [PeakParams(), PeakParams(f_min_hz=0.0, f_max_hz=1024.0, max_peaks=3),
+                                    PeakParams(lobe_bins=5, prominence_db=3.0, wlen_hz=2.0)])
+def test_each_peak_is_what_the_formulas_give_on_arrays(params):
+    rng = np.random.default_rng(17)
+    f = np.arange(4097) * 0.25
+    for case in range(60):
+        psd = rng.exponential(1e-6, f.size) * (1 + 1e4 * (rng.random(f.size) < 0.01))  # noise and tones
+        if case % 3 == 1:
+            psd[rng.integers(0, f.size, 5)] = np.inf
+        if case % 3 == 2:
+            psd[rng.integers(0, f.size, 300)] = 0.0
+        want = _array_form(f, psd, params, 8)
+        got = np.array([[p.frequency_hz, p.amplitude, p.prominence_db, p.noise_floor, p.snr_db, p.amplitude_rel_std]
+                        for p in find_tones(f, psd, params, 8)]).reshape(-1, 6)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
