@@ -108,22 +108,25 @@ class ToneFinder:
         totals = (psd[self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
         tops = psd[self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
         lobe_n, n_avg = self.lobe_offsets.size, max(n_averages, 1)
-        found = []
-        for kk, floor, total, prom, top in zip(k.tolist(), floors, totals, prominences.tolist(), tops, strict=True):
+        rows = []
+        for kk, floor, total, prom, (a, b, c) in zip(k.tolist(), floors, totals, prominences.tolist(), tops,
+                                                   strict=True):
             p_noise = floor * lobe_n * df
             p_tone = max(total - p_noise, 0.0)  # (NaN stays NaN: the first of max's arguments, as np.maximum)
             amp = math.sqrt(2 * p_tone)
             if not (amp >= p.min_amplitude and p_tone > 0):
                 continue
-            rel = 0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone  # std from the average
-            snr = 10 * math.log10(p_tone / max(p_noise, 1e-300))
             # sub-bin frequency: parabola through the log power of the three top bins
-            la, lb, lc = (math.log(max(v, 1e-300)) for v in top)
+            la, lb, lc = math.log(max(a, 1e-300)), math.log(max(b, 1e-300)), math.log(max(c, 1e-300))
             den = la - 2 * lb + lc
             delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
-            found.append(Peak((kk + delta) * df, amp, prom, floor, snr, rel))
-        found.sort(key=lambda pk: -pk.amplitude)  # strongest first; stable, as the array form's argsort
-        return found[: p.max_peaks]
+            rows.append((kk, delta, amp, prom, floor, p_tone, p_noise))
+        rows.sort(key=lambda row: -row[2])  # strongest first; stable, as the array form's argsort
+        return [
+            Peak((kk + delta) * df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
+                 0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone)  # std from the average
+            for kk, delta, amp, prom, floor, p_tone, p_noise in rows[: p.max_peaks]
+        ]
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:
