@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
+from carbody_monitor.analysis.lm_fit import levenberg_marquardt
 from carbody_monitor.contract import ERROR, OK, WARN
 
 Array = NDArray[np.float64]
@@ -152,11 +152,14 @@ def fit_mount(
     x0 = [math.log(f_nominal), max(xi_nominal, 0.02), 1.0]
     lower, upper = [math.log(0.3 * f_nominal), 1e-3, 0.5], [math.log(3 * f_nominal), 0.9, 2.0]
     try:
-        # MINPACK's Levenberg–Marquardt first, without bounds (a third of the bounded trf's cost): a minimum it
-        # finds inside the bounds is the bounded problem's; one outside, or none, is left to trf with the bounds
-        sol = least_squares(resid, x0=x0, jac=jac, method="lm")
+        # Levenberg–Marquardt first, without bounds (see lm_fit: no scipy.optimize at start-up): a minimum it
+        # finds inside the bounds is the bounded problem's; one outside, or none, is left to scipy's
+        # trust-region solver with the bounds
+        sol = levenberg_marquardt(resid, jac, x0)
         inside = sol.success and all(lo < v < hi for lo, v, hi in zip(lower, sol.x, upper, strict=True))
         if not inside:
+            from scipy.optimize import least_squares  # here: only a fit pressed against a bound needs it
+
             sol = least_squares(resid, x0=x0, jac=jac, bounds=(lower, upper))
     except (ValueError, np.linalg.LinAlgError):
         return None
