@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 
 def _char(x: float) -> float:
@@ -23,8 +22,10 @@ def _char(x: float) -> float:
 def free_free_roots(n: int) -> NDArray[np.float64]:
     """First ``n`` non-zero roots β_k·L of cos(βL)·cosh(βL) = 1.
 
-    Root k (k = 1, 2, …) lies in (kπ, (k+1)π), where the characteristic function
-    changes sign exactly once; it is found with :func:`scipy.optimize.brentq`.
+    Root k (k = 1, 2, …) lies in (kπ, (k+1)π), near (k + ½)π where cos vanishes (1/cosh(βL) is 0.018 at the
+    first root and falls as e^(−βL)). Newton's iteration on :func:`_char` from (k + ½)π converges to it in a few
+    steps. Not :func:`scipy.optimize.brentq`: this is scipy.optimize's only use at start-up of the analysis,
+    whose import cost ~0.11 s of CPU in every process (the values agree to 1e-15, tested).
 
     Returns
     -------
@@ -33,7 +34,19 @@ def free_free_roots(n: int) -> NDArray[np.float64]:
     """
     if n < 0:
         raise ValueError(f"n = {n} must be >= 0")
-    return np.array([brentq(_char, k * math.pi, (k + 1) * math.pi, xtol=1e-14, rtol=1e-15) for k in range(1, n + 1)])
+    return np.array([_root(k) for k in range(1, n + 1)])
+
+
+def _root(k: int) -> float:
+    x = (k + 0.5) * math.pi
+    for _ in range(20):  # 4 to 6 steps reach a step below an ulp
+        step = _char(x) / (-math.sin(x) + math.tanh(x) / math.cosh(x))
+        x -= step
+        if abs(step) <= 1e-16 * x:
+            break
+    if not k * math.pi < x < (k + 1) * math.pi:  # pragma: no cover - not for k = 1…200 (tested)
+        raise ArithmeticError(f"free-free root {k}: Newton's iteration left ({k}π, {k + 1}π) at {x!r}")
+    return x
 
 
 def mode_shape(beta_l: float, s_over_l: ArrayLike) -> NDArray[np.float64]:

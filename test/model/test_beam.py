@@ -20,6 +20,16 @@ def test_roots_satisfy_characteristic_equation_and_known_values():
     assert abs(roots[-1] - 6.5 * math.pi) < 1e-6
 
 
+
+def test_roots_are_those_a_bracketing_solver_finds_in_each_interval():
+    from scipy.optimize import brentq
+
+    roots = free_free_roots(200)
+    want = [brentq(lambda x: math.cos(x) - 1.0 / math.cosh(x), k * math.pi, (k + 1) * math.pi, xtol=1e-14,
+                   rtol=1e-15) for k in range(1, 201)]
+    np.testing.assert_allclose(roots, want, rtol=1e-15, atol=0)
+    assert all(k * math.pi < r < (k + 1) * math.pi for k, r in enumerate(roots, start=1))
+
 def test_frequency_ratios_of_free_free_beam():
     f = bending_frequencies(3, L, ei=5.0e9, rho_a=44000 / L)
     assert f[1] / f[0] == pytest.approx(2.757, abs=1e-3)
