@@ -40,8 +40,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import trapezoid
-from scipy.optimize import minimize
 
 from carbody_monitor.analysis.comfort import wk_weighting
 from carbody_monitor.errors import StudyError
@@ -106,6 +104,8 @@ def optimise(
     # SLSQP's ftol is absolute: scale the objective to 1 at the grid's best, so that the stop is
     # relative (1e-8) whatever the objective's unit (m/s², or (m/s²)/m for the absorber's peak)
     scale = float(vals.min()) if vals.min() > 0 else 1.0
+    from scipy.optimize import minimize  # here, not at the top: the CLI's parser imports this module
+
     res = minimize(
         lambda p: fun(p) / scale,
         x0,
@@ -121,6 +121,8 @@ def optimise(
 
 def stroke_rms(cfg: VehicleConfig, item: Equipment, speed_mps: float) -> float:
     """RMS displacement (m) of ``item`` (fitted to ``cfg``) relative to the floor under it: track + lines."""
+    from scipy.integrate import trapezoid  # here, as minimize in optimise
+
     model = assemble(cfg.vehicle, cfg.equipment)  # cfg already carries ``item`` (Advisor.car_with)
     outs = [equipment(item.name), carbody(item.x_m)]
     f = frequency_grid(speed_mps, cfg.track, 200.0) if speed_mps > 0 else np.zeros(0)
