@@ -1,4 +1,5 @@
-"""The analysis's own windows, quantiles and peak finding equal scipy's (which the analysis no longer imports)."""
+"""The analysis's own windows, quantiles and peak finding equal scipy's (which the analysis no longer imports), and
+the scipy packages it uses rarely are not imported at its start."""
 
 from __future__ import annotations
 
@@ -74,9 +75,12 @@ def test_local_maxima_equal_scipy_on_flat_tops():
     assert local_maxima(x).tolist() == [1, 5, 9]
 
 
-def test_the_analysis_and_the_cli_import_neither_scipy_signal_nor_scipy_stats():
+def test_the_analysis_and_the_cli_start_without_scipy_signal_stats_optimize_integrate_or_ndimage():
+    # optimize, integrate and ndimage are imported where they are used (a bounded mount fit, an integral, a
+    # stamped stream's clock, an order test): ~0.2 s of CPU at every start otherwise
     code = ("import sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor, carbody_monitor.fleet.run,"
             "carbody_monitor.offline.analyze;"
-            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats'))))")
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats', 'scipy.optimize',"
+            " 'scipy.integrate', 'scipy.ndimage'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
