@@ -3,11 +3,11 @@
 Why our own and not :func:`scipy.optimize.least_squares` (MINPACK's ``lm``): the mount fit has three parameters,
 an analytic Jacobian and about two hundred residuals, and importing scipy.optimize (with scipy.sparse and
 scipy.spatial, which it imports) cost ~0.11 s of CPU at every start of ``analyze``: a thirtieth of a recorded
-hour's block bag, more than all of that hour's mount fits (111 of ~1 ms). A fit costs the same either way
-(~6 evaluations here, ~4 in MINPACK, each cheaper); it finds the same minimum to ~1e-7 (tested against
-scipy). The method is Marquardt's (the damping scaled by the diagonal of JᵀJ, so the parameters' units do not
-matter) with Nielsen's update of the damping. A fit whose minimum lies outside its caller's bounds is still
-left to scipy's bounded trust-region solver, imported only then.
+hour's block bag, more than all of that hour's mount fits (111 of ~1 ms). A fit costs about the same either way
+(~6 evaluations of the residuals here against MINPACK's ~4, with less work around each) and finds the same
+minimum to ~1e-7 (tested against scipy). The method is Marquardt's (the damping scaled by the diagonal of JᵀJ,
+so the parameters' units do not matter) with Nielsen's update of the damping. A fit whose minimum lies outside
+its caller's bounds is still left to scipy's bounded trust-region solver, imported only then.
 
 References
 ----------
