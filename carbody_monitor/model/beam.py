@@ -23,8 +23,8 @@ def free_free_roots(n: int) -> NDArray[np.float64]:
     """First ``n`` non-zero roots β_k·L of cos(βL)·cosh(βL) = 1.
 
     Root k (k = 1, 2, …) lies in (kπ, (k+1)π), near (k + ½)π where cos vanishes (1/cosh(βL) is 0.018 at the
-    first root and falls as e^(−βL)). Newton's iteration on :func:`_char` from (k + ½)π converges to it in a few
-    steps. Not :func:`scipy.optimize.brentq`: this is scipy.optimize's only use at start-up of the analysis,
+    first root and falls as e^(−βL)). Newton's iteration on :func:`_char` from (k + ½)π converges to it in one to
+    four steps. Not :func:`scipy.optimize.brentq`: this is scipy.optimize's only use at start-up of the analysis,
     whose import cost ~0.11 s of CPU in every process (the values agree to 1e-15, tested).
 
     Returns
@@ -39,7 +39,7 @@ def free_free_roots(n: int) -> NDArray[np.float64]:
 
 def _root(k: int) -> float:
     x = (k + 0.5) * math.pi
-    for _ in range(20):  # 4 to 6 steps reach a step below an ulp
+    for _ in range(20):  # 1 to 4 steps reach one below 1e-16·x (k = 1…200); a root dithering by an ulp stops at 20
         step = _char(x) / (-math.sin(x) + math.tanh(x) / math.cosh(x))
         x -= step
         if abs(step) <= 1e-16 * x:
