@@ -30,69 +30,51 @@ _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 
 
-class _Cursor:
-    __slots__ = ("buf", "pos")
+def _u32(buf: bytes, pos: int) -> tuple[int, int]:
+    """The uint32 at ``pos`` aligned to 4 (after the 4-byte encapsulation header: the same as from the start),
+    and the position after it."""
+    pos += -pos & 3
+    return int(_U32.unpack_from(buf, pos)[0]), pos + 4
 
-    def __init__(self, buf: bytes) -> None:
-        self.buf, self.pos = buf, 4
 
-    def u32(self) -> int:
-        self.pos += (-(self.pos - 4)) % 4
-        (v,) = _U32.unpack_from(self.buf, self.pos)
-        self.pos += 4
-        return int(v)
-
-    def string(self) -> str:
-        n = self.u32()
-        if n < 1 or self.pos + n > len(self.buf) or self.buf[self.pos + n - 1] != 0:
-            raise ValueError("string")
-        s = self.buf[self.pos : self.pos + n - 1].decode()
-        self.pos += n
-        return s
+def _string(buf: bytes, pos: int) -> tuple[str, int]:
+    """The string at ``pos`` (uint32 length including the NUL, the bytes, the NUL) and the position after it."""
+    pos += -pos & 3  # (the uint32 read inline, not through _u32: a truth message holds ~14 strings)
+    (n,) = _U32.unpack_from(buf, pos)
+    end = pos + 4 + n
+    if n < 1 or end > len(buf) or buf[end - 1] != 0:
+        raise ValueError("string")
+    return buf[pos + 4 : end - 1].decode(), end
 
 
 def read_diagnostics(data: bytes | memoryview) -> tuple[float, list[tuple[int, str, str, str, dict[str, str]]]] | None:
     """(stamp s, [(level byte, name, message, hardware_id, values)]) of a DiagnosticArray, None when it is not
     plain little-endian CDR or does not read cleanly to its end (the caller then uses the general decoder).
 
-    Positions are kept in local variables, not a :class:`_Cursor`: a simulator truth message holds ~14 strings,
-    and the method calls were half of its decoding (27 → 12 µs a message, measured on an hour's 3,600).
+    Positions are passed along, not kept in a cursor object: a simulator truth message holds ~14 strings, and
+    the cursor's method calls were half of its decoding (27 → 12 µs a message, measured on an hour's 3,600).
     """
     buf = bytes(data)
     size = len(buf)
     if buf[:4] != CDR_LE or size < 16:
         return None
-    u32 = _U32.unpack_from
-
-    def string(pos: int) -> tuple[str, int]:
-        pos += -pos & 3  # aligned to 4 after the 4-byte encapsulation header: the same as from the start
-        (n,) = u32(buf, pos)
-        end = pos + 4 + n
-        if n < 1 or end > size or buf[end - 1] != 0:
-            raise ValueError("string")
-        return buf[pos + 4 : end - 1].decode(), end
-
-    def count(pos: int) -> tuple[int, int]:
-        pos += -pos & 3
-        return int(u32(buf, pos)[0]), pos + 4
-
     try:
         sec, nsec = _STAMP.unpack_from(buf, 4)
-        _, pos = string(12)  # frame_id
-        n_status, pos = count(pos)
+        _, pos = _string(buf, 12)  # frame_id
+        n_status, pos = _u32(buf, pos)
         out = []
         for _ in range(n_status):
             if pos >= size:
                 return None
             level = buf[pos]
-            name, pos = string(pos + 1)
-            message, pos = string(pos)
-            hw, pos = string(pos)
-            n_values, pos = count(pos)
+            name, pos = _string(buf, pos + 1)
+            message, pos = _string(buf, pos)
+            hw, pos = _string(buf, pos)
+            n_values, pos = _u32(buf, pos)
             values = {}
             for _ in range(n_values):
-                key, pos = string(pos)
-                values[key], pos = string(pos)
+                key, pos = _string(buf, pos)
+                values[key], pos = _string(buf, pos)
             out.append((level, name, message, hw, values))
     except (struct.error, ValueError, UnicodeDecodeError):
         return None
@@ -118,20 +100,20 @@ def _multi_array(data: bytes | memoryview, dtype: str) -> tuple[NDArray[np.float
     if buf[:4] != CDR_LE or len(buf) < 16:
         return None
     try:
-        c = _Cursor(buf)
         declared = None
-        for k in range(c.u32()):
-            c.string()  # label
-            size = c.u32()
-            c.u32()  # stride
+        n_dims, pos = _u32(buf, 4)
+        for k in range(n_dims):
+            _, pos = _string(buf, pos)  # label
+            size, pos = _u32(buf, pos)
+            _, pos = _u32(buf, pos)  # stride
             declared = size if k == 0 else declared
-        c.u32()  # data_offset
-        n = c.u32()
+        _, pos = _u32(buf, pos)  # data_offset
+        n, pos = _u32(buf, pos)
     except (struct.error, ValueError, UnicodeDecodeError):
         return None
     item = np.dtype(dtype).itemsize
     if n:  # (an empty sequence is not padded)
-        c.pos += (-(c.pos - 4)) % item
-    if c.pos + item * n > len(buf) or len(buf) - (c.pos + item * n) > 3:
+        pos += (-(pos - 4)) % item
+    if pos + item * n > len(buf) or len(buf) - (pos + item * n) > 3:
         return None
-    return np.frombuffer(buf, dtype, n, c.pos).astype(np.float64), declared
+    return np.frombuffer(buf, dtype, n, pos).astype(np.float64), declared
