@@ -2,10 +2,10 @@
 
 A peak of the floor PSD that is no rotor line is often a mode of the car excited by the track: the body's
 bounce and pitch, its bendings, an item bouncing on its mount. The modes come from the configured model
-(undamped eigenproblem ``K φ = ω² M φ``, :func:`scipy.linalg.eigh`); each is named by the degree of freedom
-that carries most of its kinetic energy ``φ_i (M φ)_i``, and its band is ``f ± 2σ_f`` with ``σ_f`` from the
-tolerances (``f ∝ √(k/m)``: half the relative stiffness and mass uncertainties; the bendings follow the
-first bending's tolerance), and never narrower than two PSD bins.
+(undamped eigenproblem ``K φ = ω² M φ``, :func:`~carbody_monitor.model.statespace.undamped_modes`); each is
+named by the degree of freedom that carries most of its kinetic energy ``φ_i (M φ)_i``, and its band is
+``f ± 2σ_f`` with ``σ_f`` from the tolerances (``f ∝ √(k/m)``: half the relative stiffness and mass
+uncertainties; the bendings follow the first bending's tolerance), and never narrower than two PSD bins.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import dataclasses
 import math
 
 import numpy as np
-import scipy.linalg
 
 from carbody_monitor.model.assembly import assemble_shared
+from carbody_monitor.model.statespace import undamped_modes
 from carbody_monitor.model.vehicle import VehicleConfig
 
 ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth")
@@ -52,7 +52,7 @@ def dof_names(cfg: VehicleConfig, n_modes: int) -> list[str]:
 def car_modes(cfg: VehicleConfig, resolution_hz: float = 0.25, f_max_hz: float = 200.0) -> list[Mode]:
     """The car's modes below ``f_max_hz``, named, with their bands."""
     model = assemble_shared(cfg.vehicle, tuple(cfg.equipment))  # a fleet's bags of one series: assembled once
-    w2, phi = scipy.linalg.eigh(model.K, model.M)
+    w2, phi = undamped_modes(model)
     names = dof_names(cfg, len(model.bending_hz))
     tol = cfg.tolerances
     mount_rel = 0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel)

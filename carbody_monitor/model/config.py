@@ -12,12 +12,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.assembly import assemble_shared
-from carbody_monitor.model.statespace import natural_frequencies
+from carbody_monitor.model.statespace import natural_frequencies, undamped_modes
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
 from carbody_monitor.schema import build, load_yaml
@@ -54,7 +53,7 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
             model = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
             # a body no spring holds has a zero-frequency mode and no static solution: the undamped
             # eigenvalues of (K, M) must all be positive (a scale-free test, unlike cond(A))
-            w2 = scipy.linalg.eigh(model.K, model.M, eigvals_only=True)
+            w2, _ = undamped_modes(model)
             fn, _ = natural_frequencies(model)
         if not float(w2.min()) > 1e-12 * float(w2.max()):
             f0 = math.sqrt(max(float(w2.min()), 0.0)) / (2 * math.pi)

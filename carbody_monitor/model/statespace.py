@@ -86,3 +86,18 @@ def natural_frequencies(model: StructuralModel) -> tuple[Array, Array]:
     wn = np.abs(lam)
     order = np.argsort(wn)
     return wn[order] / (2 * math.pi), -lam.real[order] / wn[order]
+
+
+def undamped_modes(model: StructuralModel) -> tuple[Array, Array]:
+    """``ω²`` (rad²/s², ascending) and the mode shapes (columns, ``φᵀ M φ = I``) of ``K φ = ω² M φ``.
+
+    The generalized problem reduced to a standard symmetric one with the Cholesky factor of ``M = L Lᵀ``:
+    ``A = L⁻¹ K L⁻ᵀ``, ``φ = L⁻ᵀ v`` (as LAPACK's sygv does), solved by :func:`numpy.linalg.eigh`. Why not
+    :func:`scipy.linalg.eigh`: it was the loading of a vehicle configuration's only use of scipy, and any scipy
+    subpackage imports scipy's array-API layer, ~0.3 s of CPU at every start of the CLI, a node or a worker.
+    Equal to scipy's to ~1e-12 relative on the packaged cars (tested).
+    """
+    li = np.linalg.inv(np.linalg.cholesky(model.M))  # M is symmetric positive definite (assembly's test)
+    a = li @ model.K @ li.T
+    w2, v = np.linalg.eigh(0.5 * (a + a.T))
+    return w2, li.T @ v

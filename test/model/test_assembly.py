@@ -68,3 +68,20 @@ def test_output_rows():
     assert r[0] == 1.0 and r[1] == 0.0
     with pytest.raises(ModelError, match="off the car body"):
         m.output_row(carbody(20.0))
+
+
+@pytest.mark.parametrize("stiff", [0.5, 1.0, 4.0])
+def test_the_undamped_modes_equal_scipy_generalized_eigh(stiff):
+    import scipy.linalg
+
+    from carbody_monitor.model.config import load_vehicle_config
+    from carbody_monitor.model.statespace import undamped_modes
+
+    cfg = load_vehicle_config()
+    items = [e.with_(k_mount_n_per_m=e.stiffness * stiff) if not e.rigid else e for e in cfg.equipment]
+    m = assemble(cfg.vehicle, items)
+    w2, phi = undamped_modes(m)
+    ref = scipy.linalg.eigh(m.K, m.M, eigvals_only=True)
+    assert np.allclose(w2, ref, rtol=1e-11, atol=0)
+    assert np.allclose(phi.T @ m.M @ phi, np.eye(w2.size), atol=1e-12)  # mass-normalised
+    assert np.allclose(m.K @ phi, m.M @ phi * w2, rtol=0, atol=1e-9 * w2.max() * np.abs(m.M @ phi).max())
