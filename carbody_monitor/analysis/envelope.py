@@ -29,8 +29,9 @@ import functools
 import math
 
 import numpy as np
-import scipy.fft as sfft
 from numpy.typing import NDArray
+
+from carbody_monitor.analysis.fft import ifft, rfft
 
 Array = NDArray[np.float64]
 DIVISORS = (4, 6, 8, 12)  #: band widths fs/d of the kurtogram's levels
@@ -96,7 +97,7 @@ def kurtogram(
             a, b = k * per + 1, min((k + 1) * per + 1, nbins - 1)  # DC and Nyquist left out
             if b - a < 8 or (max_lo_hz is not None and a * hz_per_bin > max_lo_hz):
                 continue
-            c = sfft.ifft(spectrum[a:b])
+            c = ifft(spectrum[a:b])
             band = Band(a * hz_per_bin, b * hz_per_bin, _complex_kurtosis(c))
             out.append(band)
             if math.isfinite(band.kurtosis) and (best is None or band.kurtosis > best.kurtosis):
@@ -117,16 +118,16 @@ def analyse_window(
     x = np.asarray(x, dtype=float)
     n = x.size
     xc = x - float(np.mean(x))
-    spec = sfft.rfft(xc)
+    spec = rfft(xc)
     _, best, c = kurtogram(spec, fs, min_width_hz, max_lo_hz)
     band = best if best is not None else Band(0.0, fs / 2, math.nan)
     if c is None:
-        c = sfft.ifft(spec[1:-1]) if spec.size > 2 else np.zeros(8, dtype=np.complex128)
+        c = ifft(spec[1:-1]) if spec.size > 2 else np.zeros(8, dtype=np.complex128)
     env = np.abs(c) ** 2
     env -= float(np.mean(env))
     rate = env.size / (n / fs)  # the envelope's sample rate: its samples over the window's duration
     win = _hann(env.size)
-    es = sfft.rfft(env * win)
+    es = rfft(env * win)
     ses = (es.real**2 + es.imag**2) / (rate * float(np.sum(win**2)))
     ses[1:] *= 2.0
     x2 = xc * xc

@@ -19,9 +19,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import scipy.fft
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.fft import rfft
 from carbody_monitor.analysis.windows import periodic_window
 
 Array = NDArray[np.float64]
@@ -84,7 +84,7 @@ def segment_periodograms(
     segs = np.lib.stride_tricks.as_strided(x, shape=(n_seg, p.nperseg), strides=(p.hop * 8, 8), writeable=False)
     s = segs - segs.mean(axis=1, keepdims=True)
     s *= win
-    spec = scipy.fft.rfft(s, axis=1)
+    spec = rfft(s, axis=1)
     if spectra is not None:
         spectra.append(spec)
     pxx = spec.real**2 + spec.imag**2

@@ -3,6 +3,7 @@ the scipy packages it uses rarely are not imported at its start."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import signal, stats
 
+from carbody_monitor.analysis.fft import NUMPY_2
 from carbody_monitor.analysis.peak_finding import find_peaks_prominence, local_maxima
 from carbody_monitor.analysis.quantiles import chi2_ppf, f_isf, gamma_isf_over_median, norm_ppf
 from carbody_monitor.analysis.windows import COSINE_COEFFICIENTS, periodic_window
@@ -44,7 +46,7 @@ def test_the_quantiles_equal_scipy_stats():
             dist = stats.gamma(k, scale=1.0 / k)
             assert gamma_isf_over_median(k, p) == pytest.approx(dist.isf(p) / dist.median(), rel=1e-10)
     for q in (1e-6, 0.5, 0.9, 0.999):
-        assert norm_ppf(q) == stats.norm.ppf(q)
+        assert norm_ppf(q) == pytest.approx(stats.norm.ppf(q), rel=1e-14, abs=1e-300)
 
 
 def _cases() -> list[np.ndarray]:
@@ -78,9 +80,20 @@ def test_local_maxima_equal_scipy_on_flat_tops():
 def test_the_analysis_and_the_cli_start_without_scipy_signal_stats_optimize_integrate_or_ndimage():
     # optimize, integrate and ndimage are imported where they are used (a bounded mount fit, an integral, a
     # stamped stream's clock, an order test): ~0.2 s of CPU at every start otherwise
-    code = ("import sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor, carbody_monitor.fleet.run,"
-            "carbody_monitor.offline.analyze;"
-            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats', 'scipy.optimize',"
-            " 'scipy.integrate', 'scipy.ndimage'))))")
+    assert _scipy_at_start(("scipy.signal", "scipy.stats", "scipy.optimize", "scipy.integrate", "scipy.ndimage")) == []
+
+
+@pytest.mark.skipif(not NUMPY_2, reason="numpy 1's FFT is slower than scipy's: the analysis imports scipy.fft there")
+def test_on_numpy_2_the_analysis_and_the_cli_start_without_any_of_scipy():
+    # the FFTs are numpy's, the quantiles and the undamped modes our own: scipy's array-API layer, which any of
+    # its subpackages imports, cost ~0.3 s of CPU at every start
+    assert _scipy_at_start(("scipy",)) == []
+
+
+def _scipy_at_start(prefixes: tuple[str, ...]) -> list[str]:
+    """The modules of ``prefixes`` a fresh interpreter holds once it imported the CLI, the monitor and the fleet."""
+    code = ("import json, sys, carbody_monitor.cli.analyze, carbody_monitor.analysis.monitor,"
+            "carbody_monitor.fleet.run, carbody_monitor.offline.analyze;"
+            f"print(json.dumps(sorted(m for m in sys.modules if m.startswith({prefixes!r}))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    return list(json.loads(out))
