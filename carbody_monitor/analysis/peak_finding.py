@@ -42,9 +42,10 @@ def local_maxima(x: Array) -> Index:
     return ((s[top] + e[top]) // 2).astype(np.intp)
 
 
-def _window_minima(x: Array, length: int) -> Array:
+def window_minima(x: Array, length: int) -> Array:
     """``out[j] = min(x[j : j + length])`` for every full window: minima over doubling lengths, then two
-    overlapping windows of the largest power of two (a sparse table); NaN propagates."""
+    overlapping windows of the largest power of two (a sparse table); NaN propagates. (The stamped clock's
+    look-ahead uses it too: faster than scipy.ndimage's running minimum at its windows, and no scipy import.)"""
     m, span = x, 1
     while 2 * span <= length:
         m = np.minimum(m[:-span], m[span:])
@@ -77,7 +78,7 @@ def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[I
     padded = np.concatenate([np.full(half, np.inf), x, np.full(half, np.inf)])  # past the ends: a higher sample
     # the prominence cannot exceed the peak's height over the higher of the lowest samples of its two half
     # windows (the walks pass through subsets of them): only the peaks that bound lets through are walked
-    low = _window_minima(padded, half + 1)  # low[p]: min of x[p - half : p + 1]; low[p + half]: of x[p : p + half + 1]
+    low = window_minima(padded, half + 1)  # low[p]: min of x[p - half : p + 1]; low[p + half]: of x[p : p + half + 1]
     top = x[peaks]
     peaks = peaks[~(top - np.maximum(low[peaks], low[peaks + half]) < min_prominence)]  # NaN: walked
     top = x[peaks][:, None, None]

@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from carbody_monitor.analysis.peak_finding import window_minima
+
 Array = NDArray[np.float64]
 CHUNK = 64  #: samples placed per step
 MIN_LOOKAHEAD = 16  #: samples of look-ahead at least
@@ -247,14 +249,12 @@ class SampleClock:
                 self._phase = 0.0
             # every held sample's lead over the count (before the phase) and its minimum over the look-ahead
             # window, min(lead[i:i + w]), computed once for what is held: the phase only shifts them (min(x - c) =
-            # min(x) - c exactly, rounding being monotone), a hole or a jump computes them anew. scipy's running
-            # minimum is O(n) in C, where a sliding view per CHUNK cost w comparisons a sample
-            from scipy.ndimage import minimum_filter1d  # here: only a stamped stream's clock needs scipy.ndimage
-
+            # min(x) - c exactly, rounding being monotone), a hole or a jump computes them anew. A running minimum
+            # (window_minima: log2(w) passes; scipy.ndimage's minimum_filter1d gives the same values, slower at these
+            # windows and with scipy's import) replaced a sliding view per CHUNK, which cost w comparisons a sample
             m = self._t.size
             base = self._t - (self._t_ref + (self._next + np.arange(m)) * self.period)
-            runmin = minimum_filter1d(np.concatenate([base, np.full(w - 1, np.inf)]), size=w, mode="constant",
-                                      cval=np.inf)[w // 2 : w // 2 + m]
+            runmin = window_minima(np.concatenate([base, np.full(w - 1, np.inf)]), w)
             pos, hole = self._steps(runs, base, runmin, final)
             self._t, self._x = self._t[pos:], self._x[pos:]
             if not hole:
