@@ -20,7 +20,7 @@ from carbody_monitor.analysis.comfort import band_weights, velocity_gain2, wk_we
 from carbody_monitor.analysis.line_test import edge_share
 from carbody_monitor.analysis.modes import Mode, label
 from carbody_monitor.analysis.params import AnalysisParams
-from carbody_monitor.analysis.peaks import PeakParams, ToneFinder
+from carbody_monitor.analysis.peaks import Peak, PeakParams, ToneFinder
 from carbody_monitor.analysis.report import peak_label
 from carbody_monitor.contract import EQUIPMENT, ITEM_SENSORS
 
@@ -92,10 +92,16 @@ class LineAnalysis:
         k = min(max(round(a.peak.frequency_hz / df), 0), psd.size - 1)
         return edge_share(psd, k, a.peak.noise_floor) <= 0.25
 
+    def tones(self, psds: list[Array], n_averages: list[int]) -> list[list[Peak]]:
+        """The tones of several PSDs of the grid (an epoch's channels) found at once (:meth:`ToneFinder.find_many`)."""
+        return self._tones.find_many(psds, n_averages)
+
     def analyse(
-        self, psd: Array, n_averages: int, reference_hz: dict[str, float] | None = None, moving: bool = False
+        self, psd: Array, n_averages: int, reference_hz: dict[str, float] | None = None, moving: bool = False,
+        tones: list[Peak] | None = None,
     ) -> Spectrum:
-        tones = self._tones.find(psd, n_averages)
+        """Peaks (``tones``, when found already by :meth:`tones`), their sources and the comfort values of ``psd``."""
+        tones = self._tones.find(psd, n_averages) if tones is None else tones
         peaks = attribute(tones, self.watched, self.order_tolerance_hz, reference_hz)
         # what no rotor explains but a mode of the car does is labelled as that mode when the track can excite
         # it (the car moving) or the peak is as wide as a resonance; a narrow line at a mode's frequency on a

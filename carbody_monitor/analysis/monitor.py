@@ -94,9 +94,8 @@ class Monitor:
             subject = CarSubject(subject, catalogue, calibration)
         self.subject: Subject = subject
         self.grid = analysis_grid(params, input_rate_hz or params.sample_rate_hz)
-        self.p = params if params.f_max_hz <= self.grid.f_max_hz else dataclasses.replace(
-            params, f_max_hz=self.grid.f_max_hz
-        )
+        f_max = self.grid.f_max_hz
+        self.p = params if params.f_max_hz <= f_max else dataclasses.replace(params, f_max_hz=f_max)
         self.monitored = subject.monitored
         self.watched = subject.watched
         self.welch_params = wp = self.grid.welch
@@ -174,8 +173,7 @@ class Monitor:
         return self._input(channel).feed_blocks(run, lo, hi)
 
     def _on_spectra(self, channel: str, spectra: Any, first_start: int) -> None:
-        """New Welch segments of a channel: the floor's and the equipment's paired for the mount, the item
-        sensors' held for their order tracks."""
+        """New Welch segments of a channel: the floor's and equipment's paired for the mount, held for order tracks."""
         if self.mount is not None and channel in (FLOOR, EQUIPMENT):
             self.mount.add("base" if channel == FLOOR else "item", spectra, first_start)
         for name, tr in self.trackers.items():
@@ -255,7 +253,9 @@ class Monitor:
         res = self.welch_params.resolution_hz
         own = {n: self.subject.own_sensor(n) for n in self.items}
         # the items' own sensors first: the rotor frequencies they measure place the 1x of the other channels
-        for name in sorted(snaps, key=lambda c: c not in own.values()):
+        names = sorted(snaps, key=lambda c: c not in own.values())
+        tones = self.lines.tones([snaps[c].psd for c in names], [snaps[c].segments for c in names])
+        for name, found in zip(names, tones, strict=True):
             snap = snaps[name]
             for it in self.items.values():
                 if own[it.name] == name:
@@ -264,7 +264,7 @@ class Monitor:
                     it.evidence = "nominal"
             refs = {n: it.frequency_hz for n, it in self.items.items() if it.evidence != "nominal"}
             moving = speed_kmh is not None and speed_kmh > MOVING_KMH
-            spectrum = self.lines.analyse(snap.psd, snap.segments, refs, moving)
+            spectrum = self.lines.analyse(snap.psd, snap.segments, refs, moving, found)
             self.analysed[name] = _Analysed(spectrum, snap.psd, snap.segments)
         self.t_data = t_end
         self._update_mount(next(iter(snaps.values())).epoch)

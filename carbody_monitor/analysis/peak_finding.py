@@ -1,5 +1,6 @@
 """Peaks of a 1-D array and their prominences within a window: :func:`scipy.signal.find_peaks` with
-``prominence`` and ``wlen``, as its documentation defines them, vectorised over the peaks.
+``prominence`` and ``wlen``, as its documentation defines them, vectorised over the peaks — and over the rows of
+a 2-D array (an epoch's channels at once: the arrays are short, so the calls, not the samples, are the cost).
 
 - A peak is a sample (or the middle of a flat run, the left one of two middles) whose neighbours on both sides
   are lower; the first and last samples are never peaks.
@@ -43,14 +44,16 @@ def local_maxima(x: Array) -> Index:
 
 
 def window_minima(x: Array, length: int) -> Array:
-    """``out[j] = min(x[j : j + length])`` for every full window: minima over doubling lengths, then two
-    overlapping windows of the largest power of two (a sparse table); NaN propagates. (The stamped clock's
-    look-ahead uses it too: faster than scipy.ndimage's running minimum at its windows, and no scipy import.)"""
+    """``out[..., j] = min(x[..., j : j + length])`` for every full window along the last axis: minima over
+    doubling lengths, then two overlapping windows of the largest power of two (a sparse table); NaN propagates.
+    (The stamped clock's look-ahead uses it too: faster than scipy.ndimage's running minimum at its windows, and
+    no scipy import.)"""
     m, span = x, 1
     while 2 * span <= length:
-        m = np.minimum(m[:-span], m[span:])
+        m = np.minimum(m[..., :-span], m[..., span:])
         span *= 2
-    return np.minimum(m[: x.size - length + 1], m[length - span : x.size - span + 1])
+    n = x.shape[-1]
+    return np.minimum(m[..., : n - length + 1], m[..., length - span : n - span + 1])
 
 
 @functools.lru_cache(maxsize=16)
@@ -68,23 +71,44 @@ def find_peaks_prominence(x: Array, min_prominence: float, wlen: int) -> tuple[I
     Returns (indices, prominences), in increasing index order, as ``scipy.signal.find_peaks(x,
     prominence=min_prominence, wlen=wlen)`` returns them and its ``"prominences"``.
     """
-    x = np.asarray(x, dtype=np.float64)
+    _, idx, prominence = peaks_of_rows(np.asarray(x, dtype=np.float64)[None, :], min_prominence, wlen)
+    return idx, prominence
+
+
+def _row_maxima(x: Array) -> tuple[Index, Index]:
+    """(rows, indices) of the peaks of every row of ``x``, row by row in increasing index order."""
+    if x.shape[1] < 3:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    flat = (x[:, 1:] == x[:, :-1]).any(axis=1)
+    mid = x[:, 1:-1]
+    if not flat.any():  # no flat run (a PSD's usual case): higher than both neighbours
+        rows, idx = np.nonzero((mid > x[:, :-2]) & (mid > x[:, 2:]))
+        return rows, idx + 1
+    found = [local_maxima(row) for row in x]  # a row with a flat run: its runs are followed (local_maxima)
+    rows = np.repeat(np.arange(x.shape[0]), [f.size for f in found])
+    return rows, np.concatenate(found)
+
+
+def peaks_of_rows(x: Array, min_prominence: float, wlen: int) -> tuple[Index, Index, Array]:
+    """:func:`find_peaks_prominence` of every row of the 2-D ``x``: (rows, indices, prominences), row by row."""
     if wlen < 3:
         raise ValueError(f"wlen = {wlen} (allowed: >= 3 samples)")
-    peaks = local_maxima(x)
+    rows, peaks = _row_maxima(x)
     if peaks.size == 0:
-        return peaks, np.zeros(0)
+        return rows, peaks, np.zeros(0)
     half = wlen // 2
-    padded = np.concatenate([np.full(half, np.inf), x, np.full(half, np.inf)])  # past the ends: a higher sample
+    padded = np.full((x.shape[0], x.shape[1] + 2 * half), np.inf)  # past the ends: a higher sample
+    padded[:, half : half + x.shape[1]] = x
     # the prominence cannot exceed the peak's height over the higher of the lowest samples of its two half
     # windows (the walks pass through subsets of them): only the peaks that bound lets through are walked
     low = window_minima(padded, half + 1)  # low[p]: min of x[p - half : p + 1]; low[p + half]: of x[p : p + half + 1]
-    top = x[peaks]
-    peaks = peaks[~(top - np.maximum(low[peaks], low[peaks + half]) < min_prominence)]  # NaN: walked
-    top = x[peaks][:, None, None]
-    vals = padded[peaks[:, None, None] + _walk_offsets(half)]  # (peak, left/right, step)
+    top = x[rows, peaks]
+    walked = ~(top - np.maximum(low[rows, peaks], low[rows, peaks + half]) < min_prominence)  # NaN: walked
+    rows, peaks = rows[walked], peaks[walked]
+    top = x[rows, peaks][:, None, None]
+    vals = padded[rows[:, None, None], peaks[:, None, None] + _walk_offsets(half)]  # (peak, left/right, step)
     stopped = np.logical_or.accumulate(~(vals <= top), axis=2)  # from the first higher sample on (NaN too)
     bases = np.minimum(np.where(stopped, np.inf, vals).min(axis=2), top[:, :, 0])
     prominence = top[:, 0, 0] - bases.max(axis=1)
     keep = prominence >= min_prominence
-    return peaks[keep], prominence[keep]
+    return rows[keep], peaks[keep], prominence[keep]

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.peak_finding import find_peaks_prominence
+from carbody_monitor.analysis.peak_finding import peaks_of_rows
 
 Array = NDArray[np.float64]
 _PARABOLA = np.arange(-1, 2)  #: a peak bin's offsets to itself and its two neighbours
@@ -80,37 +80,43 @@ class ToneFinder:
         idx = k[:, None] + offsets
         return idx if self._inside else np.clip(idx, 0, self.n - 1)
 
-    def _median_floor(self, psd: Array, k: NDArray[np.intp]) -> Array:
+    def _median_floor(self, psd: Array, rows: NDArray[np.intp], k: NDArray[np.intp]) -> Array:
         """Median of each peak's floor bins: ``np.median``'s value, from one partition (a quarter of its cost)."""
-        part = np.partition(psd[self._at(k, self.floor_offsets)], self._mid, axis=1)
+        part = np.partition(psd[rows[:, None], self._at(k, self.floor_offsets)], self._mid, axis=1)
         mid = self._mid
         return part[:, mid[0]] if len(mid) == 1 else (part[:, mid[0]] + part[:, mid[1]]) / 2
 
     def find(self, psd: Array, n_averages: int = 1) -> list[Peak]:
         """Tones of ``psd`` (unit²/Hz), strongest first, at most ``max_peaks``."""
-        p, n, df = self.params, self.n, self.df
-        if self.hi - self.lo < 3 or psd.size != n:
-            return []
-        band = psd[self.lo : self.hi]
-        if not band.any():
-            return []
-        db = 10 * np.log10(np.maximum(band, 1e-300))
-        idx, prominences = find_peaks_prominence(db, p.prominence_db, self.wlen)
-        if idx.size == 0:
-            return []
+        return self.find_many([psd], [n_averages])[0]
+
+    def find_many(self, psds: list[Array], n_averages: list[int]) -> list[list[Peak]]:
+        """:meth:`find` of each PSD (an epoch's channels), the arrays' work done once for all of them: the arrays
+        are an 800-bin band and a handful of peaks, so the numpy calls, not the samples, were the finder's cost."""
+        out: list[list[Peak]] = [[] for _ in psds]
+        mine = [i for i, psd in enumerate(psds) if self.hi - self.lo >= 3 and psd.size == self.n]
+        table = np.array([psds[i] for i in mine]).reshape(len(mine), self.n)  # (PSDs, bins)
+        band = table[:, self.lo : self.hi]
+        some = np.asarray(band.any(axis=1), dtype=bool)
+        if not some.all():  # an all-zero band has no tones
+            mine, table, band = [i for i, s in zip(mine, some.tolist(), strict=True) if s], table[some], band[some]
+        if not mine:
+            return out
+        p, df = self.params, self.df
+        rows, idx, prominences = peaks_of_rows(10 * np.log10(np.maximum(band, 1e-300)), p.prominence_db, self.wlen)
         k = idx + self.lo
         # per peak, from here on, in Python floats: the peaks are a handful of an 800-bin band, and the ~40 numpy
         # calls on arrays of a few elements they took were half the finder's cost (the same IEEE operations in
         # the same order, so the same values; tested against the array form)
         # noise floor: median of the prominence window without the tone's main lobe (±2·lobe)
-        floors = self._median_floor(psd, k).tolist()
+        floors = self._median_floor(table, rows, k).tolist()
         # tone power: main-lobe sum minus the floor under it (Parseval)
-        totals = (psd[self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
-        tops = psd[self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
-        lobe_n, n_avg = self.lobe_offsets.size, max(n_averages, 1)
-        rows = []
-        for kk, floor, total, prom, (a, b, c) in zip(k.tolist(), floors, totals, prominences.tolist(), tops,
-                                                   strict=True):
+        totals = (table[rows[:, None], self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
+        tops = table[rows[:, None], self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
+        lobe_n = self.lobe_offsets.size
+        found: list[list[tuple[float, ...]]] = [[] for _ in mine]
+        for r, kk, floor, total, prom, (a, b, c) in zip(rows.tolist(), k.tolist(), floors, totals,
+                                                        prominences.tolist(), tops, strict=True):
             p_noise = floor * lobe_n * df
             p_tone = max(total - p_noise, 0.0)  # (NaN stays NaN: the first of max's arguments, as np.maximum)
             amp = math.sqrt(2 * p_tone)
@@ -120,13 +126,16 @@ class ToneFinder:
             la, lb, lc = math.log(max(a, 1e-300)), math.log(max(b, 1e-300)), math.log(max(c, 1e-300))
             den = la - 2 * lb + lc
             delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
-            rows.append((kk, delta, amp, prom, floor, p_tone, p_noise))
-        rows.sort(key=lambda row: -row[2])  # strongest first; stable, as the array form's argsort
-        return [
-            Peak((kk + delta) * df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
-                 0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone)  # std from the average
-            for kk, delta, amp, prom, floor, p_tone, p_noise in rows[: p.max_peaks]
-        ]
+            found[r].append((kk, delta, amp, prom, floor, p_tone, p_noise))
+        for i, peaks in zip(mine, found, strict=True):
+            n_avg = max(n_averages[i], 1)
+            peaks.sort(key=lambda row: -row[2])  # strongest first; stable, as the array form's argsort
+            out[i] = [
+                Peak((kk + delta) * df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
+                     0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone)  # std: the average
+                for kk, delta, amp, prom, floor, p_tone, p_noise in peaks[: p.max_peaks]
+            ]
+        return out
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:

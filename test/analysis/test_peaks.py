@@ -86,3 +86,37 @@ def test_each_peak_is_what_the_formulas_give_on_arrays(params):
         got = np.array([[p.frequency_hz, p.amplitude, p.prominence_db, p.noise_floor, p.snr_db, p.amplitude_rel_std]
                         for p in find_tones(f, psd, params, 8)]).reshape(-1, 6)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+
+
+def test_an_epochs_psds_found_at_once_give_each_psds_own_tones():
+    from carbody_monitor.analysis.peaks import ToneFinder
+
+    rng = np.random.default_rng(23)
+    f = np.arange(4097) * 0.25
+    finder = ToneFinder(f, PeakParams())
+    for case in range(40):
+        psds = [rng.exponential(1e-6, f.size) * (1 + 1e4 * (rng.random(f.size) < 0.01)) for _ in range(3)]
+        if case % 4 == 1:
+            psds[1][20:801] = 0.0  # a band with nothing in it: no tones
+        if case % 4 == 2:
+            psds[2] = np.round(psds[2], 6)  # flat runs: the rows with them follow their runs
+        if case % 4 == 3:
+            psds.insert(1, psds[0][:-1])  # a PSD of another grid: no tones
+        n_avg = [8, 3, 1, 8][: len(psds)]
+        assert finder.find_many(psds, n_avg) == [finder.find(p, n) for p, n in zip(psds, n_avg, strict=True)]
+    assert finder.find_many([], []) == []
+
+
+def test_the_rows_peaks_equal_each_rows_own():
+    from carbody_monitor.analysis.peak_finding import find_peaks_prominence, peaks_of_rows
+
+    rng = np.random.default_rng(29)
+    x = 10 * np.log10(rng.exponential(size=(4, 781)))
+    x[2] = np.round(x[2], 0)  # flat runs and flat tops in one row
+    x[3, 100:140] = np.nan
+    for wlen in (3, 33):
+        rows, idx, prom = peaks_of_rows(x, 3.0, wlen)
+        for r in range(x.shape[0]):
+            ref_idx, ref_prom = find_peaks_prominence(x[r], 3.0, wlen)
+            assert np.array_equal(idx[rows == r], ref_idx) and np.array_equal(prom[rows == r], ref_prom)
+        assert np.all(np.diff(rows) >= 0)
