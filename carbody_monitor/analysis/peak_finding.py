@@ -97,16 +97,19 @@ def peaks_of_rows(x: Array, min_prominence: float, wlen: int) -> tuple[Index, In
     if peaks.size == 0:
         return rows, peaks, np.zeros(0)
     half = wlen // 2
-    padded = np.full((x.shape[0], x.shape[1] + 2 * half), np.inf)  # past the ends: a higher sample
-    padded[:, half : half + x.shape[1]] = x
+    n = x.shape[1]
+    padded = np.full((x.shape[0], n + 2 * half), np.inf)  # past the ends: a higher sample
+    padded[:, half : half + n] = x
     # the prominence cannot exceed the peak's height over the higher of the lowest samples of its two half
-    # windows (the walks pass through subsets of them): only the peaks that bound lets through are walked
-    low = window_minima(padded, half + 1)  # low[p]: min of x[p - half : p + 1]; low[p + half]: of x[p : p + half + 1]
-    top = x[rows, peaks]
-    walked = ~(top - np.maximum(low[rows, peaks], low[rows, peaks + half]) < min_prominence)  # NaN: walked
+    # windows (the walks pass through subsets of them): only the peaks that bound lets through are walked.
+    # Rows and columns are read as flat positions (a 1-D take is several times cheaper than a 2-D fancy index)
+    low = window_minima(padded, half + 1).ravel()  # low[p]: min of x[p - half : p + 1]; [p + half]: of x[p : p+half+1]
+    at = rows * (n + half) + peaks
+    top = x.ravel()[rows * n + peaks]
+    walked = ~(top - np.maximum(low[at], low[at + half]) < min_prominence)  # NaN: walked
     rows, peaks = rows[walked], peaks[walked]
-    top = x[rows, peaks][:, None, None]
-    vals = padded[rows[:, None, None], peaks[:, None, None] + _walk_offsets(half)]  # (peak, left/right, step)
+    top = x.ravel()[rows * n + peaks][:, None, None]
+    vals = padded.ravel()[(rows * (n + 2 * half) + peaks)[:, None, None] + _walk_offsets(half)]  # (peak, side, step)
     stopped = np.logical_or.accumulate(~(vals <= top), axis=2)  # from the first higher sample on (NaN too)
     bases = np.minimum(np.where(stopped, np.inf, vals).min(axis=2), top[:, :, 0])
     prominence = top[:, 0, 0] - bases.max(axis=1)

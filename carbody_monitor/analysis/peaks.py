@@ -25,6 +25,8 @@ from carbody_monitor.analysis.peak_finding import peaks_of_rows
 
 Array = NDArray[np.float64]
 _PARABOLA = np.arange(-1, 2)  #: a peak bin's offsets to itself and its two neighbours
+#: a tone found: (amplitude, bin, prominence, floor, tone power, noise power, the power of its three top bins)
+_Candidate = tuple[float, int, float, float, float, float, list[float]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,9 +82,10 @@ class ToneFinder:
         idx = k[:, None] + offsets
         return idx if self._inside else np.clip(idx, 0, self.n - 1)
 
-    def _median_floor(self, psd: Array, rows: NDArray[np.intp], k: NDArray[np.intp]) -> Array:
-        """Median of each peak's floor bins: ``np.median``'s value, from one partition (a quarter of its cost)."""
-        part = np.partition(psd[rows[:, None], self._at(k, self.floor_offsets)], self._mid, axis=1)
+    def _median_floor(self, flat: Array, at: NDArray[np.intp], k: NDArray[np.intp]) -> Array:
+        """Median of each peak's floor bins: ``np.median``'s value, from one partition (a quarter of its cost).
+        ``flat``: the PSDs' table as one array, ``at``: each peak's row's first position in it."""
+        part = np.partition(flat[at[:, None] + self._at(k, self.floor_offsets)], self._mid, axis=1)
         mid = self._mid
         return part[:, mid[0]] if len(mid) == 1 else (part[:, mid[0]] + part[:, mid[1]]) / 2
 
@@ -109,33 +112,34 @@ class ToneFinder:
         # calls on arrays of a few elements they took were half the finder's cost (the same IEEE operations in
         # the same order, so the same values; tested against the array form)
         # noise floor: median of the prominence window without the tone's main lobe (±2·lobe)
-        floors = self._median_floor(table, rows, k).tolist()
+        flat, at = table.ravel(), rows * self.n  # (rows and bins as flat positions: a 1-D take is the cheapest)
+        floors = self._median_floor(flat, at, k).tolist()
         # tone power: main-lobe sum minus the floor under it (Parseval)
-        totals = (table[rows[:, None], self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
-        tops = table[rows[:, None], self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
+        totals = (flat[at[:, None] + self._at(k, self.lobe_offsets)].sum(axis=1) * df).tolist()
+        tops = flat[at[:, None] + self._at(k, _PARABOLA)].tolist()  # the peak bin and its two neighbours
         lobe_n = self.lobe_offsets.size
-        found: list[list[tuple[float, ...]]] = [[] for _ in mine]
-        for r, kk, floor, total, prom, (a, b, c) in zip(rows.tolist(), k.tolist(), floors, totals,
-                                                        prominences.tolist(), tops, strict=True):
+        found: list[list[_Candidate]] = [[] for _ in mine]
+        for r, kk, floor, total, prom, top3 in zip(rows.tolist(), k.tolist(), floors, totals, prominences.tolist(),
+                                                   tops, strict=True):
             p_noise = floor * lobe_n * df
             p_tone = max(total - p_noise, 0.0)  # (NaN stays NaN: the first of max's arguments, as np.maximum)
             amp = math.sqrt(2 * p_tone)
-            if not (amp >= p.min_amplitude and p_tone > 0):
-                continue
-            # sub-bin frequency: parabola through the log power of the three top bins
-            la, lb, lc = math.log(max(a, 1e-300)), math.log(max(b, 1e-300)), math.log(max(c, 1e-300))
-            den = la - 2 * lb + lc
-            delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
-            found[r].append((kk, delta, amp, prom, floor, p_tone, p_noise))
+            if amp >= p.min_amplitude and p_tone > 0:
+                found[r].append((amp, kk, prom, floor, p_tone, p_noise, top3))
         for i, peaks in zip(mine, found, strict=True):
-            n_avg = max(n_averages[i], 1)
-            peaks.sort(key=lambda row: -row[2])  # strongest first; stable, as the array form's argsort
-            out[i] = [
-                Peak((kk + delta) * df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
-                     0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone)  # std: the average
-                for kk, delta, amp, prom, floor, p_tone, p_noise in peaks[: p.max_peaks]
-            ]
+            peaks.sort(key=lambda row: -row[0])  # strongest first; stable, as the array form's argsort
+            out[i] = [self._peak(*row, max(n_averages[i], 1)) for row in peaks[: p.max_peaks]]
         return out
+
+    def _peak(self, amp: float, kk: int, prom: float, floor: float, p_tone: float, p_noise: float,
+              top3: list[float], n_avg: int) -> Peak:
+        """One of the strongest tones: its sub-bin frequency (a parabola through the log power of the three top
+        bins, only for the tones kept), its SNR and the amplitude's relative std from the average."""
+        la, lb, lc = (math.log(max(v, 1e-300)) for v in top3)
+        den = la - 2 * lb + lc
+        delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
+        return Peak((kk + delta) * self.df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
+                    0.5 * math.sqrt((2 * p_tone * p_noise + p_noise * p_noise) / n_avg) / p_tone)
 
 
 def find_tones(f: Array, psd: Array, params: PeakParams, n_averages: int = 1) -> list[Peak]:
