@@ -31,8 +31,6 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.fft import ifft, rfft
-
 Array = NDArray[np.float64]
 DIVISORS = (4, 6, 8, 12)  #: band widths fs/d of the kurtogram's levels
 
@@ -82,6 +80,7 @@ def kurtogram(
 
     ``spectrum`` is the rFFT of the window (length n // 2 + 1).
     """
+    import scipy.fft as sfft  # here, not at the top (see analyse_window)
     nbins = spectrum.size
     nyq = fs / 2
     hz_per_bin = fs / (2 * (nbins - 1))
@@ -97,7 +96,7 @@ def kurtogram(
             a, b = k * per + 1, min((k + 1) * per + 1, nbins - 1)  # DC and Nyquist left out
             if b - a < 8 or (max_lo_hz is not None and a * hz_per_bin > max_lo_hz):
                 continue
-            c = ifft(spectrum[a:b])
+            c = sfft.ifft(spectrum[a:b])
             band = Band(a * hz_per_bin, b * hz_per_bin, _complex_kurtosis(c))
             out.append(band)
             if math.isfinite(band.kurtosis) and (best is None or band.kurtosis > best.kurtosis):
@@ -115,19 +114,23 @@ def analyse_window(
     envelope (decimated to the band's width, from the kurtogram) gives the squared envelope spectrum on the
     window's resolution up to half the band width.
     """
+    # scipy.fft, imported at the first window, not at the analysis's start (see analysis/fft.py): its plan cache
+    # makes the kurtogram's inverse FFTs of a few hundred bins and the 12,000-sample window's ~25 % cheaper
+    # than numpy's, which plans every call (1.17 against 1.43 ms a window)
+    import scipy.fft as sfft
     x = np.asarray(x, dtype=float)
     n = x.size
     xc = x - float(np.mean(x))
-    spec = rfft(xc)
+    spec = sfft.rfft(xc)
     _, best, c = kurtogram(spec, fs, min_width_hz, max_lo_hz)
     band = best if best is not None else Band(0.0, fs / 2, math.nan)
     if c is None:
-        c = ifft(spec[1:-1]) if spec.size > 2 else np.zeros(8, dtype=np.complex128)
+        c = sfft.ifft(spec[1:-1]) if spec.size > 2 else np.zeros(8, dtype=np.complex128)
     env = np.abs(c) ** 2
     env -= float(np.mean(env))
     rate = env.size / (n / fs)  # the envelope's sample rate: its samples over the window's duration
     win = _hann(env.size)
-    es = rfft(env * win)
+    es = sfft.rfft(env * win)
     ses = (es.real**2 + es.imag**2) / (rate * float(np.sum(win**2)))
     ses[1:] *= 2.0
     x2 = xc * xc

@@ -84,7 +84,7 @@ def _row_maxima(x: Array) -> tuple[Index, Index]:
     if not flat.any():  # no flat run (a PSD's usual case): higher than both neighbours
         rows, idx = np.nonzero((mid > x[:, :-2]) & (mid > x[:, 2:]))
         return rows, idx + 1
-    found = [local_maxima(row) for row in x]  # a row with a flat run: its runs are followed (local_maxima)
+    found = [local_maxima(row) for row in x]  # a flat run somewhere: every row by local_maxima, which follows runs
     rows = np.repeat(np.arange(x.shape[0]), [f.size for f in found])
     return rows, np.concatenate(found)
 
