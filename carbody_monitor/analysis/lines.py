@@ -97,11 +97,9 @@ class LineAnalysis:
         return self._tones.find_many(psds, n_averages)
 
     def analyse(
-        self, psd: Array, n_averages: int, reference_hz: dict[str, float] | None = None, moving: bool = False,
-        tones: list[Peak] | None = None,
+        self, psd: Array, tones: list[Peak], reference_hz: dict[str, float] | None = None, moving: bool = False
     ) -> Spectrum:
-        """Peaks (``tones``, when found already by :meth:`tones`), their sources and the comfort values of ``psd``."""
-        tones = self._tones.find(psd, n_averages) if tones is None else tones
+        """The sources of ``psd``'s ``tones`` (found by :meth:`tones`) and its comfort values."""
         peaks = attribute(tones, self.watched, self.order_tolerance_hz, reference_hz)
         # what no rotor explains but a mode of the car does is labelled as that mode when the track can excite
         # it (the car moving) or the peak is as wide as a resonance; a narrow line at a mode's frequency on a

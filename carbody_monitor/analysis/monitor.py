@@ -264,7 +264,7 @@ class Monitor:
                     it.evidence = "nominal"
             refs = {n: it.frequency_hz for n, it in self.items.items() if it.evidence != "nominal"}
             moving = speed_kmh is not None and speed_kmh > MOVING_KMH
-            spectrum = self.lines.analyse(snap.psd, snap.segments, refs, moving, found)
+            spectrum = self.lines.analyse(snap.psd, found, refs, moving)
             self.analysed[name] = _Analysed(spectrum, snap.psd, snap.segments)
         self.t_data = t_end
         self._update_mount(next(iter(snaps.values())).epoch)
