@@ -8,8 +8,8 @@
 - standard normal quantile: ``Φ⁻¹``.
 
 The functions: P and Q by their series and continued fraction, I by its continued fraction (modified Lentz),
-each inverted by Halley's iteration from the usual starting values, kept inside a bracket that bisection
-narrows; Φ⁻¹ from Acklam's rational approximation (relative error < 1.2e-9) and two Halley steps on
+each inverted by Halley's iteration from the usual starting values (seeded by our Φ⁻¹), kept inside a bracket
+that bisection narrows; Φ⁻¹ from Acklam's rational approximation (relative error < 1.2e-9) and two Halley steps on
 ``math.erfc``. Tested equal to scipy.special and scipy.stats to ~1e-12 relative on both scipy versions CI
 runs, and the incomplete functions against closed forms.
 
@@ -139,14 +139,6 @@ def _halley(
     raise QuantileError("quantile iteration: no convergence")
 
 
-def _normal_start(p: float) -> float:
-    """Φ⁻¹(p) roughly (to ~3e-3), the seed of the gamma and beta inversions (Numerical Recipes 6.2)."""
-    pp = p if p < 0.5 else 1.0 - p
-    t = math.sqrt(-2.0 * math.log(pp))
-    z = (2.30753 + t * 0.27061) / (1.0 + t * (0.99229 + t * 0.04481)) - t
-    return z if p < 0.5 else -z
-
-
 def _gamma_inv(a: float, p: float, upper: bool) -> float:
     """x with P(a, x) = p, or with Q(a, x) = p when ``upper`` (a tail probability taken as itself)."""
     if not (a > 0 and 0.0 < p < 1.0):
@@ -155,7 +147,7 @@ def _gamma_inv(a: float, p: float, upper: bool) -> float:
         p, upper = 1.0 - p, not upper
     lower_p = 1.0 - p if upper else p  # only for the starting value
     if a > 1.0:
-        z = _normal_start(lower_p)
+        z = norm_ppf(lower_p)  # Wilson and Hilferty's cube
         x = max(1e-3, a * (1.0 - 1.0 / (9.0 * a) + z / (3.0 * math.sqrt(a))) ** 3)
     else:
         t = 1.0 - a * (0.253 + a * 0.12)
@@ -175,7 +167,7 @@ def _beta_inv(a: float, b: float, p: float) -> float:
     if not (a > 0 and b > 0 and 0.0 < p < 1.0):
         raise QuantileError(f"beta quantile of probability {p:g} at ({a:g}, {b:g}) (allowed: 0 < p < 1, a, b > 0)")
     if a >= 1.0 and b >= 1.0:
-        z = -_normal_start(p)  # (Numerical Recipes' sign: the upper quantile)
+        z = -norm_ppf(p)  # (Numerical Recipes' sign: the upper quantile)
         al = (z * z - 3.0) / 6.0
         h = 2.0 / (1.0 / (2.0 * a - 1.0) + 1.0 / (2.0 * b - 1.0))
         skew = 1.0 / (2.0 * b - 1.0) - 1.0 / (2.0 * a - 1.0)
