@@ -107,8 +107,7 @@ def peaks_of_rows(x: Array, min_prominence: float, wlen: int) -> tuple[Index, In
     at = rows * (n + half) + peaks
     top = x.ravel()[rows * n + peaks]
     walked = ~(top - np.maximum(low[at], low[at + half]) < min_prominence)  # NaN: walked
-    rows, peaks = rows[walked], peaks[walked]
-    top = x.ravel()[rows * n + peaks][:, None, None]
+    rows, peaks, top = rows[walked], peaks[walked], top[walked][:, None, None]
     vals = padded.ravel()[(rows * (n + 2 * half) + peaks)[:, None, None] + _walk_offsets(half)]  # (peak, side, step)
     stopped = np.logical_or.accumulate(~(vals <= top), axis=2)  # from the first higher sample on (NaN too)
     bases = np.minimum(np.where(stopped, np.inf, vals).min(axis=2), top[:, :, 0])
