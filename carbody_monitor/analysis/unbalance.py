@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from carbody_monitor.model.assembly import Output, StructuralModel, assemble_shared, carbody, equipment
-from carbody_monitor.model.frf import force_frf
+from carbody_monitor.model.frf import ModelStack, force_frf, force_frf_stack, stack_models
 from carbody_monitor.model.vehicle import Equipment, VehicleConfig
 
 
@@ -115,6 +115,7 @@ class UnbalanceEstimator:
         self.calibration = dict(calibration or {})
         self._mounts: dict[str, tuple[float, float]] = {}  # item -> identified (stiffness N/m, rel std)
         self._models: dict[str, dict[tuple[str, int], StructuralModel]] = {}
+        self._stacks: dict[str, tuple[list[tuple[str, int]], ModelStack | None]] = {}  # item -> the variants' stack
         self._cache: dict[tuple[str, str, float], tuple[float, float]] = {}
 
     def knows(self, item: str) -> bool:
@@ -130,6 +131,7 @@ class UnbalanceEstimator:
             return
         self._mounts[item] = (stiffness_n_per_m, rel_std)
         self._models.pop(item, None)
+        self._stacks.pop(item, None)
         self._cache = {k: v for k, v in self._cache.items() if k[0] != item}
 
     def _output(self, item: str, sensor: str) -> Output:
@@ -157,6 +159,18 @@ class UnbalanceEstimator:
             models[key] = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
         return models[key]
 
+    def _variant_gains(self, item: str, out: list[Output], f_hz: float) -> dict[tuple[str, int], float]:
+        """|H(f)| of the nominal model and of each perturbed one, solved as one stack."""
+        if item not in self._stacks:
+            models = self._variants(item)
+            keys = [k for k in models if k[1] or not k[0]]  # the nominal and the perturbations, not a mount's
+            self._stacks[item] = (keys, stack_models([models[k] for k in keys]))
+        keys, stack = self._stacks[item]
+        if stack is None:
+            models = self._variants(item)
+            return {k: float(np.abs(force_frf(models[k], out, item, [f_hz])[0, 0])) for k in keys}
+        return {k: float(v) for k, v in zip(keys, np.abs(force_frf_stack(stack, out, item, f_hz)[:, 0]), strict=True)}
+
     def gain(self, item: str, sensor: str, f_hz: float) -> tuple[float, float]:
         """(|H(f)| from the item's force to the sensor's acceleration in (m/s²)/N, its relative std)."""
         key = (item, sensor, round(f_hz, 2))
@@ -165,7 +179,7 @@ class UnbalanceEstimator:
         cal = self.calibration.get((item, sensor))
         out = [self._output(item, sensor)]
         models = self._variants(item)
-        h = {k: float(np.abs(force_frf(m, out, item, [f_hz])[0, 0])) for k, m in models.items() if k[1] or not k[0]}
+        h = self._variant_gains(item, out, f_hz)
         g0 = h[("", 0)]
         tol = self.vehicle.tolerances
         terms = [(math.log(h[(w, 1)]) - math.log(h[(w, -1)])) / 2

@@ -74,6 +74,56 @@ def force_frf(model: StructuralModel, outputs: Sequence[Output], item: str, f_hz
 
 
 @dataclasses.dataclass(frozen=True)
+class ModelStack:
+    """Variants of one car with the same structure (the estimator's parameter perturbations) as stacked arrays,
+    for :func:`force_frf_stack`: ``K``, ``M``, ``C`` (n_models, n_dof, n_dof); each Maxwell damper's ``c``, ``k_s``
+    (n_dampers, n_models) and ``g gᵀ`` (n_dampers, n_models, n_dof, n_dof)."""
+
+    models: tuple[StructuralModel, ...]
+    K: Array
+    M: Array
+    C: Array
+    c: Array
+    k_s: Array
+    G: Array
+    rows: dict[tuple[Output, ...], list[Array]] = dataclasses.field(default_factory=dict, compare=False)
+
+
+def stack_models(models: Sequence[StructuralModel]) -> ModelStack | None:
+    """The :class:`ModelStack` of ``models``; None when their sizes or dampers differ (or there are none)."""
+    if not models or len({(m.n_dof, len(m.maxwell)) for m in models}) != 1:
+        return None
+    K, M, C = (np.stack([getattr(m, a) for m in models]) for a in ("K", "M", "C"))
+    dampers = list(zip(*(m.maxwell for m in models), strict=True))  # per damper, its instance in each model
+    n = models[0].n_dof
+    c = np.array([[d.c for d in ds] for ds in dampers]).reshape(len(dampers), len(models))
+    k_s = np.array([[d.k_s for d in ds] for ds in dampers]).reshape(c.shape)
+    G = np.array([[np.outer(d.g, d.g) for d in ds] for ds in dampers]).reshape(*c.shape, n, n)
+    return ModelStack(tuple(models), K, M, C, c, k_s, G)
+
+
+def force_frf_stack(stack: ModelStack, outputs: Sequence[Output], item: str, f_hz: float) -> CArray:
+    """:func:`force_frf` of each model of ``stack`` at one frequency, (m/s²)/N, shape (n_models, n_out).
+
+    The dynamic stiffnesses are built as one stack and solved in one call: called model by model, numpy's cost
+    per call on 10 × 10 matrices made 0.2 ms a model. Each element is computed by the same operations in the
+    same order as :func:`force_frf`, and LAPACK solves each matrix of the stack alone, so the values are the same
+    bits (``test_frf``).
+    """
+    w = 2 * np.pi * np.array([f_hz], dtype=float)  # (1,): the same array operations as force_frf's
+    Z: CArray = (stack.K - (w**2)[:, None, None] * stack.M).astype(complex)
+    Z += (1j * w)[:, None, None] * stack.C
+    for c, k_s, G in zip(stack.c, stack.k_s, stack.G, strict=True):
+        iwc = 1j * w * c  # Maxwell.stiffness of the damper in each model
+        Z = Z + (iwc * k_s / (k_s + iwc))[:, None, None] * G
+    rhs = np.stack([m.Bu[:, m.item_index(item)] for m in stack.models])[:, :, None].astype(complex)
+    x = np.linalg.solve(Z, rhs)[:, :, 0]  # (n_models, n_dof); row i's transpose below is force_frf's x.T
+    if (rows := stack.rows.get(key := tuple(outputs))) is None:
+        rows = stack.rows[key] = [_rows(m, outputs) for m in stack.models]
+    return np.array([(-(w**2)[None, :] * (r @ x[i : i + 1].T))[:, 0] for i, r in enumerate(rows)])
+
+
+@dataclasses.dataclass(frozen=True)
 class Line:
     """A harmonic force of an item: amplitude ``force_n`` (N, peak) at ``f_hz``, phase ``phase_rad``."""
 

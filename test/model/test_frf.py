@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
-from carbody_monitor.model.frf import force_frf, rms_response, track_frf, unbalance_lines
+from carbody_monitor.model.frf import force_frf, rms_response, stack_models, track_frf, unbalance_lines
 from carbody_monitor.model.vehicle import Equipment, TrackParams, VehicleParams
 
 
@@ -96,3 +96,30 @@ def test_rms_grid_matches_a_fine_linear_integration(band):
     f = np.linspace(lo, hi, int((hi - lo) / 0.001) + 1)
     psd = np.abs(track_frf(model, outs, f, v)) ** 2 * temporal_psd(track, f, v)[None, :]
     np.testing.assert_allclose(r.track, np.sqrt(trapezoid(psd, f, axis=1)), rtol=1e-4)
+
+
+def test_stacked_variants_give_the_bits_of_each_model_alone():
+    # the estimator's eleven variants of the packaged car (with its Maxwell dampers): the stack solves them at once
+    from carbody_monitor.analysis.unbalance import UnbalanceEstimator
+    from carbody_monitor.model.config import load_vehicle_config
+    from carbody_monitor.model.frf import force_frf_stack
+
+    cfg = load_vehicle_config()
+    item = cfg.monitored_item.name
+    models = list(UnbalanceEstimator(cfg)._variants(item).values())
+    assert len(models) == 11 and models[0].maxwell
+    stack = stack_models(models)
+    assert stack is not None
+    rng = np.random.default_rng(5)
+    for outs in ([equipment(item)], [carbody(cfg.monitored_item.x_m), equipment(item), carbody(-9.0)]):
+        for f in (0.0, *rng.uniform(0.5, 300.0, 40)):
+            alone = np.array([force_frf(m, outs, item, [f])[:, 0] for m in models])
+            assert np.array_equal(force_frf_stack(stack, outs, item, float(f)), alone)
+
+
+def test_models_of_different_structure_are_not_stacked():
+    v = VehicleParams()
+    one = assemble(v, [Equipment(name="a", mass_kg=500, x_m=1.0, f_mount_hz=9.0)])
+    two = assemble(v, [Equipment(name="a", mass_kg=500, x_m=1.0, f_mount_hz=9.0),
+                       Equipment(name="b", mass_kg=200, x_m=-3.0, f_mount_hz=12.0)])
+    assert stack_models([one, two]) is None and stack_models([]) is None
