@@ -14,6 +14,10 @@ Target (issue 27): analysis + recorder ≤ 20 % of one core in total. The player
 for the drivers and is not part of the onboard set. The baseline, run the same way: the floor of the rclpy
 wiring itself as two consumers would have it — two processes, each a node with a raw subscription to the three
 Imu topics on rclpy's events executor whose callback does nothing; the ratio is the onboard total over that.
+Also measured, the take floor: one process with the onboard set's three subscriptions (raw, best effort, its batched
+depth), emptied by take every take period in a plain loop with nothing done — what receiving the messages costs
+in Python at all (the middleware's threads and one take a message). The onboard total less it is the set's own
+work; the floor itself is outside what the set can change.
 """
 
 from __future__ import annotations
@@ -80,8 +84,32 @@ except KeyboardInterrupt:
 """
 
 
-def floor_node(name: str, log: Path) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, "-c", FLOOR_SUBSCRIBER, name], stdout=subprocess.DEVNULL,
+#: the least a Python process does to have the messages at all: the onboard set's subscriptions (raw, best effort
+#: as the drivers offer, its batched depth) emptied by take every take period, with no executor and nothing done
+TAKER = """
+import sys, time, rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
+from carbody_monitor.nodes.adaptive import BATCHED_DEPTH, TAKE_PERIOD_S
+rclpy.init()
+node = rclpy.create_node(sys.argv[1])
+qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=BATCHED_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT)
+subs = [node.create_subscription(Imu, "accel/" + ch, lambda data: None, qos, raw=True)
+        for ch in ("floor", "center", "equipment")]
+try:
+    while True:
+        time.sleep(TAKE_PERIOD_S)
+        for s in subs:
+            with s.handle:
+                while s.handle.take_message(s.msg_type, True) is not None:
+                    pass
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def floor_node(name: str, log: Path, script: str = FLOOR_SUBSCRIBER) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-c", script, name], stdout=subprocess.DEVNULL,
                             stderr=open(log, "wb"))
 
 
@@ -92,6 +120,8 @@ def onboard_processes(variant: str, work: Path) -> dict[str, subprocess.Popen[by
     if variant == "baseline":
         return {"floor_a": floor_node("floor_a", work / "floor_a.log"),
                 "floor_b": floor_node("floor_b", work / "floor_b.log")}
+    if variant == "take floor":
+        return {"taker": floor_node("taker", work / "taker.log", TAKER)}
     if variant == "two processes":
         return {"analysis_node": node("analysis_node", work / "analysis_node.log"),
                 "recorder_node": node("recorder_node", work / "recorder_node.log", archive)}
@@ -149,7 +179,7 @@ def main() -> int:
     cache.mkdir(parents=True, exist_ok=True)
     bag = imu_bag(cache, a.warmup + a.seconds + 30.0)
     doc: dict[str, dict[str, Any]] = {}
-    for variant in ("onboard", "two processes", "with live view", "baseline"):
+    for variant in ("onboard", "two processes", "with live view", "baseline", "take floor"):
         print(f"{variant} ...", file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory() as work:
             doc[variant] = trial(bag, Path(work), a.seconds, a.warmup, variant)
@@ -160,12 +190,14 @@ def main() -> int:
         doc["bearing channel"] = {"share_of_core": b["core_share_percent"], "rate_hz": b["rate_hz"]}
     for variant in ("onboard", "two processes", "with live view"):
         doc[variant]["vs_baseline"] = doc[variant]["total"] / doc["baseline"]["total"]
+    doc["onboard"]["above_take_floor"] = doc["onboard"]["total"] - doc["take floor"]["total"]
     if a.json:
         print(json.dumps(doc))
         return 0
     print("CPU, % of one core, 3 x 2048 Hz per-sample Imu in (target: total <= 20 %)")
     print("onboard: onboard_set, both nodes in one process (launch/onboard.launch.py's default)")
     print("baseline: two processes whose raw Imu subscriptions (events executor) do nothing")
+    print("take floor: one process taking the three Imu topics every take period (no executor), doing nothing")
     print(f"{'variant':<16} | {'per process':<42} | total | player (drivers) | total / baseline")
     for variant, d in doc.items():
         if variant == "bearing channel":
@@ -173,11 +205,14 @@ def main() -> int:
                   f"{d['share_of_core']:.1f} % of one core")
             continue
         per = ", ".join(f"{n} {v:.1f}" for n, v in d.items()
-                        if n not in ("total", "vs_baseline", "player (drivers)", "bags"))
-        print(f"{variant:<16} | {per:<42} | {d['total']:>5.1f} | {d['player (drivers)']:>16.1f} | "
-              f"{d.get('vs_baseline', 1.0):.2f}")
+                        if n not in ("total", "vs_baseline", "player (drivers)", "bags", "above_take_floor"))
+        ratio = f"{d['vs_baseline']:.2f}" if "vs_baseline" in d else ("1.00" if variant == "baseline" else "")
+        print(f"{variant:<16} | {per:<42} | {d['total']:>5.1f} | {d['player (drivers)']:>16.1f} | {ratio}")
         for line in d.get("bags", []):
             print(f"    {line}")
+    print(f"the onboard set above the take floor (its own work: decoding, analysis, ring, bags, executor): "
+          f"{doc['onboard']['above_take_floor']:.1f} % of one core; the floor alone is "
+          f"{doc['take floor']['total'] / 20.0:.0%} of the 20 % target")
     return 0
 
 

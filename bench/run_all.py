@@ -147,6 +147,9 @@ def main() -> int:
             rows.append((f"onboard: {name}, 3 x 2048 Hz Imu", f"{d['total']:.0f} % core",
                          f"{parts}2 idle subscribers {ob['baseline']['total']:.0f}", f"{d['vs_baseline']:.2f}",
                          "<= 20 % of one core"))
+        rows.append(("onboard: the take floor (3 Imu topics taken, nothing done)",
+                     f"{ob['take floor']['total']:.0f} % core",
+                     f"onboard set above it {ob['onboard']['above_take_floor']:.0f}", "", "(reported)"))
         alarms = [b for b in ob["onboard"].get("bags", []) if b.startswith("alarm bag")]
         rows.append(("onboard: alarm bags opened in the run", f"{len(alarms)}",
                      alarms[0].split("opened: ", 1)[-1][:48] if alarms else "", "", "1 (the dataset's, ~27 s)"))
