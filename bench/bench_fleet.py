@@ -1,17 +1,19 @@
 """Benchmark of ``fleet analyze``: serial against Dask with 1 and 2 worker processes on one synthetic archive.
 
-The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 bags) is written once
-into ``--archive`` (kept for later runs). Each run analyses every bag into a fresh store; bags per
-second of wall time are compared: Dask with 1 worker against serial (the scheduler's overhead, target
-within 15 %) and 2 workers against 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The same two rows are
-also measured on a cluster that is already running, as a depot keeps one (``--scheduler tcp://``, its workers
-having run the archive once): the scheduler and the scaling without the cluster's start. The stores of all
-five runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker server and no
-cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
-thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the
-scheduler, not two BLAS threads against one (with numpy's default threads the serial run is ~10 % faster
-on 2 cores). Also printed: the analysis cost per recorded hour (serial seconds per hour of snapshots),
-from which the README sizes a cluster for a fleet.
+The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 bags) is written once into
+``--archive`` (kept for later runs). Each run analyses every bag into a fresh store; bags per second of wall time
+are compared: Dask with 1 worker against serial (the scheduler's overhead, target within 15 %) and 2 workers against
+1 (the scaling, target >= 1.8x on 2 cores, issue 27). The same two rows are also measured on a cluster that is
+already running, as a depot keeps one (``--scheduler tcp://``, its workers having run the archive once): the
+scheduler and the scaling without the cluster's start. Serial, Dask 1 and Dask 2 run ``--repeat`` times each
+(default 3), alternating, and each configuration's best run counts, as does the baseline's best: single runs on this
+machine drift by tens of percent (one whole run read Dask 1 worker at 0.76 of serial, a rerun of the same code alone
+at 0.96). The stores of all runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker
+server and no cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
+thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the scheduler, not two
+BLAS threads against one (with numpy's default threads the serial run is ~10 % faster on 2 cores). Also printed: the
+analysis cost per recorded hour (serial seconds per hour of snapshots), from which the README sizes a cluster for a
+fleet.
 
 Baseline of the serial run (issue 27): a loop over the same bags in this process that iterates each file's
 messages with the ``mcap`` reader (CRCs checked), takes the float32 samples of the accelerometer blocks and runs
@@ -131,6 +133,8 @@ def main() -> int:
     ap.add_argument("--cars", type=int, default=40)
     ap.add_argument("--days", type=int, default=7)
     ap.add_argument("--snapshot-s", type=float, default=20.0)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each configuration and of the baseline, alternating; the best of each")
     ap.add_argument("--archive", default=str(Path(tempfile.gettempdir()) / "carbody_bench_fleet"))
     a = ap.parse_args()
     archive = Path(a.archive)
@@ -150,16 +154,18 @@ def main() -> int:
     results = {}
     stores = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, sched, workers in (("serial", "serial", 1), ("dask1", "local", 1), ("dask2", "local", 2)):
-            store = Path(tmp) / name
-            # each run in a fresh process, as a user's: no cluster, worker server or cache left by the one before
-            out = subprocess.run([sys.executable, __file__, "--run", sched, str(workers), str(archive), str(store)],
-                                 capture_output=True, text=True, check=True)
-            run = json.loads(out.stdout.splitlines()[-1])
-            dt = run["seconds"]  # including the cluster's start
-            results[name] = {"seconds": dt, "bags": run["bags"], "bags_per_s": run["bags"] / dt}
-            stores[name] = read_store(store).to_pylist()
-            print(f"{name}: {run['bags']} bags in {dt:.1f} s", file=sys.stderr, flush=True)
+        for rep in range(a.repeat):  # alternating, each configuration's best: this machine's speed drifts by tens of %
+            for name, sched, workers in (("serial", "serial", 1), ("dask1", "local", 1), ("dask2", "local", 2)):
+                store = Path(tmp) / f"{name}_{rep}"
+                # each run in a fresh process, as a user's: no cluster, worker server or cache left by the one before
+                out = subprocess.run([sys.executable, __file__, "--run", sched, str(workers), str(archive),
+                                      str(store)], capture_output=True, text=True, check=True)
+                run = json.loads(out.stdout.splitlines()[-1])
+                dt = run["seconds"]  # including the cluster's start
+                print(f"{name}: {run['bags']} bags in {dt:.1f} s", file=sys.stderr, flush=True)
+                stores[f"{name}_{rep}"] = read_store(store).to_pylist()
+                if name not in results or dt < results[name]["seconds"]:
+                    results[name] = {"seconds": dt, "bags": run["bags"], "bags_per_s": run["bags"] / dt}
         for workers in (1, 2):
             run = warm_run(workers, str(archive), Path(tmp))
             results[f"warm{workers}"] = {"seconds": run["seconds"], "bags": run["bags"],
@@ -167,12 +173,12 @@ def main() -> int:
             stores[f"warm{workers}"] = read_store(Path(tmp) / f"warm{workers}").to_pylist()
             print(f"warm cluster, {workers} worker(s): {run['bags']} bags in {run['seconds']:.1f} s", file=sys.stderr,
                   flush=True)
-    equal = all(same_rows(stores[n], stores["serial"]) for n in ("dask1", "dask2", "warm1", "warm2"))
+    equal = all(same_rows(rows, stores["serial_0"]) for rows in stores.values())
     from carbody_monitor.analysis.params import load_analysis_params
 
     p = load_analysis_params()
     nperseg = round(2048.0 / p.resolution_hz)
-    base_s, base_bags = baseline_loop(archive, nperseg, round(p.overlap * nperseg))
+    base_s, base_bags = min(baseline_loop(archive, nperseg, round(p.overlap * nperseg)) for _ in range(a.repeat))
     print(f"baseline: {base_bags} bags in {base_s:.1f} s", file=sys.stderr, flush=True)
     hours = a.cars * a.days * a.snapshot_s / 3600
     doc = {

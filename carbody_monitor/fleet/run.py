@@ -85,7 +85,7 @@ def _start_forkserver() -> None:
     this process imports Dask and starts the scheduler, not after them: Dask would start it at its first worker.
     A forked worker has the server's environment, not the one the nanny sets before it starts a worker, so the
     server is given the workers' environment here. Dask's own preload list, set at its first use of the context,
-    does not change a server that is running."""
+    does not change a server that is running. :func:`analyze_fleet` starts it before it reads the store."""
     if WORKER_START_METHOD != "forkserver":
         return
     import multiprocessing
@@ -118,8 +118,6 @@ def _run(
             rows.extend(analyze_one(p, root, None, config))
             progress(i + 1, len(paths), p)
         return rows
-    if scheduler == "local":
-        _start_forkserver()
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -173,6 +171,10 @@ def analyze_fleet(
     out.mkdir(parents=True, exist_ok=True)
     skipped: list[dict[str, str]] = []
     bags = find_bags(root, skipped)
+    if bags and scheduler == "local":
+        # first: the server's imports (~1 s) run while this process reads the store (pyarrow's import, 0.4 s) and
+        # imports Dask, not after them; a run with nothing new leaves it idle
+        _start_forkserver()
     done = stored_bags(out)
     todo = [str(b) for b in bags if str(b.relative_to(root)) not in done]
     say = progress or (lambda i, n, p: print(f"fleet analyze: {i}/{n} {p}", file=sys.stderr, flush=True))
