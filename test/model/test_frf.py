@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from carbody_monitor.model.assembly import assemble, carbody, equipment
-from carbody_monitor.model.frf import force_frf, rms_response, stack_models, track_frf, unbalance_lines
+from carbody_monitor.model.frf import force_frf, force_frf_stack, rms_response, stack_models, track_frf, unbalance_lines
 from carbody_monitor.model.vehicle import Equipment, TrackParams, VehicleParams
 
 
@@ -102,8 +102,6 @@ def test_stacked_variants_give_the_bits_of_each_model_alone():
     # the estimator's eleven variants of the packaged car (with its Maxwell dampers): the stack solves them at once
     from carbody_monitor.analysis.unbalance import UnbalanceEstimator
     from carbody_monitor.model.config import load_vehicle_config
-    from carbody_monitor.model.frf import force_frf_stack
-
     cfg = load_vehicle_config()
     item = cfg.monitored_item.name
     models = list(UnbalanceEstimator(cfg)._variants(item).values())
@@ -123,3 +121,15 @@ def test_models_of_different_structure_are_not_stacked():
     two = assemble(v, [Equipment(name="a", mass_kg=500, x_m=1.0, f_mount_hz=9.0),
                        Equipment(name="b", mass_kg=200, x_m=-3.0, f_mount_hz=12.0)])
     assert stack_models([one, two]) is None and stack_models([]) is None
+
+
+def test_a_stack_without_maxwell_dampers_gives_each_models_bits():
+    v = VehicleParams()
+    items = [Equipment(name="a", mass_kg=500, x_m=1.0, f_mount_hz=f) for f in (7.0, 9.0, 11.0)]
+    models = [assemble(v, [e]) for e in items]
+    assert not models[0].maxwell
+    stack = stack_models(models)
+    assert stack is not None and stack.G.shape == (0, 3, models[0].n_dof, models[0].n_dof)
+    for f in (0.0, 3.3, 9.0, 41.7):
+        alone = np.array([force_frf(m, [carbody(0.5), equipment("a")], "a", [f])[:, 0] for m in models])
+        assert np.array_equal(force_frf_stack(stack, [carbody(0.5), equipment("a")], "a", f), alone)
