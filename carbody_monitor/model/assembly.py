@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,8 +82,14 @@ class Maxwell:
 
     def stiffness(self, omega: Array) -> CArray:
         """Complex dynamic stiffness (N/m) at angular frequencies ``omega`` (rad/s)."""
-        iwc = 1j * np.asarray(omega, dtype=float) * self.c
-        return iwc * self.k_s / (self.k_s + iwc)  # type: ignore[no-any-return]
+        return maxwell_stiffness(omega, self.c, self.k_s)
+
+
+def maxwell_stiffness(omega: Array, c: Any, k_s: Any) -> CArray:
+    """``iωc·k_s / (k_s + iωc)`` (N/m) of a Maxwell element at ``omega`` (rad/s), ``c`` (N·s/m) and ``k_s`` (N/m)
+    scalars or arrays that broadcast with it (one damper in each of several models)."""
+    iwc = 1j * np.asarray(omega, dtype=float) * c
+    return iwc * k_s / (k_s + iwc)  # type: ignore[no-any-return]
 
 
 @dataclasses.dataclass(frozen=True)

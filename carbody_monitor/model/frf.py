@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from carbody_monitor.model.assembly import Output, StructuralModel
+from carbody_monitor.model.assembly import Output, StructuralModel, maxwell_stiffness
 from carbody_monitor.model.track import temporal_psd
 from carbody_monitor.model.vehicle import TrackParams
 
@@ -29,11 +29,21 @@ def _solve(model: StructuralModel, f_hz: Array, rhs: CArray) -> CArray:
     ``Z(ω) = K − ω²M + iωC + Σ k_j(ω)·g_j g_jᵀ`` with the Maxwell dampers' complex stiffnesses ``k_j(ω)``.
     """
     w = 2 * np.pi * f_hz
-    Z: CArray = (model.K[None] - (w**2)[:, None, None] * model.M[None]).astype(complex)
-    Z += (1j * w)[:, None, None] * model.C[None]
-    for d in model.maxwell:
-        Z = Z + d.stiffness(w)[:, None, None] * np.outer(d.g, d.g)[None]
+    dampers = ((d.stiffness(w), np.outer(d.g, d.g)[None]) for d in model.maxwell)
+    Z = _dynamic_stiffness(model.K[None], model.M[None], model.C[None], w, dampers)
     return np.linalg.solve(Z, rhs)  # type: ignore[no-any-return,return-value]
+
+
+def _dynamic_stiffness(K: Array, M: Array, C: Array, w: Array, dampers: Iterable[tuple[CArray, Array]]) -> CArray:
+    """``K − ω²M + iωC + Σ k_j·G_j`` with ``ω`` along the first axis of ``w`` and the matrices stacked on it:
+    one model at many frequencies (matrices (1, n, n), ``w`` (n_f,)) or many models at one (matrices
+    (n_models, n, n), ``w`` (1,)); ``dampers`` gives each damper's complex stiffness on that axis and its
+    ``g gᵀ``."""
+    Z: CArray = (K - (w**2)[:, None, None] * M).astype(complex)
+    Z += (1j * w)[:, None, None] * C
+    for k, G in dampers:
+        Z = Z + k[:, None, None] * G
+    return Z
 
 
 def _rows(model: StructuralModel, outputs: Sequence[Output]) -> Array:
@@ -105,17 +115,13 @@ def stack_models(models: Sequence[StructuralModel]) -> ModelStack | None:
 def force_frf_stack(stack: ModelStack, outputs: Sequence[Output], item: str, f_hz: float) -> CArray:
     """:func:`force_frf` of each model of ``stack`` at one frequency, (m/s²)/N, shape (n_models, n_out).
 
-    The dynamic stiffnesses are built as one stack and solved in one call: called model by model, numpy's cost
-    per call on 10 × 10 matrices made 0.2 ms a model. Each element is computed by the same operations in the
-    same order as :func:`force_frf`, and LAPACK solves each matrix of the stack alone, so the values are the same
-    bits (``test_frf``).
+    The dynamic stiffnesses are built as one stack (by :func:`force_frf`'s own :func:`_dynamic_stiffness`) and
+    solved in one call: called model by model, numpy's cost per call on 10 × 10 matrices made 0.2 ms a model.
+    LAPACK solves each matrix of the stack alone, so the values are the same bits (``test_frf``).
     """
     w = 2 * np.pi * np.array([f_hz], dtype=float)  # (1,): the same array operations as force_frf's
-    Z: CArray = (stack.K - (w**2)[:, None, None] * stack.M).astype(complex)
-    Z += (1j * w)[:, None, None] * stack.C
-    for c, k_s, G in zip(stack.c, stack.k_s, stack.G, strict=True):
-        iwc = 1j * w * c  # Maxwell.stiffness of the damper in each model
-        Z = Z + (iwc * k_s / (k_s + iwc))[:, None, None] * G
+    dampers = ((maxwell_stiffness(w, c, k_s), G) for c, k_s, G in zip(stack.c, stack.k_s, stack.G, strict=True))
+    Z = _dynamic_stiffness(stack.K, stack.M, stack.C, w, dampers)
     rhs = np.stack([m.Bu[:, m.item_index(item)] for m in stack.models])[:, :, None].astype(complex)
     x = np.linalg.solve(Z, rhs)[:, :, 0]  # (n_models, n_dof); row i's transpose below is force_frf's x.T
     if (rows := stack.rows.get(key := tuple(outputs))) is None:
