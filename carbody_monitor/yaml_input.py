@@ -130,11 +130,60 @@ def _check_node_depth(root: yaml.Node, source: str) -> None:
         stack.extend((c, depth + 1) for c in reversed(children))
 
 
+_STR, _MAP, _SEQ = "tag:yaml.org,2002:str", "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"
+_SAFE = yaml.constructor.SafeConstructor()  #: only its scalar methods are called (they keep no state)
+#: the scalar tags built here, by PyYAML's own SafeConstructor methods; any other tag (timestamp, binary, set,
+#: omap, a local tag) leaves the document to PyYAML's constructor
+_SCALAR = {
+    "tag:yaml.org,2002:int": _SAFE.construct_yaml_int, "tag:yaml.org,2002:float": _SAFE.construct_yaml_float,
+    "tag:yaml.org,2002:bool": _SAFE.construct_yaml_bool, "tag:yaml.org,2002:null": _SAFE.construct_yaml_null,
+}
+
+
+class _NotPlainError(Exception):
+    """A node :func:`_plain` leaves to PyYAML's constructor."""
+
+
+def _plain(node: yaml.Node, seen: set[int]) -> Any:
+    """The value of a tree of plain nodes (strings, numbers, booleans, nulls, maps with scalar keys, lists),
+    as PyYAML's SafeConstructor builds it (a later duplicate key wins, as there).
+
+    Why not PyYAML's constructor: it builds every collection through a generator, a recursion guard and a
+    memo of constructed objects, and took half the time of reading a bag's ``metadata.yaml`` (1.1 of 2.5 ms a
+    bag of the fleet). A node met twice (an alias), a merge key, a key that is not a scalar or any other tag
+    raises :class:`_NotPlainError`, and :func:`parse` gives the document to PyYAML's constructor instead."""
+    if id(node) in seen:
+        raise _NotPlainError
+    seen.add(id(node))
+    tag = node.tag
+    if isinstance(node, yaml.ScalarNode):
+        if tag == _STR:
+            return node.value
+        build = _SCALAR.get(tag)
+        if build is None:
+            raise _NotPlainError
+        return build(node)
+    if isinstance(node, yaml.MappingNode) and tag == _MAP:
+        out = {}
+        for k, v in node.value:
+            if not isinstance(k, yaml.ScalarNode) or k.tag == "tag:yaml.org,2002:merge":
+                raise _NotPlainError
+            out[_plain(k, seen)] = _plain(v, seen)
+        return out
+    if isinstance(node, yaml.SequenceNode) and tag == _SEQ:
+        return [_plain(v, seen) for v in node.value]
+    raise _NotPlainError
+
+
 def parse(text: str | bytes, source: str) -> Any:
     """The value of one YAML document, checked as the module says; ``None`` for an empty document."""
     node = compose(text, source)
     if node is None:
         return None
+    try:
+        return _plain(node, set())
+    except (_NotPlainError, yaml.YAMLError, ValueError, KeyError):  # PyYAML's constructor decides (and names errors)
+        pass
     loader = Loader("")
     try:
         return loader.construct_document(node)

@@ -31,3 +31,60 @@ def test_nesting_at_the_limit_and_repeated_aliases_are_read(parser):
     assert yaml_input.parse(at_limit, "t.yaml") is not None
     aliases = "a: &x [[1, 2], [3]]\nb: [*x, *x, *x]\n"
     assert yaml_input.parse(aliases, "t.yaml")["b"][2] == [[1, 2], [3]]
+
+
+REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
+#: every plain form: YAML 1.1 booleans and nulls, ints (hex, octal, underscores, sexagesimal), floats (YAML 1.2
+#: exponents, .inf, .nan), quoted scalars, a later duplicate key, keys that are numbers or booleans, flow forms
+PLAIN = (
+    "a: yes\nb: Off\nc: ~\nd: null\ne:\nf: 0x1F\ng: 0o17\nh: 1_000\ni: 1:30\nj: -2E-5\nk: .inf\nl: '1e3'\n"
+    "m: \"x\\ty\"\nn: 1\nn: 2\n3: three\ntrue: t\n1.5: f\no: [1, [2, {p: q}], {}]\nr: |\n  text\n  block\n"
+)
+#: forms left to PyYAML's constructor: aliases, a merge key, a timestamp, binary, a set, a local tag, a complex key
+NOT_PLAIN = (
+    "a: &x [1]\nb: *x\n",
+    "base: &b {x: 1}\nd:\n  <<: *b\n  y: 2\n",
+    "t: 2024-01-02 03:04:05\n",
+    "b: !!binary aGVsbG8=\n",
+    "s: !!set {a, b}\n",
+    "? [1, 2]\n: v\n",
+)
+
+
+def _pyyaml(text):
+    loader = yaml_input.Loader("")
+    try:
+        return loader.construct_document(yaml_input.compose(text, "t.yaml"))
+    finally:
+        loader.dispose()
+
+
+def _typed(v):
+    """A value with the type of every part, so that 1 == 1.0 == True do not pass for each other."""
+    if isinstance(v, dict):
+        return {(type(k).__name__, k): _typed(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_typed(x) for x in v]
+    return (type(v).__name__, "nan" if v != v else v)
+
+
+def test_plain_documents_are_built_as_pyyamls_constructor_builds_them(parser):
+    """The packaged configurations, the bags' metadata.yaml and every plain form, built by the plain path."""
+    docs = [PLAIN] + [p.read_text() for p in sorted([*REPO.glob("config/**/*.yaml"), *REPO.glob("bags/*/metadata.yaml"),
+                                                    *REPO.glob("test/data/**/metadata.yaml")])]
+    assert len(docs) > 15
+    for text in docs:
+        node = yaml_input.compose(text, "t.yaml")
+        assert _typed(yaml_input._plain(node, set())) == _typed(_pyyaml(text))
+        assert _typed(yaml_input.parse(text, "t.yaml")) == _typed(_pyyaml(text))
+
+
+@pytest.mark.parametrize("text", NOT_PLAIN)
+def test_other_documents_are_left_to_pyyamls_constructor(parser, text):
+    with pytest.raises(yaml_input._NotPlainError):
+        yaml_input._plain(yaml_input.compose(text, "t.yaml"), set())
+    if text.startswith("?"):  # a list as a key: PyYAML's own error, named as the others are
+        with pytest.raises(ConfigError, match=r"t\.yaml: malformed YAML"):
+            yaml_input.parse(text, "t.yaml")
+    else:
+        assert _typed(yaml_input.parse(text, "t.yaml")) == _typed(_pyyaml(text))
