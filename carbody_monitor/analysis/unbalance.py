@@ -94,6 +94,49 @@ def _perturbed(cfg: VehicleConfig, item: str, which: str, k: float, mount: tuple
 
 
 PARAMETERS = ("mass", "stiffness", "damping", "position", "bending")
+_Variants = dict[tuple[str, int], StructuralModel]
+_Stack = tuple[list[tuple[str, int]], ModelStack | None]  # the stacked variants' keys, and their stack
+_SHARED: dict[tuple[object, ...], tuple[_Variants, _Stack]] = {}  # see _variant_set
+_SHARED_MAX = 64
+
+
+def _build_variants(cfg: VehicleConfig, item: str, mount: tuple[float, float] | None) -> tuple[_Variants, _Stack]:
+    nominal = _perturbed(cfg, item, "", 0.0, mount)
+    models = {("", 0): assemble_shared(nominal.vehicle, tuple(nominal.equipment))}
+    for which in PARAMETERS:
+        for k in (-1, 1):
+            v = _perturbed(cfg, item, which, float(k), mount)
+            models[(which, k)] = assemble_shared(v.vehicle, tuple(v.equipment))
+    keys = list(models)  # the nominal and the perturbations
+    return models, (keys, stack_models([models[k] for k in keys]))
+
+
+def _variant_set(cfg: VehicleConfig, item: str, mount: tuple[float, float] | None) -> tuple[_Variants, _Stack]:
+    """The nominal model of ``item`` on ``cfg`` and its ±1σ perturbations (with ``mount``: an identified
+    stiffness and its std), and their :class:`ModelStack`, once per process for each distinct car.
+
+    They are a function of the car's vehicle, fitted equipment and tolerances, the item and the mount (what
+    :func:`_perturbed` and the assembly read), so that is the key: the fleet analyses hundreds of bags of one
+    series, each with its own estimator, and building the eleven variants and their stack took 1.9 ms a bag (of
+    ~20). The models are :func:`assemble_shared`'s, read-only; the stack's arrays are made read-only too. A
+    car that cannot be a key is built anew each time, as :func:`assemble_shared` does."""
+    try:
+        key: tuple[object, ...] | None = (cfg.vehicle, cfg.equipment, cfg.tolerances, item, mount)
+        hash(key)
+    except TypeError:
+        key = None
+    if key is not None and key in _SHARED:
+        return _SHARED[key]
+    built = _build_variants(cfg, item, mount)
+    stack = built[1][1]
+    if stack is not None:
+        for a in (stack.K, stack.M, stack.C, stack.c, stack.k_s, stack.G):
+            a.flags.writeable = False
+    if key is not None:
+        if len(_SHARED) >= _SHARED_MAX:
+            _SHARED.pop(next(iter(_SHARED)))
+        _SHARED[key] = built
+    return built
 
 
 class UnbalanceEstimator:
@@ -115,7 +158,7 @@ class UnbalanceEstimator:
         self.calibration = dict(calibration or {})
         self._mounts: dict[str, tuple[float, float]] = {}  # item -> identified (stiffness N/m, rel std)
         self._models: dict[str, dict[tuple[str, int], StructuralModel]] = {}
-        self._stacks: dict[str, tuple[list[tuple[str, int]], ModelStack | None]] = {}  # item -> the variants' stack
+        self._stacks: dict[str, _Stack] = {}  # item -> the variants' stack
         self._cache: dict[tuple[str, str, float], tuple[float, float]] = {}
 
     def knows(self, item: str) -> bool:
@@ -141,14 +184,9 @@ class UnbalanceEstimator:
 
     def _variants(self, item: str) -> dict[tuple[str, int], StructuralModel]:
         if item not in self._models:
-            mount = self._mounts.get(item)
-            nominal = _perturbed(self.vehicle, item, "", 0.0, mount)
-            models = {("", 0): assemble_shared(nominal.vehicle, tuple(nominal.equipment))}
-            for which in PARAMETERS:
-                for k in (-1, 1):
-                    cfg = _perturbed(self.vehicle, item, which, float(k), mount)
-                    models[(which, k)] = assemble_shared(cfg.vehicle, tuple(cfg.equipment))
-            self._models[item] = models
+            models, stack = _variant_set(self.vehicle, item, self._mounts.get(item))
+            self._models[item] = dict(models)  # its own: a calibration's mount model is added to it
+            self._stacks[item] = stack
         return self._models[item]
 
     def _mount_model(self, item: str, stiffness_n_per_m: float) -> StructuralModel:
@@ -162,9 +200,7 @@ class UnbalanceEstimator:
     def _variant_gains(self, item: str, out: list[Output], f_hz: float) -> dict[tuple[str, int], float]:
         """|H(f)| of the nominal model and of each perturbed one, solved as one stack."""
         if item not in self._stacks:
-            models = self._variants(item)
-            keys = [k for k in models if k[1] or not k[0]]  # the nominal and the perturbations, not a mount's
-            self._stacks[item] = (keys, stack_models([models[k] for k in keys]))
+            self._variants(item)
         keys, stack = self._stacks[item]
         if stack is None:
             models = self._variants(item)

@@ -53,3 +53,27 @@ def test_the_tolerance_propagation_matches_an_independent_monte_carlo(cfg):
         logs.append(np.log(h * form * (1 + tol.sensor_gain_rel * rng.standard_normal())))
     assert np.exp(np.mean(logs)) == pytest.approx(g0, rel=0.03)
     assert np.std(logs) == pytest.approx(u, rel=0.2)
+
+
+def test_estimators_of_one_car_share_its_model_variants_and_give_the_gains_of_new_ones(cfg):
+    """The fleet builds an estimator a bag: the eleven variants and their stack are built once per car (read-only),
+    and built anew they give the same bits; other tolerances or an identified mount are other variants."""
+    import dataclasses
+
+    from carbody_monitor.analysis import unbalance
+
+    item = cfg.monitored_item.name
+    a, b = UnbalanceEstimator(cfg), UnbalanceEstimator(cfg)
+    g = a.gain(item, "floor", 37.3)
+    assert b.gain(item, "floor", 37.3) == g
+    assert b._stacks[item] is a._stacks[item] and b._variants(item) is not a._variants(item)
+    stack = a._stacks[item][1]
+    assert stack is not None and not stack.K.flags.writeable and not stack.G.flags.writeable
+    unbalance._SHARED.clear()
+    fresh = UnbalanceEstimator(cfg)
+    assert fresh.gain(item, "floor", 37.3) == g and fresh._stacks[item] is not a._stacks[item]
+    tight = dataclasses.replace(cfg, tolerances=dataclasses.replace(cfg.tolerances, mount_stiffness_rel=0.02))
+    g_tight = UnbalanceEstimator(tight).gain(item, "floor", 37.3)
+    assert g_tight[0] == g[0] and g_tight[1] < g[1]  # the same nominal car, a smaller spread
+    a.use_mount(item, 0.7 * cfg.monitored_item.stiffness, 0.05)
+    assert a.gain(item, "floor", 37.3)[0] != g[0] and b.gain(item, "floor", 37.3) == g
