@@ -91,9 +91,9 @@ def compose(text: str | bytes, source: str) -> yaml.Node | None:
             line = mark.line + 1 if mark is not None else "?"
             raise ConfigError(f"{source}: nesting deeper than {MAX_DEPTH} levels at line {line}; refused") from None
         raise _malformed(exc, source) from None
-    if node is not None:
-        if PARSER is not Loader:  # libyaml composes up to its own limit (1000 levels): counted on the nodes
-            _check_node_depth(node, source)
+    # libyaml composes up to its own limit (1000 levels): the depth counted on the nodes, which also counts them
+    # (a tree's expanded size); with an alias the expansion is counted as such
+    if node is not None and (PARSER is Loader or _check_node_depth(node, source)):
         _expanded(node, {}, source)
     return node
 
@@ -114,20 +114,30 @@ def _check_event_depth(text: str, source: str) -> None:
             depth -= 1
 
 
-def _check_node_depth(root: yaml.Node, source: str) -> None:
+def _check_node_depth(root: yaml.Node, source: str) -> bool:
     """The same refusal on a composed tree, walked in document order without recursion (the first collection
-    too deep is the one the events would name)."""
+    too deep is the one the events would name). Also refuses a tree of more than :data:`MAX_NODES` nodes as
+    :func:`_expanded` does; returns whether a collection repeats (an alias), whose expansion this does not
+    count."""
     stack: list[tuple[yaml.Node, int]] = [(root, 1)]
     seen: set[int] = set()
+    nodes, repeats = 0, False
     while stack:
         node, depth = stack.pop()
-        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) or id(node) in seen:
-            continue  # an alias repeats a collection already walked (and counted where it first appeared)
+        nodes += 1
+        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+            continue
+        if id(node) in seen:  # an alias repeats a collection already walked (and counted where it first appeared)
+            repeats = True
+            continue
         seen.add(id(node))
         if depth > MAX_DEPTH:
             raise _deep(node.start_mark.line + 1 if node.start_mark is not None else "?", source)
         children = [c for kv in node.value for c in kv] if isinstance(node, yaml.MappingNode) else node.value
         stack.extend((c, depth + 1) for c in reversed(children))
+    if nodes > MAX_NODES and not repeats:
+        raise ConfigError(f"{source}: the YAML expands to more than {MAX_NODES} nodes (aliases); refused")
+    return repeats
 
 
 _STR, _MAP, _SEQ = "tag:yaml.org,2002:str", "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"

@@ -88,3 +88,12 @@ def test_other_documents_are_left_to_pyyamls_constructor(parser, text):
             yaml_input.parse(text, "t.yaml")
     else:
         assert _typed(yaml_input.parse(text, "t.yaml")) == _typed(_pyyaml(text))
+
+
+def test_a_tree_of_more_nodes_than_the_limit_is_refused_without_aliases_too(parser, monkeypatch):
+    monkeypatch.setattr(yaml_input, "MAX_NODES", 1000)
+    with pytest.raises(ConfigError, match="more than 1000 nodes"):
+        yaml_input.parse("[" + "0, " * 1000 + "]", "t.yaml")  # the list and its 1000 items
+    assert len(yaml_input.parse("[" + "0, " * 999 + "]", "t.yaml")) == 999
+    with pytest.raises(ConfigError, match="more than 1000 nodes"):  # an alias's expansion counted as such
+        yaml_input.parse("a: &x [" + "0, " * 300 + "]\nb: [*x, *x, *x]\n", "t.yaml")
