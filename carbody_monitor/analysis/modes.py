@@ -11,13 +11,15 @@ uncertainties; the bendings follow the first bending's tolerance), and never nar
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from typing import Any
 
 import numpy as np
 
 from carbody_monitor.model.assembly import assemble_shared
 from carbody_monitor.model.statespace import undamped_modes
-from carbody_monitor.model.vehicle import VehicleConfig
+from carbody_monitor.model.vehicle import Equipment, Tolerances, VehicleConfig, VehicleParams
 
 ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth")
 
@@ -40,21 +42,39 @@ class Mode:
         return self.low_hz <= f_hz <= self.high_hz
 
 
-def dof_names(cfg: VehicleConfig, n_modes: int) -> list[str]:
-    """Names of the model's degrees of freedom, in the assembly's order."""
+def dof_names(items: tuple[Equipment, ...], n_modes: int) -> list[str]:
+    """Names of the model's degrees of freedom, in the assembly's order (``items``: the fitted equipment)."""
     names = ["car-body bounce", "car-body pitch"]
     names += [f"{ORDINALS[i] if i < len(ORDINALS) else str(i + 1) + 'th'} bending" for i in range(n_modes)]
     names += ["front bogie bounce", "front bogie pitch", "rear bogie bounce", "rear bogie pitch"]
-    names += [f"{e.name} on its mount" for e in cfg.equipment if not e.rigid]
+    names += [f"{e.name} on its mount" for e in items if not e.rigid]
     return names
 
 
 def car_modes(cfg: VehicleConfig, resolution_hz: float = 0.25, f_max_hz: float = 200.0) -> list[Mode]:
-    """The car's modes below ``f_max_hz``, named, with their bands."""
-    model = assemble_shared(cfg.vehicle, tuple(cfg.equipment))  # a fleet's bags of one series: assembled once
+    """The car's modes below ``f_max_hz``, named, with their bands.
+
+    Once per process for each car (its vehicle, fitted equipment and tolerances, which are all they depend
+    on): the fleet builds a monitor a bag, and the eigenproblem and its naming took 0.4 ms of each. A car that
+    cannot be a key (an item with a mapping inside) is computed anew each time."""
+    key = (cfg.vehicle, tuple(cfg.equipment), cfg.tolerances, float(resolution_hz), float(f_max_hz))
+    try:
+        hash(key)
+    except TypeError:
+        return _modes(*key)
+    return list(_modes_once(*key))
+
+
+@functools.lru_cache(maxsize=64)
+def _modes_once(*key: Any) -> tuple[Mode, ...]:
+    return tuple(_modes(*key))
+
+
+def _modes(vehicle: VehicleParams, items: tuple[Equipment, ...], tol: Tolerances, resolution_hz: float,
+           f_max_hz: float) -> list[Mode]:
+    model = assemble_shared(vehicle, items)  # a fleet's bags of one series: assembled once
     w2, phi = undamped_modes(model)
-    names = dof_names(cfg, len(model.bending_hz))
-    tol = cfg.tolerances
+    names = dof_names(items, len(model.bending_hz))
     mount_rel = 0.5 * math.hypot(tol.mount_stiffness_rel, tol.equipment_mass_rel)
     out: list[Mode] = []
     for j in range(w2.size):

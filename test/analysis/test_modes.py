@@ -36,6 +36,24 @@ def test_the_demo_cars_unknown_peaks_are_its_modes(demo_car):
     assert label(19.0, modes) is None  # nothing of the car there: stays unknown
 
 
+def test_a_cars_modes_are_computed_once_and_follow_its_tolerances(demo_car):
+    """car_modes is cached per car: its result equals the computation anew, a caller's change to the list stays
+    its own, and other tolerances are another car (other bands)."""
+    import dataclasses
+
+    from carbody_monitor.analysis import modes as modes_mod
+
+    first = car_modes(demo_car)
+    first.clear()
+    again = car_modes(demo_car)
+    assert again and again == modes_mod._modes(demo_car.vehicle, tuple(demo_car.equipment), demo_car.tolerances,
+                                                0.25, 200.0)
+    wider = dataclasses.replace(demo_car, tolerances=dataclasses.replace(demo_car.tolerances, first_bending_rel=0.1))
+    b, b_wide = ({m.name: m for m in car_modes(c)}["first bending"] for c in (demo_car, wider))
+    assert b_wide.frequency_hz == b.frequency_hz and b_wide.high_hz - b_wide.low_hz == pytest.approx(
+        2 * (b.high_hz - b.low_hz))
+
+
 def test_a_moving_car_labels_modes_and_a_parked_line_stays_unknown():
     from carbody_monitor.offline.analyze import analyze_bag
 
