@@ -5,10 +5,11 @@ The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 
 are compared: Dask with 1 worker against serial (the scheduler's overhead, target within 15 %) and 2 workers against
 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The same two rows are also measured on a cluster that is
 already running, as a depot keeps one (``--scheduler tcp://``, its workers having run the archive once): the
-scheduler and the scaling without the cluster's start. Serial, Dask 1 and Dask 2 run ``--repeat`` times each
-(default 3), alternating, and each configuration's best run counts, as does the baseline's best: single runs on this
-machine drift by tens of percent (one whole run read Dask 1 worker at 0.76 of serial, a rerun of the same code alone
-at 0.96). The stores of all runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker
+scheduler and the scaling without the cluster's start, each the best of ``--repeat`` runs on its cluster. Serial,
+Dask 1 and Dask 2 run ``--repeat`` times each (default 3), alternating, and each configuration's best run counts,
+as does the baseline's best: single runs on this machine drift by tens of percent (one whole run read Dask 1 worker
+at 0.76 of serial, a rerun of the same code alone at 0.96; a single run on a running cluster read 2 workers at
+1.37x of 1). The stores of all runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker
 server and no cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
 thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the scheduler, not two
 BLAS threads against one (with numpy's default threads the serial run is ~10 % faster on 2 cores). Also printed: the
@@ -106,9 +107,10 @@ with dask.config.set(worker_settings()):
 """
 
 
-def warm_run(workers: int, archive: str, tmp: Path) -> dict[str, float]:
+def warm_run(workers: int, archive: str, tmp: Path, repeat: int) -> dict[str, float]:
     """``analyze_fleet`` on a cluster that is already running (``--scheduler tcp://``, a depot's), after one run
-    of the whole archive on it (its workers have imported the analysis, as after a depot's first job)."""
+    of the whole archive on it (its workers have imported the analysis, as after a depot's first job): the best
+    of ``repeat`` runs, each into a fresh store (the last one's is ``warm<workers>``)."""
     proc = subprocess.Popen([sys.executable, "-c", CLUSTER, str(workers)], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdin is not None and proc.stdout is not None
@@ -117,7 +119,14 @@ def warm_run(workers: int, archive: str, tmp: Path) -> dict[str, float]:
         if not address.startswith("tcp://"):
             raise SystemExit(f"the benchmark's cluster did not start (it printed {address!r})")
         one_run(address, workers, archive, str(tmp / f"warm{workers}_first"))
-        return one_run(address, workers, archive, str(tmp / f"warm{workers}"))
+        runs = []
+        for rep in range(repeat):
+            store = tmp / f"warm{workers}"
+            shutil.rmtree(store, ignore_errors=True)
+            runs.append(one_run(address, workers, archive, str(store)))
+            print(f"warm cluster, {workers} worker(s), run {rep + 1}: {runs[-1]['seconds']:.1f} s", file=sys.stderr,
+                  flush=True)
+        return min(runs, key=lambda r: r["seconds"])
     finally:
         proc.stdin.close()
         proc.wait(timeout=60)
@@ -167,7 +176,7 @@ def main() -> int:
                 if name not in results or dt < results[name]["seconds"]:
                     results[name] = {"seconds": dt, "bags": run["bags"], "bags_per_s": run["bags"] / dt}
         for workers in (1, 2):
-            run = warm_run(workers, str(archive), Path(tmp))
+            run = warm_run(workers, str(archive), Path(tmp), a.repeat)
             results[f"warm{workers}"] = {"seconds": run["seconds"], "bags": run["bags"],
                                          "bags_per_s": run["bags"] / run["seconds"]}
             stores[f"warm{workers}"] = read_store(Path(tmp) / f"warm{workers}").to_pylist()
