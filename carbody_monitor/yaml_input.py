@@ -159,9 +159,10 @@ def _plain(node: yaml.Node, seen: set[int]) -> Any:
     as PyYAML's SafeConstructor builds it (a later duplicate key wins, as there).
 
     Why not PyYAML's constructor: it builds every collection through a generator, a recursion guard and a
-    memo of constructed objects, and took half the time of reading a bag's ``metadata.yaml`` (1.1 of 2.5 ms a
-    bag of the fleet). A node met twice (an alias), a merge key, a key that is not a scalar or any other tag
-    raises :class:`_NotPlainError`, and :func:`parse` gives the document to PyYAML's constructor instead."""
+    memo of constructed objects: 0.57-0.63 ms of a fleet bag's ``metadata.yaml``, against 0.14-0.23 ms here
+    (read whole: 1.6-2.1 ms before, 1.0-1.5 ms now, with the one walk of :func:`_check_node_depth`). A node
+    met twice (an alias), a merge key, a key that is not a scalar or any other tag raises
+    :class:`_NotPlainError`, and :func:`parse` gives the document to PyYAML's constructor instead."""
     if id(node) in seen:
         raise _NotPlainError
     seen.add(id(node))

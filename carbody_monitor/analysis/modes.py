@@ -55,8 +55,8 @@ def car_modes(cfg: VehicleConfig, resolution_hz: float = 0.25, f_max_hz: float =
     """The car's modes below ``f_max_hz``, named, with their bands.
 
     Once per process for each car (its vehicle, fitted equipment and tolerances, which are all they depend
-    on): the fleet builds a monitor a bag, and the eigenproblem and its naming took 0.4 ms of each. A car that
-    cannot be a key (an item with a mapping inside) is computed anew each time."""
+    on): the fleet builds a monitor a bag, and the eigenproblem and its naming took 0.1 ms of each (timed
+    alone). A car that cannot be a key (an item with a mapping inside) is computed anew each time."""
     key = (cfg.vehicle, tuple(cfg.equipment), cfg.tolerances, float(resolution_hz), float(f_max_hz))
     try:
         hash(key)

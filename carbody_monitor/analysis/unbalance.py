@@ -117,9 +117,9 @@ def _variant_set(cfg: VehicleConfig, item: str, mount: tuple[float, float] | Non
 
     They are a function of the car's vehicle, fitted equipment and tolerances, the item and the mount (what
     :func:`_perturbed` and the assembly read), so that is the key: the fleet analyses hundreds of bags of one
-    series, each with its own estimator, and building the eleven variants and their stack took 1.9 ms a bag (of
-    ~20). The models are :func:`assemble_shared`'s, read-only; the stack's arrays are made read-only too. A
-    car that cannot be a key is built anew each time, as :func:`assemble_shared` does."""
+    series, each with its own estimator, and building the eleven variants and their stack took 0.55 ms a bag (of
+    15-25, timed alone). The models are :func:`assemble_shared`'s, read-only; the stack's arrays are made
+    read-only too. A car that cannot be a key is built anew each time, as :func:`assemble_shared` does."""
     try:
         key: tuple[object, ...] | None = (cfg.vehicle, cfg.equipment, cfg.tolerances, item, mount)
         hash(key)
