@@ -76,8 +76,11 @@ def test_a_node_in_a_car_namespace_applies_the_shipped_parameter_file(tmp_path):
         with Probe() as probe:
             client = AsyncParameterClient(probe.node, "/car05/analysis_node")
             assert client.wait_for_services(timeout_sec=20.0)
-            future = client.get_parameters(["prominence_db", "resolution_hz"])
-            assert probe.spin_until(future.done, 10.0)
+            for _ in range(3):  # a request sent as the service's reader matches can be lost on a loaded machine
+                future = client.get_parameters(["prominence_db", "resolution_hz"])
+                if probe.spin_until(future.done, 10.0):
+                    break
+            assert future.done(), "/car05/analysis_node/get_parameters did not answer 3 requests in 10 s each"
             values = [v.double_value for v in future.result().values]
             assert values == [13.5, 0.25]
     finally:
