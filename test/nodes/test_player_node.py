@@ -25,7 +25,10 @@ def test_rosbag2_split_bag_replays_and_unknown_types_are_skipped():
     with Probe() as probe:
         got: list[str] = []
         probe.node.create_subscription(String, "/chatter", lambda m: got.append(m.data), QoSProfile(depth=5000))
-        proc = start("player_node", f"bag:={ROSBAG2_BAGS / 'multiple_files'}", "rate:=5.0")
+        # at the recorded rate (500 messages/s for 6.4 s): the publisher offers the recorded reliable KEEP_LAST, depth
+        # 10 as rosbag2's player does, and at rate 5 (2,500 messages/s) such a writer overwrote samples not yet
+        # acknowledged while both CI lanes loaded the 2 cores (150 and 281 of 3,177 lost, in two runs)
+        proc = start("player_node", f"bag:={ROSBAG2_BAGS / 'multiple_files'}")
         try:
             probe.spin_until(lambda: len(got) >= 3177, 60.0)
         finally:
