@@ -60,7 +60,7 @@ def _expanded(node: yaml.Node, memo: dict[int, int], source: str) -> int:
     elif isinstance(node, yaml.MappingNode):
         n += sum(_expanded(k, memo, source) + _expanded(v, memo, source) for k, v in node.value)
     if n > MAX_NODES:
-        raise ConfigError(f"{source}: the YAML expands to more than {MAX_NODES} nodes (aliases); refused")
+        raise _too_many(source)
     memo[key] = n
     return n
 
@@ -96,6 +96,10 @@ def compose(text: str | bytes, source: str) -> yaml.Node | None:
     if node is not None and (PARSER is Loader or _check_node_depth(node, source)):
         _expanded(node, {}, source)
     return node
+
+
+def _too_many(source: str) -> ConfigError:
+    return ConfigError(f"{source}: the YAML expands to more than {MAX_NODES} nodes (aliases); refused")
 
 
 def _deep(line: object, source: str) -> ConfigError:
@@ -136,7 +140,7 @@ def _check_node_depth(root: yaml.Node, source: str) -> bool:
         children = [c for kv in node.value for c in kv] if isinstance(node, yaml.MappingNode) else node.value
         stack.extend((c, depth + 1) for c in reversed(children))
     if nodes > MAX_NODES and not repeats:
-        raise ConfigError(f"{source}: the YAML expands to more than {MAX_NODES} nodes (aliases); refused")
+        raise _too_many(source)
     return repeats
 
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import pytest
+from testpaths import ROOT
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
@@ -33,7 +34,6 @@ def test_nesting_at_the_limit_and_repeated_aliases_are_read(parser):
     assert yaml_input.parse(aliases, "t.yaml")["b"][2] == [[1, 2], [3]]
 
 
-REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
 #: every plain form: YAML 1.1 booleans and nulls, ints (hex, octal, underscores, sexagesimal), floats (YAML 1.2
 #: exponents, .inf, .nan), quoted scalars, a later duplicate key, keys that are numbers or booleans, flow forms
 PLAIN = (
@@ -70,8 +70,8 @@ def _typed(v):
 
 def test_plain_documents_are_built_as_pyyamls_constructor_builds_them(parser):
     """The packaged configurations, the bags' metadata.yaml and every plain form, built by the plain path."""
-    docs = [PLAIN] + [p.read_text() for p in sorted([*REPO.glob("config/**/*.yaml"), *REPO.glob("bags/*/metadata.yaml"),
-                                                    *REPO.glob("test/data/**/metadata.yaml")])]
+    docs = [PLAIN] + [p.read_text() for p in sorted([*ROOT.glob("config/**/*.yaml"), *ROOT.glob("bags/*/metadata.yaml"),
+                                                    *ROOT.glob("test/data/**/metadata.yaml")])]
     assert len(docs) > 15
     for text in docs:
         node = yaml_input.compose(text, "t.yaml")

@@ -157,7 +157,7 @@ class UnbalanceEstimator:
         self.x_floor = vehicle.monitored_item.x_m
         self.calibration = dict(calibration or {})
         self._mounts: dict[str, tuple[float, float]] = {}  # item -> identified (stiffness N/m, rel std)
-        self._models: dict[str, dict[tuple[str, int], StructuralModel]] = {}
+        self._models: dict[str, _Variants] = {}
         self._stacks: dict[str, _Stack] = {}  # item -> the variants' stack
         self._cache: dict[tuple[str, str, float], tuple[float, float]] = {}
 
@@ -182,7 +182,7 @@ class UnbalanceEstimator:
             return equipment(item)
         return carbody(self.x_floor)
 
-    def _variants(self, item: str) -> dict[tuple[str, int], StructuralModel]:
+    def _variants(self, item: str) -> _Variants:
         if item not in self._models:
             models, stack = _variant_set(self.vehicle, item, self._mounts.get(item))
             self._models[item] = dict(models)  # its own: a calibration's mount model is added to it
@@ -199,11 +199,9 @@ class UnbalanceEstimator:
 
     def _variant_gains(self, item: str, out: list[Output], f_hz: float) -> dict[tuple[str, int], float]:
         """|H(f)| of the nominal model and of each perturbed one, solved as one stack."""
-        if item not in self._stacks:
-            self._variants(item)
+        models = self._variants(item)  # (and its stack)
         keys, stack = self._stacks[item]
         if stack is None:
-            models = self._variants(item)
             return {k: float(np.abs(force_frf(models[k], out, item, [f_hz])[0, 0])) for k in keys}
         return {k: float(v) for k, v in zip(keys, np.abs(force_frf_stack(stack, out, item, f_hz)[:, 0]), strict=True)}
 
