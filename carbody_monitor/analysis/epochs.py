@@ -97,7 +97,7 @@ class SpectrumStage:
     """One channel's samples (at its input rate, ``q`` times the analysis rate) to snapshots on the epoch grid.
 
     ``on_spectra(spectra, first_start)`` receives the complex spectra of new segments and the analysis-sample
-    index where the first of them starts (for cross-spectra and order tracking).
+    index where the first of them starts (for cross-spectra and order tracking), valid during the call only.
     """
 
     def __init__(
@@ -171,7 +171,7 @@ class SpectrumStage:
 
     def _feed(self, x: Array) -> None:
         """Feed analysis samples that start at ``self.index``, one due snapshot at a time: the segments
-        between two snapshots are computed together (one batched FFT), not one at a call."""
+        between two snapshots are computed together (batched FFTs), not one at a call."""
         hop = self.wp.hop
         if self._seg0 < 0:  # (re)start: the first segment begins at the next multiple of the hop
             skip = (-self.index) % hop

@@ -50,7 +50,8 @@ class ChannelInput:
         At the analysis rate (the input rate divided by ``q``).
     p : AnalysisParams
     on_spectra : callable, optional
-        Receives (channel, complex spectra of new segments, analysis index of the first's start).
+        Receives (channel, complex spectra of new segments, analysis index of the first's start); the spectra
+        are valid during the call only.
     clock : DataClock
         Shared by the channels of one monitor.
     q : int

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from carbody_monitor.analysis.fft import rfft
+from carbody_monitor.analysis.fft import NUMPY_2, rfft
 from carbody_monitor.analysis.windows import periodic_window
 
 Array = NDArray[np.float64]
@@ -81,16 +81,49 @@ def segment_periodograms(
         return np.zeros((0, p.nperseg // 2 + 1))
     x = np.ascontiguousarray(x, dtype=np.float64)
     n_seg = (x.size - p.nperseg) // p.hop + 1
-    segs = np.lib.stride_tricks.as_strided(x, shape=(n_seg, p.nperseg), strides=(p.hop * 8, 8), writeable=False)
-    s = segs - segs.mean(axis=1, keepdims=True)
-    s *= win
-    spec = rfft(s, axis=1)
+    work = _Workspace(p, n_seg)
+    pxx, spec = work.periodograms(x, n_seg, win, 1.0 / (p.fs * np.sum(win**2)) if scale is None else scale)
     if spectra is not None:
         spectra.append(spec)
-    pxx = spec.real**2 + spec.imag**2
-    pxx *= 1.0 / (p.fs * np.sum(win**2)) if scale is None else scale
-    pxx[:, 1 : (None if p.nperseg % 2 else -1)] *= 2.0
-    return pxx  # type: ignore[no-any-return]
+    return pxx
+
+
+BATCH = 8
+"""Segments transformed together by a :class:`StreamingWelch`, into arrays it keeps.
+
+Why kept arrays: a batch's arrays (a few hundred kB each) are above glibc's threshold for mapping fresh pages.
+Allocated anew at every batch, on this project's 2-core host, they cost 175,000 page faults for an hour of three
+channels at 2048 Hz, and the monitor's hour took 1.07–1.10 s; kept, 500 faults and 0.69–0.70 s
+(``bench/bench_analysis.py``'s loop, old and new alternating).
+"""
+
+
+class _Workspace:
+    """The arrays one batch of up to ``rows`` segments is computed in: windowed segments, spectra, periodograms."""
+
+    def __init__(self, p: WelchParams, rows: int) -> None:
+        self.p = p
+        n_f = p.nperseg // 2 + 1
+        self.work = np.empty((rows, p.nperseg))
+        self.spec = np.empty((rows, n_f), np.complex128)
+        self.pxx = np.empty((rows, n_f))
+
+    def periodograms(self, x: Array, n: int, win: Array, scale: float) -> tuple[Array, Any]:
+        """The periodograms and complex spectra (views of this workspace, valid until its next use) of the ``n``
+        segments of contiguous ``x`` starting at multiples of the hop: constant detrend, window, one-sided
+        density scaling, in the order of operations :func:`scipy.signal.welch` uses."""
+        p = self.p
+        segs = np.lib.stride_tricks.as_strided(x, shape=(n, p.nperseg), strides=(p.hop * 8, 8), writeable=False)
+        s = self.work[:n]
+        np.subtract(segs, segs.mean(axis=1, keepdims=True), out=s)
+        s *= win
+        spec = rfft(s, axis=1, out=self.spec[:n]) if NUMPY_2 else rfft(s, axis=1)
+        pxx, im2 = self.pxx[:n], self.work[:n, : spec.shape[1]]  # the segments' rows are free once transformed
+        np.square(spec.real, out=pxx)
+        pxx += np.square(spec.imag, out=im2)
+        pxx *= scale
+        pxx[:, 1 : (None if p.nperseg % 2 else -1)] *= 2.0
+        return pxx, spec
 
 
 class StreamingWelch:
@@ -99,6 +132,9 @@ class StreamingWelch:
     Parameters
     ----------
     params : WelchParams
+    on_spectra : callable, optional
+        Called with the complex spectra of new segments (rows) and the index of the first of them; the array is
+        valid during the call only (it is this object's workspace): keep a copy of what is kept.
 
     Notes
     -----
@@ -109,12 +145,13 @@ class StreamingWelch:
 
     def __init__(self, params: WelchParams, on_spectra: Callable[[Any, int], None] | None = None) -> None:
         self.p = params
-        self.on_spectra = on_spectra  # called with (complex spectra of new segments, index of the first)
+        self.on_spectra = on_spectra
         self.win = periodic_window(params.window, params.nperseg)
         self._scale = 1.0 / (params.fs * float(np.sum(self.win**2)))
-        self._pending = np.zeros(0)
-        self._tail: list[Array] = []  # samples fed since, not joined until a segment can be completed
-        self._tail_n = 0
+        # samples not yet past the start of the next segment, in one array kept (see BATCH): _buf[:_n]
+        self._buf = np.empty(params.nperseg + BATCH * params.hop)
+        self._n = 0
+        self._work = _Workspace(params, BATCH)
         self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
         self._count = 0  # segments computed so far
         self.samples_in = 0  # samples fed so far
@@ -128,7 +165,7 @@ class StreamingWelch:
     @property
     def pending_samples(self) -> int:
         """Samples fed after the start of the next segment (not yet in any periodogram's end)."""
-        return int(self._pending.size + self._tail_n) - (self.p.noverlap if self._count else 0)
+        return self._n - (self.p.noverlap if self._count else 0)
 
     @property
     def segments_total(self) -> int:
@@ -143,40 +180,37 @@ class StreamingWelch:
     def feed(self, x: Array, defer: bool = False) -> int:
         """Add samples; returns how many new segments were completed.
 
-        ``defer``: only hold the samples; their segments are computed, all in one batched FFT, at the next
+        ``defer``: only hold the samples; their segments are computed, in batches of :data:`BATCH`, at the next
         call without it (a caller that needs the PSD only at some segment ends).
         """
         x = np.asarray(x, dtype=float)
         self.samples_in += x.size
-        if defer or self._pending.size + self._tail_n + x.size < self.p.nperseg:
-            # no segment yet: keep the block (joining it to the pending samples at every 64-sample run of a
-            # stamped stream copied up to a segment per run: gigabytes an hour)
-            self._tail.append(x.copy())
-            self._tail_n += x.size
+        if self._n + x.size > self._buf.size:
+            grown = np.empty(max(2 * self._buf.size, self._n + x.size))
+            grown[: self._n] = self._buf[: self._n]
+            self._buf = grown
+        self._buf[self._n : self._n + x.size] = x
+        self._n += x.size
+        if defer or self._n < self.p.nperseg:
             return 0
-        parts = [self._pending, *self._tail, x] if self._pending.size else [*self._tail, x]
-        buf = np.concatenate(parts) if len(parts) > 1 else x
-        self._tail, self._tail_n = [], 0
-        spectra: list[Any] | None = [] if self.on_spectra is not None else None
-        pxx = segment_periodograms(buf, self.p, self.win, self._scale, spectra)
-        n_new = pxx.shape[0]
-        if spectra and self.on_spectra is not None:
-            self.on_spectra(spectra[0], self._count)
-        if n_new:
-            k = self.p.n_averages
+        hop, k = self.p.hop, self.p.n_averages
+        n_new = (self._n - self.p.nperseg) // hop + 1
+        for lo in range(0, n_new, BATCH):
+            m = min(BATCH, n_new - lo)
+            pxx, spec = self._work.periodograms(self._buf[lo * hop :], m, self.win, self._scale)
+            if self.on_spectra is not None:
+                self.on_spectra(spec, self._count)
             last = pxx[-k:]  # only the newest k segments can be in the average
-            first = self._count + n_new - last.shape[0]
-            self._ring[(first + np.arange(last.shape[0])) % k] = last
-            self._count += n_new
-            self._pending = buf[n_new * self.p.hop :].copy()
-        else:
-            self._pending = buf.copy()
+            self._ring[(self._count + m - last.shape[0] + np.arange(last.shape[0])) % k] = last
+            self._count += m
+        rest = self._n - n_new * hop
+        self._buf[:rest] = self._buf[n_new * hop : self._n]
+        self._n = rest
         return n_new
 
     def reset(self) -> None:
         """Forget everything (e.g. after a gap in the data)."""
-        self._pending = np.zeros(0)
-        self._tail, self._tail_n = [], 0
+        self._n = 0
         self._ring[:] = 0.0
         self._count = 0
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from carbody_monitor.analysis.spectrum import StreamingWelch, WelchParams, enbw_bins
+from carbody_monitor.analysis.spectrum import BATCH, StreamingWelch, WelchParams, enbw_bins, segment_periodograms
 from carbody_monitor.analysis.windows import periodic_window
 
 
@@ -30,6 +30,26 @@ def test_streaming_equals_welch_for_any_block_sizes(nperseg, noverlap, window):
             np.testing.assert_allclose(sw.psd(), ref, rtol=1e-10, atol=1e-12 * ref.max())
             checked += 1
     assert checked > 20
+
+
+@pytest.mark.parametrize("n_averages", [3, BATCH, 2 * BATCH + 1])
+def test_runs_of_many_segments_are_computed_in_batches_that_give_every_segment_once(n_averages):
+    rng = np.random.default_rng(4)
+    p = WelchParams(512.0, 256, 192, n_averages)
+    x = rng.standard_normal(256 + 64 * (5 * BATCH + 2))  # 5 batches and 3 segments in one feed
+    got: list[tuple[int, np.ndarray]] = []
+    sw = StreamingWelch(p, lambda spec, first: got.append((first, spec.copy())))
+    sw.feed(x[:100], defer=True)
+    assert sw.feed(x[100:]) == 5 * BATCH + 3
+    firsts = [f for f, _ in got]
+    assert firsts == list(range(0, 5 * BATCH + 3, BATCH)) and all(s.shape[0] <= BATCH for _, s in got)
+    ref: list[np.ndarray] = []
+    segment_periodograms(x, p, sw.win, spectra=ref)
+    np.testing.assert_array_equal(np.concatenate([s for _, s in got]), ref[0])
+    start = sw.end_sample() - ((sw.n_segments - 1) * p.hop + p.nperseg)
+    _, want = welch(x[start : sw.end_sample()], fs=512.0, nperseg=256, noverlap=192)
+    np.testing.assert_allclose(sw.psd(), want, rtol=1e-10, atol=1e-12 * want.max())
+    assert sw.pending_samples == x.size - sw.end_sample()
 
 
 def test_reset_forgets_and_counts():
