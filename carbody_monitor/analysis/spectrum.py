@@ -105,7 +105,7 @@ class _Workspace:
         self.p = p
         n_f = p.nperseg // 2 + 1
         self.work = np.empty((rows, p.nperseg))
-        self.spec = np.empty((rows, n_f), np.complex128)
+        self.spec = np.empty((rows, n_f), np.complex128) if NUMPY_2 else None  # scipy.fft's rfft has no ``out``
         self.pxx = np.empty((rows, n_f))
 
     def periodograms(self, x: Array, n: int, win: Array, scale: float) -> tuple[Array, Any]:
@@ -117,7 +117,7 @@ class _Workspace:
         s = self.work[:n]
         np.subtract(segs, segs.mean(axis=1, keepdims=True), out=s)
         s *= win
-        spec = rfft(s, axis=1, out=self.spec[:n]) if NUMPY_2 else rfft(s, axis=1)
+        spec = rfft(s, axis=1) if self.spec is None else rfft(s, axis=1, out=self.spec[:n])
         pxx, im2 = self.pxx[:n], self.work[:n, : spec.shape[1]]  # the segments' rows are free once transformed
         np.square(spec.real, out=pxx)
         pxx += np.square(spec.imag, out=im2)
