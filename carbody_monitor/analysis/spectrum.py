@@ -149,7 +149,8 @@ class StreamingWelch:
         self.win = periodic_window(params.window, params.nperseg)
         self._scale = 1.0 / (params.fs * float(np.sum(self.win**2)))
         # samples not yet past the start of the next segment, in one array kept (see BATCH): _buf[:_n]
-        self._buf = np.empty(params.nperseg + BATCH * params.hop)
+        self._capacity = params.nperseg + BATCH * params.hop
+        self._buf = np.empty(self._capacity)
         self._n = 0
         self._work = _Workspace(params, BATCH)
         self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
@@ -204,7 +205,10 @@ class StreamingWelch:
             self._ring[(self._count + m - last.shape[0] + np.arange(last.shape[0])) % k] = last
             self._count += m
         rest = self._n - n_new * hop
-        self._buf[:rest] = self._buf[n_new * hop : self._n]
+        if self._buf.size > 4 * self._capacity and rest <= self._capacity:  # a long run fed once: not kept grown
+            self._buf = np.concatenate([self._buf[n_new * hop : self._n], np.empty(self._capacity - rest)])
+        else:
+            self._buf[:rest] = self._buf[n_new * hop : self._n]
         self._n = rest
         return n_new
 

@@ -52,6 +52,14 @@ def test_runs_of_many_segments_are_computed_in_batches_that_give_every_segment_o
     assert sw.pending_samples == x.size - sw.end_sample()
 
 
+def test_a_long_run_fed_at_once_does_not_leave_its_buffer_grown():
+    p = WelchParams(512.0, 256, 192, 4)
+    sw = StreamingWelch(p)
+    kept = sw._buf.size
+    sw.feed(np.random.default_rng(2).standard_normal(100 * kept))
+    assert sw._buf.size == kept and sw.pending_samples == 100 * kept - sw.end_sample()
+
+
 def test_reset_forgets_and_counts():
     p = WelchParams(100.0, 64, 32, 4)
     sw = StreamingWelch(p)
