@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
+from carbody_monitor.analysis.fft import NUMPY_2
 from carbody_monitor.analysis.spectrum import BATCH, StreamingWelch, WelchParams, enbw_bins, segment_periodograms
 from carbody_monitor.analysis.windows import periodic_window
 
@@ -58,6 +59,30 @@ def test_a_long_run_fed_at_once_does_not_leave_its_buffer_grown():
     kept = sw._buf.size
     sw.feed(np.random.default_rng(2).standard_normal(100 * kept))
     assert sw._buf.size == kept and sw.pending_samples == 100 * kept - sw.end_sample()
+
+
+def test_feeding_blocks_allocates_no_batch_sized_arrays():
+    # the batches' arrays are kept (spectrum.BATCH): allocated anew, each was mapped and faulted in afresh
+    import tracemalloc
+
+    p = WelchParams(2048.0, 8192, 6144, 8)
+    sw = StreamingWelch(p, lambda spec, first: None)
+    x = np.random.default_rng(3).standard_normal(2048 * 60)
+    for k in range(20):  # warm: the ring full, every array made
+        sw.feed(x[k * 2048 : (k + 1) * 2048], defer=k % 8 != 7)
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        for k in range(20, 60):
+            sw.feed(x[k * 2048 : (k + 1) * 2048], defer=k % 8 != 7)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert sw.segments_total == (56 * 2048 - 8192) // 2048 + 1  # to the last block fed without defer
+    # one batch's windowed segments alone are 8 x 8192 x 8 = 524,288 bytes; on numpy 1 scipy.fft's rfft (no out=)
+    # allocates the batch's spectra and its own work
+    spectra = BATCH * (8192 // 2 + 1) * 16
+    assert peak < (64_000 if NUMPY_2 else 64_000 + 2 * spectra)
 
 
 def test_reset_forgets_and_counts():
