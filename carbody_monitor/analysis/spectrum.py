@@ -105,6 +105,7 @@ class _Workspace:
         self.p = p
         n_f = p.nperseg // 2 + 1
         self.work = np.empty((rows, p.nperseg))
+        self.mean = np.empty((rows, 1))
         self.spec = np.empty((rows, n_f), np.complex128) if NUMPY_2 else None  # scipy.fft's rfft has no ``out``
         self.pxx = np.empty((rows, n_f))
 
@@ -113,9 +114,12 @@ class _Workspace:
         segments of contiguous ``x`` starting at multiples of the hop: constant detrend, window, one-sided
         density scaling, in the order of operations :func:`scipy.signal.welch` uses."""
         p = self.p
-        segs = np.lib.stride_tricks.as_strided(x, shape=(n, p.nperseg), strides=(p.hop * 8, 8), writeable=False)
-        s = self.work[:n]
-        np.subtract(segs, segs.mean(axis=1, keepdims=True), out=s)
+        # the overlapping segments as one view of x (numpy checks it lies inside x; as_strided took 5 µs a call)
+        segs = np.ndarray((n, p.nperseg), np.float64, x, 0, (p.hop * 8, 8))
+        s, mean = self.work[:n], self.mean[:n]
+        np.add.reduce(segs, axis=1, keepdims=True, out=mean)  # the mean as ndarray.mean forms it: sum, then / n
+        mean /= p.nperseg
+        np.subtract(segs, mean, out=s)
         s *= win
         spec = rfft(s, axis=1) if self.spec is None else rfft(s, axis=1, out=self.spec[:n])
         pxx, im2 = self.pxx[:n], self.work[:n, : spec.shape[1]]  # the segments' rows are free once transformed
