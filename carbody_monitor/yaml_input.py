@@ -36,13 +36,34 @@ Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9]+(\.[0-9]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
 )
 
+_TAGS: dict[tuple[str, Any], str] = {}  #: resolved tags of short plain scalars, by (text, implicit)
+_TAG_TEXT, _TAGS_KEPT = 64, 4096  #: the longest text whose tag is kept, and how many are kept at most
+
 #: The scanner and parser of libyaml when PyYAML has it (the same events and nodes, and the same resolver
 #: as :class:`Loader`): the pure-Python scanner was most of the time of analysing a short bag, which
 #: holds its vehicle configuration as YAML (fleet analysis: ~60 % of a 20 s bag).
 if getattr(yaml, "__with_libyaml__", False):
 
     class FastLoader(yaml.CSafeLoader):  # type: ignore[misc,name-defined]
-        """libyaml's parser with :class:`Loader`'s YAML 1.2 floats."""
+        """libyaml's parser with :class:`Loader`'s YAML 1.2 floats, and the tags of short plain scalars kept.
+
+        Why kept: libyaml hands every scalar to the resolver, PyYAML's Python code (a regex per candidate tag),
+        and the words of a bag's ``metadata.yaml`` and QoS strings repeat (``sec``, ``0``, ``keep_last``): a
+        fifth of composing a fleet bag's ``metadata.yaml`` (0.55-0.68 ms, 0.45-0.56 ms with them kept). A
+        scalar's tag is a function of its text and implicitness alone while no path resolver is added, as none
+        is here.
+        """
+
+        def resolve(self, kind: Any, value: Any, implicit: Any) -> Any:
+            if kind is not yaml.ScalarNode or len(value) > _TAG_TEXT or self.yaml_path_resolvers:
+                return super().resolve(kind, value, implicit)
+            key = (value, implicit)
+            tag = _TAGS.get(key)
+            if tag is None:
+                if len(_TAGS) >= _TAGS_KEPT:
+                    _TAGS.clear()
+                tag = _TAGS[key] = super().resolve(kind, value, implicit)
+            return tag
 
     FastLoader.yaml_implicit_resolvers = Loader.yaml_implicit_resolvers
     PARSER: Any = FastLoader

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 from testpaths import ROOT
 
 from carbody_monitor import yaml_input
@@ -97,3 +98,30 @@ def test_a_tree_of_more_nodes_than_the_limit_is_refused_without_aliases_too(pars
     assert len(yaml_input.parse("[" + "0, " * 999 + "]", "t.yaml")) == 999
     with pytest.raises(ConfigError, match="more than 1000 nodes"):  # an alias's expansion counted as such
         yaml_input.parse("a: &x [" + "0, " * 300 + "]\nb: [*x, *x, *x]\n", "t.yaml")
+
+
+def _tags(node):
+    """Every node's (kind, tag, value) in document order."""
+    if isinstance(node, yaml.ScalarNode):
+        return [("scalar", node.tag, node.value)]
+    kids = [c for kv in node.value for c in kv] if isinstance(node, yaml.MappingNode) else node.value
+    return [(type(node).__name__, node.tag, None)] + [t for c in kids for t in _tags(c)]
+
+
+def test_libyamls_kept_scalar_tags_are_the_resolvers_own(monkeypatch):
+    """libyaml's loader keeps the tags of short scalars: read twice (the second time from what is kept), with
+    the store emptied when full, and with the same word plain and quoted, every tag is PyYAML's resolver's."""
+    if yaml_input.PARSER is yaml_input.Loader:
+        pytest.skip("PyYAML without libyaml here")  # not the case on either CI lane
+    docs = [PLAIN, "a: 1e3\nb: '1e3'\nc: \"yes\"\nd: yes\ne: " + "1" * 80 + "\n",
+            (ROOT / "config/analysis.yaml").read_text()]
+    want = [_tags(yaml.compose(text, Loader=yaml_input.Loader)) for text in docs]
+    monkeypatch.setattr(yaml_input, "_TAGS", {})
+    for _ in range(2):
+        assert [_tags(yaml_input.compose(text, "t.yaml")) for text in docs] == want
+    assert ("1e3", (True, False)) in yaml_input._TAGS and ("1e3", (False, True)) in yaml_input._TAGS
+    assert not any(len(text) > yaml_input._TAG_TEXT for text, _ in yaml_input._TAGS)
+    monkeypatch.setattr(yaml_input, "_TAGS_KEPT", 5)
+    monkeypatch.setattr(yaml_input, "_TAGS", {})
+    assert [_tags(yaml_input.compose(text, "t.yaml")) for text in docs] == want
+    assert len(yaml_input._TAGS) <= 5
