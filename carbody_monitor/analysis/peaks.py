@@ -135,7 +135,8 @@ class ToneFinder:
               top3: list[float], n_avg: int) -> Peak:
         """One of the strongest tones: its sub-bin frequency (a parabola through the log power of the three top
         bins, only for the tones kept), its SNR and the amplitude's relative std from the average."""
-        la, lb, lc = (math.log(max(v, 1e-300)) for v in top3)
+        a, b, c = top3  # (three calls, not a generator: a third of this method's time)
+        la, lb, lc = math.log(max(a, 1e-300)), math.log(max(b, 1e-300)), math.log(max(c, 1e-300))
         den = la - 2 * lb + lc
         delta = min(max(0.5 * (la - lc) / (den if den < 0 else -math.inf), -0.5), 0.5)  # a clip
         return Peak((kk + delta) * self.df, amp, prom, floor, 10 * math.log10(p_tone / max(p_noise, 1e-300)),
