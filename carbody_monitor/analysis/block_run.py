@@ -129,6 +129,7 @@ def feed_run(ch: Any, run: BlockChunk, lo: int, hi: int, clip_samples: int, rate
     ch.last_seq, h.flat = int(run.seqs[hi - 1]), bool(n >= 8 and run.span[hi - 1] < ch.p.flat_threshold)  # as
     ch.index += k * n  # the last block's (is_flat)
     ch._last_x = float(blocks[-1, -1])
+    ch.stage.preview(run.x[lo:])  # the run and the rest of its chunk: what the next feeds are likely to bring
     ch.stage.feed(blocks.reshape(-1))
     return k
 

@@ -145,6 +145,12 @@ class SpectrumStage:
             x = y
         self._feed(x)
 
+    def preview(self, x: Array) -> None:
+        """The input samples the next feeds may bring (see :meth:`StreamingWelch.preview`): only on a run of
+        segments on the grid, without a decimator (whose output is not the input)."""
+        if self.decimator is None and self._seg0 >= 0:
+            self.welch.preview(x)
+
     def _spectra(self, spec: Any, first_index: int) -> None:
         assert self._on_spectra is not None
         self._on_spectra(spec, self._seg0 + first_index * self.wp.hop)

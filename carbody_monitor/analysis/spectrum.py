@@ -130,6 +130,24 @@ class _Workspace:
         return pxx, spec
 
 
+@dataclasses.dataclass
+class _Ahead:
+    """Segments transformed before their samples were fed (:meth:`StreamingWelch.preview`): ``k`` of them from
+    segment number ``first``, over the samples ``x`` that begin at sample ``base`` (counted from the first fed)."""
+
+    first: int
+    k: int
+    base: int
+    x: Array
+    pxx: Array
+    spec: Any
+
+    def rows(self, c0: int, m: int) -> tuple[Array, Any] | None:
+        """The periodograms and spectra of segments ``c0 .. c0 + m - 1``, when all of them are here."""
+        i = c0 - self.first
+        return (self.pxx[i : i + m], self.spec[i : i + m]) if i >= 0 and i + m <= self.k else None
+
+
 class StreamingWelch:
     """Sliding-window Welch PSD of one channel, fed in blocks.
 
@@ -157,6 +175,9 @@ class StreamingWelch:
         self._buf = np.empty(self._capacity)
         self._n = 0
         self._work = _Workspace(params, BATCH)
+        self._ahead_work: _Workspace | None = None  # made at the first preview (a reader's; a live node never has one)
+        self._ahead_x = self._buf[:0]
+        self._ahead: _Ahead | None = None
         self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
         self._count = 0  # segments computed so far
         self.samples_in = 0  # samples fed so far
@@ -189,6 +210,11 @@ class StreamingWelch:
         call without it (a caller that needs the PSD only at some segment ends).
         """
         x = np.asarray(x, dtype=float)
+        if (a := self._ahead) is not None:  # the previewed segments stand only if these are the samples previewed
+            lo = self.samples_in - a.base
+            hi = min(lo + x.size, a.x.size)
+            if hi > lo and not np.array_equal(a.x[lo:hi], x[: hi - lo]):
+                self._ahead = None
         self.samples_in += x.size
         if self._n + x.size > self._buf.size:
             grown = np.empty(max(2 * self._buf.size, self._n + x.size))
@@ -202,7 +228,8 @@ class StreamingWelch:
         n_new = (self._n - self.p.nperseg) // hop + 1
         for lo in range(0, n_new, BATCH):
             m = min(BATCH, n_new - lo)
-            pxx, spec = self._work.periodograms(self._buf[lo * hop :], m, self.win, self._scale)
+            got = self._ahead.rows(self._count, m) if self._ahead is not None else None
+            pxx, spec = got or self._work.periodograms(self._buf[lo * hop :], m, self.win, self._scale)
             if self.on_spectra is not None:
                 self.on_spectra(spec, self._count)
             last = pxx[-k:]  # only the newest k segments can be in the average
@@ -216,8 +243,41 @@ class StreamingWelch:
         self._n = rest
         return n_new
 
+    def preview(self, future: Array) -> None:
+        """Samples that the next feeds may bring (a reader that holds them; 1-D, or blocks as the rows of a 2-D
+        array, in order): the segments they would complete, up to
+        :data:`BATCH`, are transformed now, together, and used as their samples are fed — each fed sample compared
+        with the one previewed, a difference dropping them (nothing else changes: the spectra are handed on and
+        averaged when their segment completes).
+
+        Why: a reader feeds a short recording one snapshot at a time, and while the average fills every segment
+        is one (a fleet bag's 20 s: 8 segments, 8 snapshots). A segment transformed alone costs twice its share of
+        a batch (numpy's FFT plans at every call, and vectorises across rows only: 43 against 21 µs here for
+        8192 samples); the same bits either way (tested).
+        """
+        p, c = self.p, self._count
+        if self._ahead is not None and self._ahead.rows(c, 1) is not None:
+            return
+        self._ahead = None
+        total = self._n + future.size
+        k = min((total - p.nperseg) // p.hop + 1, BATCH) if total >= p.nperseg else 0
+        span = (k - 1) * p.hop + p.nperseg
+        if k < 2 or span <= self._n:  # one segment, or segments the next feed computes together anyway
+            return
+        need = span - self._n
+        if future.ndim == 2:  # blocks (rows): only those the segments reach are joined
+            future = future[: -(-need // future.shape[1])].reshape(-1)
+        if self._ahead_work is None:  # kept, as the feed's (see BATCH), with its samples' array
+            self._ahead_work, self._ahead_x = _Workspace(p, BATCH), np.empty(self._capacity)
+        x = self._ahead_x[:span]
+        x[: self._n] = self._buf[: self._n]
+        x[self._n :] = future[:need]
+        pxx, spec = self._ahead_work.periodograms(x, k, self.win, self._scale)
+        self._ahead = _Ahead(c, k, self.samples_in - self._n, x, pxx, spec)
+
     def reset(self) -> None:
         """Forget everything (e.g. after a gap in the data)."""
+        self._ahead = None
         self._n = 0
         self._ring[:] = 0.0
         self._count = 0

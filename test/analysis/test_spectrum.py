@@ -85,6 +85,59 @@ def test_feeding_blocks_allocates_no_batch_sized_arrays():
     assert peak < (64_000 if NUMPY_2 else 64_000 + 2 * spectra)
 
 
+def _run(p, x, pieces, preview=None):
+    """Feed ``x`` in ``pieces`` (sizes), each PSD and handed spectra recorded; ``preview(sw, fed)`` before each."""
+    got: list[tuple[int, np.ndarray]] = []
+    sw = StreamingWelch(p, lambda spec, first: got.append((first, spec.copy())))
+    psds, fed = [], 0
+    for n in pieces:
+        if preview is not None:
+            preview(sw, fed)
+        sw.feed(x[fed : fed + n])
+        fed += n
+        psds.append(sw.psd())
+    return psds, got, sw
+
+
+def test_previewed_segments_are_the_fed_segments_bit_for_bit():
+    """Segments transformed ahead (a batch) give every PSD and handed spectrum, at the same feed, that the
+    segments transformed as they complete (one a feed) give; fed samples that differ from the previewed, or a
+    reset, leave the answers those of what was fed."""
+    p = WelchParams(512.0, 256, 128, 8)
+    x = np.random.default_rng(6).standard_normal(128 * 30).astype(np.float32)
+    pieces = [128] * 30  # a segment completed at every feed from the second: each one alone
+    want_psd, want_spec, _ = _run(p, x, pieces)
+    assert [s.shape[0] for _, s in want_spec] == [1] * 29
+    batches: list[int] = []
+
+    def ahead(sw, fed):  # the rest, as blocks of 128 (rows)
+        sw.preview(x[fed:].reshape(-1, 128))
+        batches.append(-1 if sw._ahead is None else sw._ahead.first)
+
+    psd, spec, sw = _run(p, x, pieces, ahead)
+    for a, b in zip(psd, want_psd, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert [f for f, _ in spec] == [f for f, _ in want_spec]
+    np.testing.assert_array_equal(np.concatenate([s for _, s in spec]), np.concatenate([s for _, s in want_spec]))
+    assert sorted(set(batches) - {-1}) == list(range(0, 29, BATCH))  # 8 segments at once, each transformed once
+
+    y = x.copy()
+    y[128 * 12 + 5] += 1e-3  # fed, not previewed: the previewed segments over it are dropped
+    want_psd, _, _ = _run(p, y, pieces)
+    psd, _, _ = _run(p, y, pieces, lambda sw, fed: sw.preview(x[fed:]))
+    for a, b in zip(psd, want_psd, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+    sw = StreamingWelch(p)
+    sw.feed(x[:1000])
+    sw.preview(x[1000:])
+    sw.reset()
+    sw.feed(x[1000:])
+    ref = StreamingWelch(p)
+    ref.feed(x[1000:])
+    np.testing.assert_array_equal(sw.psd(), ref.psd())
+
+
 def test_reset_forgets_and_counts():
     p = WelchParams(100.0, 64, 32, 4)
     sw = StreamingWelch(p)
