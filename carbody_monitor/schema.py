@@ -213,6 +213,7 @@ def _made(make: Callable[[], T], source: str, path: str) -> T:
 
 
 _FILES: dict[tuple[str, int, int], dict[str, Any]] = {}  #: mappings read, by (path, mtime ns, size)
+_BUILT: dict[tuple[Any, ...], Any] = {}  #: objects built from files (:func:`built_once`), by key and file version
 
 
 @functools.lru_cache(maxsize=256)
@@ -227,11 +228,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     A file read before and not changed since (same modification time and size) is not parsed again: a copy of
     its mapping is returned (the fleet reads the same parameter files for every bag)."""
     p = Path(path)
-    try:
-        st = p.stat()
-        key: tuple[str, int, int] | None = (str(p.resolve()), st.st_mtime_ns, st.st_size)
-    except OSError:
-        key = None  # yaml_input.read names the problem
+    key = _file_key(p)
     if key is not None and key in _FILES:
         return copy.deepcopy(_FILES[key])
     data = yaml_input.read(p)
@@ -244,6 +241,43 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
             _FILES.pop(next(iter(_FILES)))
         _FILES[key] = copy.deepcopy(data)
     return data
+
+
+def _file_key(p: Path) -> tuple[str, int, int] | None:
+    """A file's identity and version: (resolved path, modification time ns, size); None when it cannot be
+    stat'ed (the reader names the problem)."""
+    try:
+        st = p.stat()
+        return str(p.resolve()), st.st_mtime_ns, st.st_size
+    except OSError:
+        return None
+
+
+def _frozen(v: Any) -> Any:
+    """An exact, hashable stand-in for an override value (type and repr); None for a type it does not cover."""
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return type(v).__name__, repr(v)
+    if isinstance(v, (list, tuple)):
+        items = tuple(_frozen(x) for x in v)
+        return None if None in items else (type(v).__name__, items)
+    return None
+
+
+def built_once(key: tuple[Any, ...] | None, path: str | Path, make: Callable[[], T]) -> T:
+    """``make()``, kept by ``key`` and the identity of the file ``path`` it reads (:func:`_file_key`): built
+    from a file read before and not changed since, it is the object built then. Why: the fleet builds the same
+    parameters and catalogue for every bag (0.57 ms of each: their checks and a copy of the file's mapping). Only
+    for immutable objects (frozen dataclasses of scalars and tuples, as every parameter class here is); ``key``
+    None: built every time. A build that fails is not kept, and fails again with its message."""
+    if key is None or (f := _file_key(Path(path))) is None:
+        return make()
+    full = (*key, f)
+    got = _BUILT.get(full)
+    if got is None:
+        if len(_BUILT) >= 64:
+            _BUILT.pop(next(iter(_BUILT)))
+        got = _BUILT[full] = make()
+    return cast(T, got)
 
 
 def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
@@ -273,10 +307,17 @@ def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
 
 
 def load_node_params(cls: type[T], path: str | Path, node: str, overrides: dict[str, Any] | None = None) -> T:
-    """A node's parameter dataclass from a ROS 2 parameter file, validated (one-line errors)."""
-    data = ros_section(load_yaml(path), str(path), node)
-    data.update(overrides or {})
-    return build(cls, data, source=str(path), path=f"/**/{node}.ros__parameters")
+    """A node's parameter dataclass from a ROS 2 parameter file, validated (one-line errors); the one built before
+    for the same file, section and overrides while the file is unchanged (:func:`built_once`)."""
+
+    def make() -> T:
+        data = ros_section(load_yaml(path), str(path), node)
+        data.update(overrides or {})
+        return build(cls, data, source=str(path), path=f"/**/{node}.ros__parameters")
+
+    given = tuple((str(k), _frozen(v)) for k, v in sorted((overrides or {}).items(), key=lambda kv: str(kv[0])))
+    known = all(v is not None for _, v in given)
+    return built_once((cls, str(path), node, given) if known else None, path, make)
 
 
 def node_params_yaml(node: str, params: Any) -> str:

@@ -19,7 +19,7 @@ from carbody_monitor.analysis.peaks import Peak
 from carbody_monitor.errors import ConfigError
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
-from carbody_monitor.schema import build, load_yaml, param
+from carbody_monitor.schema import build, built_once, load_yaml, param
 
 UNKNOWN = "unknown"
 
@@ -98,9 +98,13 @@ class Catalogue:
 def load_catalogue(path: str | Path | None = None) -> Catalogue:
     """Load ``config/catalogue.yaml`` (or ``path``), validated."""
     p = Path(path) if path is not None else config_path("catalogue.yaml")
-    data = dict(load_yaml(p))
-    data["source"] = str(p)
-    return build(Catalogue, data, source=str(p))
+
+    def make() -> Catalogue:
+        data = dict(load_yaml(p))
+        data["source"] = str(p)
+        return build(Catalogue, data, source=str(p))
+
+    return built_once((Catalogue, str(p)), p, make)  # the one built before while the file is unchanged
 
 
 @dataclasses.dataclass(frozen=True)

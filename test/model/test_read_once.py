@@ -46,3 +46,37 @@ def test_a_shared_model_equals_a_fresh_assembly_and_cannot_be_changed():
         np.testing.assert_array_equal(getattr(shared, name), getattr(fresh, name))
     with pytest.raises(ValueError):
         shared.K[0, 0] = 0.0
+
+
+def test_parameters_built_once_are_each_files_and_overrides_own(tmp_path):
+    """Built from a file unchanged since, the parameters are the object built then — for the same overrides
+    only, of the same types (a value it cannot key is built afresh); a changed file, a bad value or another
+    path is built again, with its own answer or error."""
+    from carbody_monitor.analysis.catalogue import load_catalogue
+    from carbody_monitor.analysis.params import load_analysis_params
+
+    p = tmp_path / "analysis.yaml"
+    p.write_text("/**/analysis_node:\n  ros__parameters:\n    n_averages: 8\n")
+    a = load_analysis_params(p)
+    assert load_analysis_params(p) is a and a.n_averages == 8
+    b = load_analysis_params(p, overrides={"n_averages": 4})
+    assert b is not a and b.n_averages == 4 and load_analysis_params(p, overrides={"n_averages": 4}) is b
+    as_int = load_analysis_params(p, overrides={"analysis_interval_s": 4})
+    as_float = load_analysis_params(p, overrides={"analysis_interval_s": 4.0})  # another type: keyed apart
+    assert as_int is not as_float and as_int == as_float
+    with pytest.raises(ConfigError, match="n_averages"):
+        load_analysis_params(p, overrides={"n_averages": 0})
+    with pytest.raises(ConfigError, match="n_averages"):  # a failed build is not kept
+        load_analysis_params(p, overrides={"n_averages": 0})
+    for _ in range(2):  # a value with no exact key (numpy's int, refused): built, and refused, each time
+        with pytest.raises(ConfigError, match=r"n_averages = .*must be an integer"):
+            load_analysis_params(p, overrides={"n_averages": np.int64(6)})
+    p.write_text("/**/analysis_node:\n  ros__parameters:\n    n_averages: 16\n")
+    os.utime(p, ns=(p.stat().st_atime_ns, p.stat().st_mtime_ns + 1_000_000))
+    assert load_analysis_params(p).n_averages == 16
+    cat = load_catalogue()
+    assert load_catalogue() is cat
+    copy = tmp_path / "catalogue.yaml"
+    copy.write_text(config_path("catalogue.yaml").read_text())
+    other = load_catalogue(copy)
+    assert other is not cat and other.source == str(copy) and other.items == cat.items
