@@ -212,8 +212,7 @@ def _made(make: Callable[[], T], source: str, path: str) -> T:
         raise ConfigError(f"{source}: {path or '<top>'}: {exc}") from exc
 
 
-_FILES: dict[tuple[str, int, int], dict[str, Any]] = {}  #: mappings read, by (path, mtime ns, size)
-_BUILT: dict[tuple[Any, ...], Any] = {}  #: objects built from files (:func:`built_once`), by key and file version
+_BUILT: dict[tuple[Any, ...], Any] = {}  #: what was built from files (:func:`built_once`), by key and file version
 
 
 @functools.lru_cache(maxsize=256)
@@ -226,20 +225,17 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML file into a mapping, with one-line errors (see :mod:`carbody_monitor.yaml_input`).
 
     A file read before and not changed since (same modification time and size) is not parsed again: a copy of
-    its mapping is returned (the fleet reads the same parameter files for every bag)."""
+    its mapping is returned (the fleet reads the same parameter files for every bag; :func:`built_once`)."""
     p = Path(path)
-    key = _file_key(p)
-    if key is not None and key in _FILES:
-        return copy.deepcopy(_FILES[key])
+    return copy.deepcopy(built_once(("mapping",), p, lambda: _mapping(p)))
+
+
+def _mapping(p: Path) -> dict[str, Any]:
     data = yaml_input.read(p)
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
-    if key is not None:
-        if len(_FILES) >= 64:
-            _FILES.pop(next(iter(_FILES)))
-        _FILES[key] = copy.deepcopy(data)
     return data
 
 
@@ -266,9 +262,10 @@ def _frozen(v: Any) -> Any:
 def built_once(key: tuple[Any, ...] | None, path: str | Path, make: Callable[[], T]) -> T:
     """``make()``, kept by ``key`` and the identity of the file ``path`` it reads (:func:`_file_key`): built
     from a file read before and not changed since, it is the object built then. Why: the fleet builds the same
-    parameters and catalogue for every bag (0.57 ms of each: their checks and a copy of the file's mapping). Only
-    for immutable objects (frozen dataclasses of scalars and tuples, as every parameter class here is); ``key``
-    None: built every time. A build that fails is not kept, and fails again with its message."""
+    parameters and catalogue for every bag (0.57 ms of each: their checks and a copy of the file's mapping). What
+    is kept is handed out as it is: only for immutable objects (frozen dataclasses of scalars and tuples, as every
+    parameter class here is), or for a caller that copies it (:func:`load_yaml`'s mappings); ``key`` None: built
+    every time. A build that fails is not kept, and fails again with its message."""
     if key is None or (f := _file_key(Path(path))) is None:
         return make()
     full = (*key, f)
