@@ -175,8 +175,8 @@ class StreamingWelch:
         self._buf = np.empty(self._capacity)
         self._n = 0
         self._work = _Workspace(params, BATCH)
-        self._ahead_work: _Workspace | None = None  # made at the first preview (a reader's; a live node never has one)
-        self._ahead_x = self._buf[:0]
+        # a preview's workspace and samples, made at the first (a reader's; a live node never has one)
+        self._ahead_space: tuple[_Workspace, Array] | None = None
         self._ahead: _Ahead | None = None
         self._ring = np.zeros((params.n_averages, params.nperseg // 2 + 1))
         self._count = 0  # segments computed so far
@@ -267,12 +267,12 @@ class StreamingWelch:
         need = span - self._n
         if future.ndim == 2:  # blocks (rows): only those the segments reach are joined
             future = future[: -(-need // future.shape[1])].reshape(-1)
-        if self._ahead_work is None:  # kept, as the feed's (see BATCH), with its samples' array
-            self._ahead_work, self._ahead_x = _Workspace(p, BATCH), np.empty(self._capacity)
-        x = self._ahead_x[:span]
+        if self._ahead_space is None:  # kept, as the feed's are (see BATCH)
+            self._ahead_space = _Workspace(p, BATCH), np.empty(self._capacity)
+        work, x = self._ahead_space[0], self._ahead_space[1][:span]
         x[: self._n] = self._buf[: self._n]
         x[self._n :] = future[:need]
-        pxx, spec = self._ahead_work.periodograms(x, k, self.win, self._scale)
+        pxx, spec = work.periodograms(x, k, self.win, self._scale)
         self._ahead = _Ahead(c, k, self.samples_in - self._n, x, pxx, spec)
 
     def reset(self) -> None:
