@@ -6,6 +6,11 @@ the baseline is one ``scipy.signal.welch`` call per channel with the same segmen
 window. Each side runs ``--repeat`` times, alternating, and its best time counts (the machine's speed
 drifts between runs; welch's first call was the slowest of three). Targets: at most 1.0x the cost of
 welch (issue 27), at least 1000x real time.
+
+Also measured, alternating with them (no target): the monitor's spectral path alone — the same Monitor fed the
+same blocks (every channel check, the streaming Welch, the mount's segment pairs), its snapshots taken and
+dropped instead of analysed, no report — which is what welch computes; the rest of the monitor's time is the
+analysis welch does not do (peaks, attribution, line tests, the mount's fit, judgement, reports).
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ def main() -> int:
         for c, x in chunk.items():
             data[c][lo : lo + x.size] = x
 
-    ours, base = [], []
+    ours, base, spectral = [], [], []
     for _ in range(args.repeat):  # alternating, each side's best: this machine's speed drifts by tens of %
         mon = Monitor(params, cfg, load_catalogue())
         t0 = time.perf_counter()
@@ -60,17 +65,29 @@ def main() -> int:
             mon.update(now)
         ours.append(time.perf_counter() - t0)
 
+        mon = Monitor(params, cfg, load_catalogue())  # the spectral path alone: snapshots dropped, not analysed
+        t0 = time.perf_counter()
+        for k in range(n // block):
+            for c, x in data.items():
+                mon.feed_block(c, x[k * block : (k + 1) * block], (k + 1) * block / fs, seq=k)
+            for ch in mon.inputs.values():
+                ch.take_pending()
+        spectral.append(time.perf_counter() - t0)
+
         t0 = time.perf_counter()
         for x in data.values():
             welch(x, fs=fs, window=params.window, nperseg=mon.welch_params.nperseg,
                   noverlap=mon.welch_params.noverlap)
         base.append(time.perf_counter() - t0)
-    t_ours, t_welch = min(ours), min(base)
+    t_ours, t_welch, t_spectral = min(ours), min(base), min(spectral)
     res = {
         "ours_s": t_ours,
         "welch_s": t_welch,
-        "repeats": {"ours_s": ours, "welch_s": base},
+        "spectral_s": t_spectral,
+        "repeats": {"ours_s": ours, "welch_s": base, "spectral_s": spectral},
         "cost_ratio": t_ours / t_welch,
+        "spectral_ratio": t_spectral / t_welch,
+        "analysis_share": 1 - t_spectral / t_ours,
         "realtime_factor": args.hours * 3600 / t_ours,
     }
     if args.json:
@@ -83,6 +100,10 @@ def main() -> int:
         print(
             f"scipy.signal.welch on the same data: {t_welch:.2f} s -> cost ratio {t_ours / t_welch:.2f} "
             "(target <= 1.0, issue 27)"
+        )
+        print(
+            f"the monitor's spectral path alone (feed and streaming Welch, no analysis): {t_spectral:.2f} s -> "
+            f"{t_spectral / t_welch:.2f} of welch; the analysis is {100 * res['analysis_share']:.0f} % of the monitor"
         )
     return 0
 

@@ -44,6 +44,8 @@ def main() -> int:
                 f"{a['cost_ratio']:.2f}",
                 "<= 1.0x welch",
             ),
+            ("analysis: the monitor's spectral path alone", f"{a['spectral_s']:.2f} s", f"welch {a['welch_s']:.2f} s",
+             f"{a['spectral_ratio']:.2f}", "(reported)"),
             ("analysis: real-time factor", f"{a['realtime_factor']:.0f}x RT", "real time", "", ">= 1000x"),
         ]
     d = run("bench_detection.py")
