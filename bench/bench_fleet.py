@@ -91,13 +91,16 @@ def one_run(scheduler: str, workers: int, archive: str, store: str) -> dict[str,
     return {"seconds": time.perf_counter() - t0, "bags": run.bags_new}
 
 
-#: a cluster as a depot keeps one running: a scheduler and N worker processes with the local cluster's settings,
-#: in a process of its own, its address printed, open until its stdin closes
+#: a cluster as a depot keeps one running: a scheduler and N worker processes with the local cluster's settings
+#: and environment (glibc's malloc thresholds: the README's advice for a depot's workers), in a process of its own,
+#: its address printed, open until its stdin closes
 CLUSTER = r"""
+import os
 import sys
 import dask
 from dask.distributed import LocalCluster
-from carbody_monitor.fleet.run import worker_settings
+from carbody_monitor.fleet.run import worker_environment, worker_settings
+os.environ.update(worker_environment())  # the fork server Dask starts, and the workers forked from it, take it
 with dask.config.set(worker_settings()):
     cluster = LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)

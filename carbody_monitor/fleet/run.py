@@ -33,9 +33,13 @@ WORKER_START_METHOD = "forkserver"  #: how the local cluster starts its worker p
 #: analysis, which the rows import at their first bag: 0.3 s of each worker's first task else)
 PRELOAD = ["distributed", "carbody_monitor.fleet.rows", "carbody_monitor.offline.analyze"]
 PRE_SPAWN = "distributed.nanny.pre-spawn-environ"  #: Dask's key of the environment a worker process starts with
+#: glibc's malloc thresholds in the workers (see worker_settings): the ceiling of glibc's dynamic mmap threshold on
+#: 64-bit (32 MiB), and twice it for the trim threshold, as that dynamic rule sets it
+MMAP_THRESHOLD = 32 << 20
 #: the environment the workers start with (see worker_settings); None: not set (Dask leaves such a variable out)
 WORKER_ENVIRONMENT: dict[str, int | None] = {
-    "MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
+    "MALLOC_MMAP_THRESHOLD_": MMAP_THRESHOLD, "MALLOC_TRIM_THRESHOLD_": 2 * MMAP_THRESHOLD,
+    "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
 }
 
 
@@ -58,12 +62,17 @@ def worker_settings() -> dict[str, Any]:
 
     - The workers' statistical profiler (a thread sampling every 10 ms) is off: it holds the GIL of a
       Python-heavy task for nothing here.
-    - No MALLOC_TRIM_THRESHOLD_ (Dask's is 64 kB, so that workers give memory back): any threshold set turns off
-      glibc's dynamic mmap threshold (mallopt(3)), so every array over 128 KiB (a PSD's segments) was mapped and
-      faulted in afresh. With 64 kB a bag took 1.5x the CPU it takes in one process (2.3 s against 1.5 s for 40
-      bags); with 128 MiB one worker still took 233,000 page faults for the 280 bags of ``bench_fleet`` against
-      69,000 without one (the scheduler's, the fork server's and the worker's processes; 26,000 in one process
-      for all of them, 20,000 of which its imports). A worker's allocator is then one process's.
+    - glibc's malloc thresholds fixed (mallopt(3)): mmap 32 MiB, trim 64 MiB. A worker runs its tasks in a thread,
+      not its main thread, and glibc gives that thread an arena of its own, whose memory went back to the system
+      at the end of every bag and was faulted in again at the next: without any threshold set, one worker took
+      408,000–464,000 page faults for the 280 bags of ``bench_fleet`` (1,460 a bag) and 7.6–9.3 s of CPU, against
+      17,000 faults and 5.8–6.7 s in the serial process, whose main thread's dynamic thresholds rise after its
+      first bag. A trim threshold alone (Dask's own is 64 kB, so that workers give memory back) turns the dynamic
+      mmap threshold off at 128 KiB, and every array over that (a PSD's segments) is mapped afresh: 461,000
+      faults with 64 MiB; with 64 kB a bag took 1.5x its CPU in one process. Both set, at the values glibc's
+      dynamic rule reaches: 11,000–13,500 faults and 6.8–7.3 s (2026-12-25, the worker's own counts). The cost:
+      a worker keeps up to 64 MiB freed at the top of a heap instead of returning it, and its arrays up to
+      32 MiB come from its heaps.
     - The numerical libraries run one thread a worker (Dask's defaults, declared here because the fork server
       takes them from us: see :func:`_start_forkserver`).
     """

@@ -217,8 +217,7 @@ def _worker_state() -> tuple[dict[str, str], bool]:
 
 def test_local_workers_start_with_their_environment_and_the_analysis_imported():
     """The fork server, started before Dask is imported, gives the workers the environment of worker_settings
-    (one numerical thread; no trim threshold, which would turn glibc's dynamic mmap threshold off) and the
-    analysis already imported."""
+    (one numerical thread; glibc's malloc thresholds) and the analysis already imported."""
     import cloudpickle
     import dask
     from dask.distributed import Client, LocalCluster
@@ -232,10 +231,42 @@ def test_local_workers_start_with_their_environment_and_the_analysis_imported():
     ) as cluster, Client(cluster) as client:
         states = list(client.run(_worker_state).values())
     assert len(states) == 2
-    ours = _start_environment().get("MALLOC_TRIM_THRESHOLD_")  # a threshold of the user's own stays theirs
     for env, imported in states:
         assert {k: env.get(k) for k in worker_environment()} == worker_environment()
-        assert env["OMP_NUM_THREADS"] == "1" and env.get("MALLOC_TRIM_THRESHOLD_") == ours and imported
+        assert env["OMP_NUM_THREADS"] == "1" and env["MALLOC_MMAP_THRESHOLD_"] == str(32 << 20) and imported
+
+
+def _page_faults() -> int:
+    """This process's minor page faults so far."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+
+def test_a_worker_does_not_fault_its_memory_in_afresh_at_every_bag(fleet):
+    """A worker runs its tasks in a thread with a malloc arena of its own: with glibc's default thresholds the
+    memory of a bag went back to the system and was faulted in again at the next (~1,460 page faults a 20 s
+    bag); with worker_settings' thresholds a bag of a second pass takes a few tens, as in the serial process."""
+    import cloudpickle
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    from carbody_monitor.bag.discover import find_bags
+    from carbody_monitor.fleet.rows import analyze_many
+    from carbody_monitor.fleet.run import _start_forkserver, worker_settings
+
+    _, archive, _, _, _ = fleet
+    paths = [str(p) for p in find_bags(archive, [])]
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import the tests
+    _start_forkserver()
+    with dask.config.set(worker_settings()), LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster, Client(cluster) as client:
+        client.submit(analyze_many, paths, str(archive), pure=False).result(timeout=300)  # the first pass warms
+        before = next(iter(client.run(_page_faults).values()))
+        client.submit(analyze_many, paths, str(archive), pure=False).result(timeout=300)
+        per_bag = (next(iter(client.run(_page_faults).values())) - before) / len(paths)
+    assert len(paths) == CARS * DAYS and per_bag < 300, f"{per_bag:.0f} page faults a bag"
 
 
 @pytest.mark.parametrize("bags,workers", [(280, 2), (280, 1), (24, 2), (7, 3), (1, 2), (0, 2), (1000, 8)])
