@@ -66,11 +66,11 @@ def worker_settings() -> dict[str, Any]:
       not its main thread, and glibc gives that thread an arena of its own, whose memory went back to the system
       at the end of every bag and was faulted in again at the next: without any threshold set, one worker took
       408,000–464,000 page faults for the 280 bags of ``bench_fleet`` (1,460 a bag) and 7.6–9.3 s of CPU, against
-      17,000 faults and 5.8–6.7 s in the serial process (a thread of a plain process does the same: 141,000 to
+      17,000 faults and 5.8–6.6 s in the serial process (a thread of a plain process does the same: 141,000 to
       147,000 faults for 100 bags against 6,000–10,000 in its main thread). A trim threshold alone (Dask's own is
       64 kB, so that workers give memory back) turns the dynamic mmap threshold off at 128 KiB, and every array
       over that (a PSD's segments) is mapped afresh: 461,000 faults with 64 MiB; with 64 kB a bag took 1.5x its
-      CPU in one process. Both set, at the values glibc's dynamic rule reaches: 11,000–13,500 faults and 6.8–7.3 s
+      CPU in one process. Both set, at the values glibc's dynamic rule reaches: 11,000–13,500 faults and 6.8–7.2 s
       (2026-12-25, the worker's own counts). The cost: a worker keeps up to 64 MiB freed at the top of a heap
       instead of returning it, and its arrays up to 32 MiB come from its heaps.
     - The numerical libraries run one thread a worker (Dask's defaults, declared here because the fork server
