@@ -65,7 +65,7 @@ def worker_settings() -> dict[str, Any]:
     - glibc's malloc thresholds fixed (mallopt(3)): mmap 32 MiB, trim 64 MiB. A worker runs its tasks in a thread,
       not its main thread, and glibc gives that thread an arena of its own, whose memory went back to the system
       at the end of every bag and was faulted in again at the next: without any threshold set, one worker took
-      408,000–464,000 page faults for the 280 bags of ``bench_fleet`` (1,460 a bag) and 7.6–9.3 s of CPU, against
+      408,000–413,000 page faults for the 280 bags of ``bench_fleet`` (1,460 a bag) and 7.6–9.3 s of CPU, against
       17,000 faults and 5.8–6.6 s in the serial process (a thread of a plain process does the same: 141,000 to
       147,000 faults for 100 bags against 6,000–10,000 in its main thread). A trim threshold alone (Dask's own is
       64 kB, so that workers give memory back) turns the dynamic mmap threshold off at 128 KiB, and every array
