@@ -244,9 +244,9 @@ def _page_faults() -> int:
 
 
 def test_a_worker_does_not_fault_its_memory_in_afresh_at_every_bag(fleet):
-    """A worker runs its tasks in a thread with a malloc arena of its own: with glibc's default thresholds the
-    memory of a bag went back to the system and was faulted in again at the next (~1,460 page faults a 20 s
-    bag); with worker_settings' thresholds a bag of a second pass takes a few tens, as in the serial process."""
+    """A worker runs its tasks in a thread, not its main thread: with glibc's default thresholds the memory of a
+    bag went back to the system and was faulted in again at the next (917 page faults a bag of this archive's
+    second pass); with worker_settings' thresholds ~110 (24 bags of bench_fleet's archive)."""
     import cloudpickle
     import dask
     from dask.distributed import Client, LocalCluster
