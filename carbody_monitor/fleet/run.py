@@ -36,8 +36,8 @@ PRE_SPAWN = "distributed.nanny.pre-spawn-environ"  #: Dask's key of the environm
 #: glibc's malloc thresholds in the workers (see worker_settings): the ceiling of glibc's dynamic mmap threshold on
 #: 64-bit (32 MiB), and twice it for the trim threshold, as that dynamic rule sets it
 MMAP_THRESHOLD = 32 << 20
-#: the environment the workers start with (see worker_settings); None: not set (Dask leaves such a variable out)
-WORKER_ENVIRONMENT: dict[str, int | None] = {
+#: the environment the workers start with (see worker_settings)
+WORKER_ENVIRONMENT: dict[str, int] = {
     "MALLOC_MMAP_THRESHOLD_": MMAP_THRESHOLD, "MALLOC_TRIM_THRESHOLD_": 2 * MMAP_THRESHOLD,
     "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
 }
@@ -82,8 +82,8 @@ def worker_settings() -> dict[str, Any]:
 
 
 def worker_environment() -> dict[str, str]:
-    """The environment variables the workers are given (those of :data:`WORKER_ENVIRONMENT` that are set)."""
-    return {k: str(v) for k, v in WORKER_ENVIRONMENT.items() if v is not None}
+    """The environment variables the workers are given (:data:`WORKER_ENVIRONMENT`, as strings)."""
+    return {k: str(v) for k, v in WORKER_ENVIRONMENT.items()}
 
 
 def _start_forkserver() -> None:
