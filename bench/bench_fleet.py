@@ -95,12 +95,11 @@ def one_run(scheduler: str, workers: int, archive: str, store: str) -> dict[str,
 #: and environment (glibc's malloc thresholds: the README's advice for a depot's workers), in a process of its own,
 #: its address printed, open until its stdin closes
 CLUSTER = r"""
-import os
 import sys
 import dask
 from dask.distributed import LocalCluster
-from carbody_monitor.fleet.run import worker_environment, worker_settings
-os.environ.update(worker_environment())  # the fork server Dask starts, and the workers forked from it, take it
+from carbody_monitor.fleet.run import _start_forkserver, worker_settings
+_start_forkserver()  # as analyze_fleet starts its local cluster's: the workers' environment and the analysis
 with dask.config.set(worker_settings()):
     cluster = LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)
