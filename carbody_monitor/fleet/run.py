@@ -41,6 +41,12 @@ WORKER_ENVIRONMENT: dict[str, int] = {
     "MALLOC_MMAP_THRESHOLD_": MMAP_THRESHOLD, "MALLOC_TRIM_THRESHOLD_": 2 * MMAP_THRESHOLD,
     "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1,
 }
+#: the periodic callbacks of the local cluster's event loops, less often than Dask's defaults (see worker_settings)
+EVENT_LOOP_INTERVALS = {
+    "distributed.admin.tick.interval": "1s",  # Dask's 20 ms: a health check that only logs a loop blocked > 3 s
+    "distributed.admin.system-monitor.interval": "2s",  # 500 ms: psutil samples for the dashboard, which is off
+    "distributed.worker.memory.monitor-interval": "500ms",  # 100 ms: the spill, pause and terminate checks
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,10 +79,15 @@ def worker_settings() -> dict[str, Any]:
       CPU in one process. Both set, at the values glibc's dynamic rule reaches: 11,000–13,500 faults and 6.8–7.2 s
       (2026-12-25, the worker's own counts). The cost: a worker keeps up to 64 MiB freed at the top of a heap
       instead of returning it, and its arrays up to 32 MiB come from its heaps.
+    - The event loops' periodic callbacks less often (:data:`EVENT_LOOP_INTERVALS`). A worker's event loop and
+      its task run in two threads, and the loop wakes at every callback, taking the GIL from the task. At Dask's
+      defaults (mostly the 20 ms tick), the loop's thread used 0.20–0.23 s of an 8 s task and the task's thread
+      7.81–7.83 s; with these, 0.03–0.05 s and 7.95–7.96 s. Idle for 10 s, a worker used 0.23–0.29 s and this
+      process (scheduler and nannies) 0.35–0.44 s; with these, 0.04–0.05 s and 0.08–0.10 s (2026-12-25).
     - The numerical libraries run one thread a worker (Dask's defaults, declared here because the fork server
       takes them from us: see :func:`_start_forkserver`).
     """
-    return {"distributed.worker.profile.enabled": False,
+    return {"distributed.worker.profile.enabled": False, **EVENT_LOOP_INTERVALS,
             **{f"{PRE_SPAWN}.{k}": v for k, v in WORKER_ENVIRONMENT.items()},
             "distributed.worker.multiprocessing-method": WORKER_START_METHOD}
 

@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -215,21 +216,32 @@ def _worker_state() -> tuple[dict[str, str], bool]:
     return _start_environment(), "carbody_monitor.offline.analyze" in sys.modules
 
 
+def _loop_intervals(dask_worker: Any) -> tuple[float, float, float]:
+    """A worker's event-loop tick, system monitor and memory monitor periods (s), as its callbacks run them."""
+    calls = dask_worker.periodic_callbacks
+    return (calls["tick"].callback_time / 1e3, calls["monitor"].callback_time / 1e3,
+            dask_worker.memory_manager.memory_monitor_interval)
+
+
 def test_local_workers_start_with_their_environment_and_the_analysis_imported():
     """The fork server, started before Dask is imported, gives the workers the environment of worker_settings
-    (one numerical thread; glibc's malloc thresholds) and the analysis already imported."""
+    (one numerical thread; glibc's malloc thresholds) and the analysis already imported; their event loops
+    wake at the intervals of EVENT_LOOP_INTERVALS, not Dask's defaults (20 ms, 500 ms, 100 ms)."""
     import cloudpickle
     import dask
     from dask.distributed import Client, LocalCluster
 
-    from carbody_monitor.fleet.run import _start_forkserver, worker_environment, worker_settings
+    from carbody_monitor.fleet.run import EVENT_LOOP_INTERVALS, _start_forkserver, worker_environment, worker_settings
 
+    assert set(EVENT_LOOP_INTERVALS) <= set(worker_settings())
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import the tests
     _start_forkserver()
     with dask.config.set(worker_settings()), LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
     ) as cluster, Client(cluster) as client:
         states = list(client.run(_worker_state).values())
+        intervals = list(client.run(_loop_intervals).values())
+    assert intervals == [(1.0, 2.0, 0.5)] * 2
     assert len(states) == 2
     for env, imported in states:
         assert {k: env.get(k) for k in worker_environment()} == worker_environment()
