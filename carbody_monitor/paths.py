@@ -13,11 +13,14 @@ from pathlib import Path
 from carbody_monitor.errors import ConfigError
 
 PACKAGE = "carbody_monitor"
+#: ``config/`` beside the package, resolved once: the resolution is a system call per component of the path (21 µs
+#: here), and the offline analysis looks up its three configuration files at every bag
+BESIDE = Path(__file__).resolve().parents[1] / "config"
 
 
 def config_dirs() -> list[Path]:
     """Candidate configuration folders, most specific first."""
-    dirs = [Path(__file__).resolve().parents[1] / "config"]
+    dirs = [BESIDE]
     prefixes = [sys.prefix] + [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     dirs += [Path(p) / "share" / PACKAGE / "config" for p in prefixes]
     return dirs
