@@ -184,8 +184,9 @@ def with_values(params: T, values: dict[str, Any], source: str = "<mapping>", pa
     added, without converting every other field again (the offline analysis adds what the bag says).
 
     The same ``params`` object, values (:func:`_frozen`), source and path give the answer made before, immutable
-    (see :func:`built_once`): the fleet adds the same values to the same parameters at every bag (52 µs made, 6 kept).
-    Kept by the object's identity, not its value: hashing ~60 fields costs half of making the answer again."""
+    (see :func:`built_once`): the fleet adds the same values to the same parameters at every bag (52 µs to make the
+    answer, 6 µs to fetch it). Kept by the object's identity, not its value: hashing ~60 fields costs half of making
+    it again."""
     given = tuple((str(k), _frozen(v)) for k, v in values.items())
     key = (id(params), given, source, path) if all(v is not None for _, v in given) else None
     kept = _WITH.get(key)  # None is never a key
