@@ -22,6 +22,7 @@ from typing import Any, TypeVar, cast
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.kept import built_once, keep, values_key
 
 T = TypeVar("T")
 
@@ -183,20 +184,18 @@ def with_values(params: T, values: dict[str, Any], source: str = "<mapping>", pa
     cross-field checks made again: :func:`build`'s answer on the mapping ``params`` came from with ``values``
     added, without converting every other field again (the offline analysis adds what the bag says).
 
-    The same ``params`` object, values (:func:`_frozen`), source and path give the answer made before, immutable
-    (see :func:`built_once`): the fleet adds the same values to the same parameters at every bag (52 µs to make the
-    answer, 6 µs to fetch it). Kept by the object's identity, not its value: hashing ~60 fields costs half of making
-    it again."""
-    given = tuple((str(k), _frozen(v)) for k, v in values.items())
-    key = (id(params), given, source, path) if all(v is not None for _, v in given) else None
+    The same ``params`` object, values (:func:`~carbody_monitor.kept.values_key`), source and path give the answer
+    made before, immutable (see :func:`~carbody_monitor.kept.built_once`): the fleet adds the same values to the
+    same parameters at every bag (52 µs to make the answer, 6 µs to fetch it). Kept by the object's identity, not
+    its value: hashing ~60 fields costs half of making it again."""
+    given = values_key(values)
+    key = (id(params), given, source, path) if given is not None else None
     kept = _WITH.get(key)  # None is never a key
     if kept is not None and kept[0] is params:  # the entry holds its params: their id is not reused while kept
         return cast(T, kept[1])
     got = _with_values(params, values, source, path)
     if key is not None:
-        if len(_WITH) >= 64:
-            _WITH.pop(next(iter(_WITH)))
-        _WITH[key] = (params, got)
+        keep(_WITH, key, (params, got))
     return got
 
 
@@ -229,7 +228,6 @@ def _made(make: Callable[[], T], source: str, path: str) -> T:
         raise ConfigError(f"{source}: {path or '<top>'}: {exc}") from exc
 
 
-_BUILT: dict[tuple[Any, ...], Any] = {}  #: what was built from files (:func:`built_once`), by key and file version
 _WITH: dict[tuple[Any, ...] | None, tuple[Any, Any]] = {}  #: what :func:`with_values` made: (params, answer)
 
 
@@ -243,7 +241,8 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML file into a mapping, with one-line errors (see :mod:`carbody_monitor.yaml_input`).
 
     A file read before and not changed since (same modification time and size) is not parsed again: a copy of
-    its mapping is returned (the fleet reads the same parameter files for every bag; :func:`built_once`)."""
+    its mapping is returned (the fleet reads the same parameter files for every bag;
+    :func:`~carbody_monitor.kept.built_once`)."""
     p = Path(path)
     return copy.deepcopy(built_once(("mapping",), p, lambda: _mapping(p)))
 
@@ -255,44 +254,6 @@ def _mapping(p: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
     return data
-
-
-def _file_key(p: Path) -> tuple[str, int, int] | None:
-    """A file's identity and version: (resolved path, modification time ns, size); None when it cannot be
-    stat'ed (the reader names the problem)."""
-    try:
-        st = p.stat()
-        return str(p.resolve()), st.st_mtime_ns, st.st_size
-    except OSError:
-        return None
-
-
-def _frozen(v: Any) -> Any:
-    """An exact, hashable stand-in for an override value (type and repr); None for a type it does not cover."""
-    if type(v) in (type(None), bool, int, float, str):  # exact types: a subclass may print or compare otherwise
-        return type(v).__name__, repr(v)
-    if type(v) in (list, tuple):
-        items = tuple(_frozen(x) for x in v)
-        return None if None in items else (type(v).__name__, items)
-    return None
-
-
-def built_once(key: tuple[Any, ...] | None, path: str | Path, make: Callable[[], T]) -> T:
-    """``make()``, kept by ``key`` and the identity of the file ``path`` it reads (:func:`_file_key`): built
-    from a file read before and not changed since, it is the object built then. Why: the fleet builds the same
-    parameters and catalogue for every bag (0.57 ms of each: their checks and a copy of the file's mapping). What
-    is kept is handed out as it is: only for immutable objects (frozen dataclasses of scalars and tuples, as every
-    parameter class here is), or for a caller that copies it (:func:`load_yaml`'s mappings); ``key`` None: built
-    every time. A build that fails is not kept, and fails again with its message."""
-    if key is None or (f := _file_key(Path(path))) is None:
-        return make()
-    full = (*key, f)
-    got = _BUILT.get(full)
-    if got is None:
-        if len(_BUILT) >= 64:
-            _BUILT.pop(next(iter(_BUILT)))
-        got = _BUILT[full] = make()
-    return cast(T, got)
 
 
 def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
@@ -323,16 +284,16 @@ def ros_section(data: dict[str, Any], source: str, node: str) -> dict[str, Any]:
 
 def load_node_params(cls: type[T], path: str | Path, node: str, overrides: dict[str, Any] | None = None) -> T:
     """A node's parameter dataclass from a ROS 2 parameter file, validated (one-line errors); the one built before
-    for the same file, section and overrides while the file is unchanged (:func:`built_once`)."""
+    for the same file, section and overrides while the file is unchanged
+    (:func:`~carbody_monitor.kept.built_once`)."""
 
     def make() -> T:
         data = ros_section(load_yaml(path), str(path), node)
         data.update(overrides or {})
         return build(cls, data, source=str(path), path=f"/**/{node}.ros__parameters")
 
-    given = tuple((str(k), _frozen(v)) for k, v in sorted((overrides or {}).items(), key=lambda kv: str(kv[0])))
-    known = all(v is not None for _, v in given)
-    return built_once((cls, str(path), node, given) if known else None, path, make)
+    given = values_key(overrides or {})
+    return built_once((cls, str(path), node, given) if given is not None else None, path, make)
 
 
 def node_params_yaml(node: str, params: Any) -> str:

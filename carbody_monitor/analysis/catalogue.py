@@ -17,9 +17,10 @@ from pathlib import Path
 
 from carbody_monitor.analysis.peaks import Peak
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.kept import built_once
 from carbody_monitor.model.vehicle import VehicleConfig
 from carbody_monitor.paths import config_path
-from carbody_monitor.schema import build, built_once, load_yaml, param
+from carbody_monitor.schema import build, load_yaml, param
 
 UNKNOWN = "unknown"
 

@@ -3,7 +3,7 @@
 
 The floors, bottom first (the README's architecture diagram is this list):
 
-    base        contract, errors, schema, settings, yaml_input, paths
+    base        contract, errors, schema, kept, settings, yaml_input, paths
     model       the physics of the vertical model
     analysis    signal processing and the monitor (numpy/scipy)
     sim         the simulation engine over the model
@@ -34,7 +34,7 @@ from pathlib import Path
 
 from testpaths import ROOT
 
-BASE = ("contract", "errors", "schema", "settings", "yaml_input", "paths")
+BASE = ("contract", "errors", "schema", "kept", "settings", "yaml_input", "paths")
 ROOMS = (
     "base", "model", "analysis", "sim", "studies", "validation", "wire", "bag", "plots", "offline", "onboard",
     "live", "fleet", "nodes", "sim_node", "demo", "cli",
