@@ -97,12 +97,10 @@ def one_run(scheduler: str, workers: int, archive: str, store: str) -> dict[str,
 CLUSTER = r"""
 import sys
 import dask
-from dask.distributed import LocalCluster
-from carbody_monitor.fleet.run import _start_forkserver, worker_settings
+from carbody_monitor.fleet.run import _start_forkserver, local_cluster, worker_settings
 _start_forkserver()  # as analyze_fleet starts its local cluster's: the workers' environment and the analysis
 with dask.config.set(worker_settings()):
-    cluster = LocalCluster(n_workers=int(sys.argv[1]), threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+    cluster = local_cluster(int(sys.argv[1]))
     print(cluster.scheduler_address, flush=True)
     sys.stdin.read()
     cluster.close()

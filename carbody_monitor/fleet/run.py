@@ -128,6 +128,17 @@ def task_sizes(bags: int, workers: int) -> list[int]:
     return sizes
 
 
+def local_cluster(workers: int) -> Any:
+    """The local cluster of ``workers`` worker processes of one thread each, no dashboard, its logs errors only;
+    started inside ``dask.config.set(worker_settings())``, after :func:`_start_forkserver`, as :func:`analyze_fleet`
+    starts it (the tests and ``bench_fleet`` start theirs here too)."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    )
+
+
 def _run(
     paths: list[str], root: str, scheduler: str, workers: int, progress: Callable[[int, int, str], None],
     config: str | None = None,
@@ -139,14 +150,12 @@ def _run(
             progress(i + 1, len(paths), p)
         return rows
     import dask
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     with dask.config.set(worker_settings()):
         cluster = None
         if scheduler == "local":
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-            )
+            cluster = local_cluster(workers)
             client = Client(cluster)
         else:
             try:

@@ -229,22 +229,20 @@ def test_local_workers_start_with_their_environment_and_the_analysis_imported():
     wake at the intervals of EVENT_LOOP_INTERVALS, not Dask's defaults (20 ms, 500 ms, 100 ms)."""
     import cloudpickle
     import dask
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    from carbody_monitor.fleet.run import EVENT_LOOP_INTERVALS, _start_forkserver, worker_environment, worker_settings
+    from carbody_monitor.fleet import run
 
-    assert set(EVENT_LOOP_INTERVALS) <= set(worker_settings())
+    assert set(run.EVENT_LOOP_INTERVALS) <= set(run.worker_settings())
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import the tests
-    _start_forkserver()
-    with dask.config.set(worker_settings()), LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-    ) as cluster, Client(cluster) as client:
+    run._start_forkserver()
+    with dask.config.set(run.worker_settings()), run.local_cluster(2) as cluster, Client(cluster) as client:
         states = list(client.run(_worker_state).values())
         intervals = list(client.run(_loop_intervals).values())
     assert intervals == [(1.0, 2.0, 0.5)] * 2
     assert len(states) == 2
     for env, imported in states:
-        assert {k: env.get(k) for k in worker_environment()} == worker_environment()
+        assert {k: env.get(k) for k in run.worker_environment()} == run.worker_environment()
         assert env["OMP_NUM_THREADS"] == "1" and env["MALLOC_MMAP_THRESHOLD_"] == str(32 << 20) and imported
 
 
@@ -261,19 +259,17 @@ def test_a_worker_does_not_fault_its_memory_in_afresh_at_every_bag(fleet):
     second pass); with worker_settings' thresholds ~110 (24 bags of bench_fleet's archive)."""
     import cloudpickle
     import dask
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     from carbody_monitor.bag.discover import find_bags
     from carbody_monitor.fleet.rows import analyze_many
-    from carbody_monitor.fleet.run import _start_forkserver, worker_settings
+    from carbody_monitor.fleet.run import _start_forkserver, local_cluster, worker_settings
 
     _, archive, _, _, _ = fleet
     paths = [str(p) for p in find_bags(archive, [])]
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import the tests
     _start_forkserver()
-    with dask.config.set(worker_settings()), LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-    ) as cluster, Client(cluster) as client:
+    with dask.config.set(worker_settings()), local_cluster(1) as cluster, Client(cluster) as client:
         client.submit(analyze_many, paths, str(archive), pure=False).result(timeout=300)  # the first pass warms
         before = next(iter(client.run(_page_faults).values()))
         client.submit(analyze_many, paths, str(archive), pure=False).result(timeout=300)
