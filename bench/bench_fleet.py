@@ -5,16 +5,18 @@ The archive (``dataset fleet``, default 40 cars x 7 days of 20 s snapshots, 280 
 are compared: Dask with 1 worker against serial (the scheduler's overhead, target within 15 %) and 2 workers against
 1 (the scaling, target >= 1.8x on 2 cores, issue 27). The same two rows are also measured on a cluster that is
 already running, as a depot keeps one (``--scheduler tcp://``, its workers having run the archive once): the
-scheduler and the scaling without the cluster's start, each the best of ``--repeat`` runs on its cluster. Serial,
-Dask 1 and Dask 2 run ``--repeat`` times each (default 3), alternating, and each configuration's best run counts,
-as does the baseline's best: single runs on this machine drift by tens of percent (one whole run read Dask 1 worker
-at 0.76 of serial, a rerun of the same code alone at 0.96; a single run on a running cluster read 2 workers at
-1.37x of 1). The stores of all runs must be equal. Each run is a fresh process (a user's run: no cluster, no worker
-server and no cache left by the run before), timed from after its imports. Every process runs with one BLAS/OpenMP
-thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the scheduler, not two
-BLAS threads against one (with numpy's default threads the serial run is ~10 % faster on 2 cores). Also printed: the
-analysis cost per recorded hour (serial seconds per hour of snapshots), from which the README sizes a cluster for a
-fleet.
+scheduler and the scaling without the cluster's start, each the best of ``--repeat`` runs on its cluster, with the
+CPU its workers used a bag (each worker's own count, read before and after the run): whether two workers analyse a
+bag as cheaply as one, apart from the fixed costs in a run's wall time (this process's import of Dask among them).
+Serial, Dask 1 and Dask 2 run ``--repeat`` times each (default 3), alternating, and each configuration's best run
+counts, as does the baseline's best: single runs on this machine drift by tens of percent (one whole run read Dask 1
+worker at 0.76 of serial, a rerun of the same code alone at 0.96; a single run on a running cluster read 2 workers
+at 1.37x of 1). The stores of all runs must be equal. Each run is a fresh process (a user's run: no cluster, no
+worker server and no cache left by the run before), timed from after its imports. Every process runs with one
+BLAS/OpenMP thread — what Dask's nanny sets for its workers — so that "1 worker against serial" compares the
+scheduler, not two BLAS threads against one (with numpy's default threads the serial run is ~10 % faster on 2
+cores). Also printed: the analysis cost per recorded hour (serial seconds per hour of snapshots), from which the
+README sizes a cluster for a fleet.
 
 Baseline of the serial run (issue 27): a loop over the same bags in this process that iterates each file's
 messages with the ``mcap`` reader (CRCs checked), takes the float32 samples of the accelerometer blocks and runs
@@ -107,10 +109,21 @@ with dask.config.set(worker_settings()):
 """
 
 
+def workers_cpu(address: str) -> float:
+    """The CPU seconds the worker processes of the cluster at ``address`` have used so far, each by its own count
+    (its tasks, its event loop, its connections)."""
+    from dask.distributed import Client
+
+    with Client(address, timeout=10) as client:
+        return float(sum(client.run(time.process_time).values()))
+
+
 def warm_run(workers: int, archive: str, tmp: Path, repeat: int) -> dict[str, float]:
     """``analyze_fleet`` on a cluster that is already running (``--scheduler tcp://``, a depot's), after one run
     of the whole archive on it (its workers have imported the analysis, as after a depot's first job): the best
-    of ``repeat`` runs, each into a fresh store (the last one's is ``warm<workers>``)."""
+    of ``repeat`` runs, each into a fresh store (the last one's is ``warm<workers>``), with the CPU its workers used
+    (``worker_cpu_s``, read before and after it from this process: whether two workers analyse a bag as cheaply
+    as one, apart from the wall time's fixed costs)."""
     proc = subprocess.Popen([sys.executable, "-c", CLUSTER, str(workers)], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     assert proc.stdin is not None and proc.stdout is not None
@@ -123,7 +136,9 @@ def warm_run(workers: int, archive: str, tmp: Path, repeat: int) -> dict[str, fl
         for rep in range(repeat):
             store = tmp / f"warm{workers}"
             shutil.rmtree(store, ignore_errors=True)
+            cpu0 = workers_cpu(address)
             runs.append(one_run(address, workers, archive, str(store)))
+            runs[-1]["worker_cpu_s"] = workers_cpu(address) - cpu0
             print(f"warm cluster, {workers} worker(s), run {rep + 1}: {runs[-1]['seconds']:.1f} s", file=sys.stderr,
                   flush=True)
         return min(runs, key=lambda r: r["seconds"])
@@ -178,7 +193,8 @@ def main() -> int:
         for workers in (1, 2):
             run = warm_run(workers, str(archive), Path(tmp), a.repeat)
             results[f"warm{workers}"] = {"seconds": run["seconds"], "bags": run["bags"],
-                                         "bags_per_s": run["bags"] / run["seconds"]}
+                                         "bags_per_s": run["bags"] / run["seconds"],
+                                         "worker_cpu_ms_per_bag": 1e3 * run["worker_cpu_s"] / run["bags"]}
             stores[f"warm{workers}"] = read_store(Path(tmp) / f"warm{workers}").to_pylist()
             print(f"warm cluster, {workers} worker(s): {run['bags']} bags in {run['seconds']:.1f} s", file=sys.stderr,
                   flush=True)
@@ -201,6 +217,8 @@ def main() -> int:
         "warm2_bags_per_s": results["warm2"]["bags_per_s"],
         "warm1_vs_serial": results["warm1"]["bags_per_s"] / results["serial"]["bags_per_s"],
         "warm_scaling": results["warm2"]["bags_per_s"] / results["warm1"]["bags_per_s"],
+        "warm1_worker_cpu_ms_per_bag": results["warm1"]["worker_cpu_ms_per_bag"],
+        "warm2_worker_cpu_ms_per_bag": results["warm2"]["worker_cpu_ms_per_bag"],
         "stores_equal": equal,
         "cpu_s_per_recorded_hour": results["serial"]["seconds"] / hours,
         "serial_ms_per_bag": 1e3 * results["serial"]["seconds"] / results["serial"]["bags"],
@@ -214,7 +232,9 @@ def main() -> int:
               f"{doc['dask1_bags_per_s']:.2f} ({doc['dask1_vs_serial']:.2f} of serial), 2 workers "
               f"{doc['dask2_bags_per_s']:.2f} ({doc['scaling']:.2f}x of 1); on a running cluster 1 worker "
               f"{doc['warm1_bags_per_s']:.2f} ({doc['warm1_vs_serial']:.2f} of serial), 2 workers "
-              f"{doc['warm2_bags_per_s']:.2f} ({doc['warm_scaling']:.2f}x of 1); stores equal: {equal}; "
+              f"{doc['warm2_bags_per_s']:.2f} ({doc['warm_scaling']:.2f}x of 1), the workers' CPU a bag "
+              f"{doc['warm1_worker_cpu_ms_per_bag']:.1f} and {doc['warm2_worker_cpu_ms_per_bag']:.1f} ms; "
+              f"stores equal: {equal}; "
               f"{doc['cpu_s_per_recorded_hour']:.0f} CPU s per recorded hour; serial {doc['serial_ms_per_bag']:.1f} "
               f"ms/bag against the mcap+welch loop's {doc['baseline_ms_per_bag']:.1f}: "
               f"{doc['serial_vs_baseline']:.2f}x (target <= 1.0x)")

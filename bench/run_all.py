@@ -127,6 +127,9 @@ def main() -> int:
              f"{f['warm1_vs_serial']:.2f}", "(reported)"),
             ("fleet, running cluster: 2 workers vs 1", f"{f['warm2_bags_per_s']:.2f}", "1 worker",
              f"{f['warm_scaling']:.2f}", "(reported)"),
+            ("fleet, running cluster: workers' CPU a bag, 2 vs 1", f"{f['warm2_worker_cpu_ms_per_bag']:.1f} ms",
+             f"1 worker {f['warm1_worker_cpu_ms_per_bag']:.1f} ms",
+             f"{f['warm2_worker_cpu_ms_per_bag'] / f['warm1_worker_cpu_ms_per_bag']:.2f}", "(reported)"),
             ("fleet: serial time per bag", f"{f['serial_ms_per_bag']:.1f} ms",
              f"mcap+welch {f['baseline_ms_per_bag']:.1f} ms", f"{f['serial_vs_baseline']:.2f}", "<= 1.0x"),
         ]
