@@ -15,6 +15,10 @@ The bags are written once into ``--cache`` (``dataset constant-300``, chunked as
 Imu per sample, ``--block-s`` of 256-sample blocks — the issue's case — and of 2048-sample blocks, what
 ``dataset`` and ``sim_node`` write by default) and kept for later runs. Targets (issue 27): Imu ≤ 0.1×,
 256-sample blocks ≤ 0.5× (2048-sample blocks: reported, the baseline reading 8× fewer messages too).
+
+Each side runs ``--repeat`` times on each bag (default 3), alternating, and its best counts, as in the other
+benchmarks: single runs of the same code on the hour of 256-sample blocks read 0.33, 0.40, 0.49 and 0.57 on
+2026-12-25 within an hour (analyze 1.7–3.5 s of CPU, the baseline 5.2–6.2 s).
 """
 
 from __future__ import annotations
@@ -88,6 +92,8 @@ def main() -> int:
     ap.add_argument("--imu-s", type=float, default=600.0)
     ap.add_argument("--block-s", type=float, default=3600.0)
     ap.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "carbody_bench_floor"))
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each side on each bag, alternating; the best of each")
     a = ap.parse_args()
     cache = Path(a.cache)
     cache.mkdir(parents=True, exist_ok=True)
@@ -97,8 +103,11 @@ def main() -> int:
         path = bag(cache, fmt, seconds, block)
         mcap_file = next(path.glob("*.mcap"))
         print(f"{name}: analyze and baseline ...", file=sys.stderr, flush=True)
-        ours = cpu([sys.executable, "-m", "carbody_monitor.cli", "analyze", str(path), "--json"])
-        base = cpu([sys.executable, "-c", BASELINE, fmt, str(mcap_file), str(block)])
+        runs: dict[str, list[float]] = {"ours": [], "base": []}
+        for _ in range(max(a.repeat, 1)):  # alternating, each side's best: this machine's speed drifts by tens of %
+            runs["ours"].append(cpu([sys.executable, "-m", "carbody_monitor.cli", "analyze", str(path), "--json"]))
+            runs["base"].append(cpu([sys.executable, "-c", BASELINE, fmt, str(mcap_file), str(block)]))
+        ours, base = min(runs["ours"]), min(runs["base"])
         doc[f"{name}_ours_s"] = ours
         doc[f"{name}_baseline_s"] = base
         doc[f"{name}_ratio"] = ours / base
