@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from carbody_monitor.kept import keep
 from carbody_monitor.model.assembly import Output, StructuralModel, assemble_shared, carbody, equipment
 from carbody_monitor.model.frf import ModelStack, force_frf, force_frf_stack, stack_models
 from carbody_monitor.model.vehicle import Equipment, VehicleConfig
@@ -96,8 +97,7 @@ def _perturbed(cfg: VehicleConfig, item: str, which: str, k: float, mount: tuple
 PARAMETERS = ("mass", "stiffness", "damping", "position", "bending")
 _Variants = dict[tuple[str, int], StructuralModel]
 _Stack = tuple[list[tuple[str, int]], ModelStack | None]  # the stacked variants' keys, and their stack
-_SHARED: dict[tuple[object, ...], tuple[_Variants, _Stack]] = {}  # see _variant_set
-_SHARED_MAX = 64
+_SHARED: dict[tuple[object, ...], tuple[_Variants, _Stack]] = {}  # see _variant_set; bounded by kept.keep
 
 
 def _build_variants(cfg: VehicleConfig, item: str, mount: tuple[float, float] | None) -> tuple[_Variants, _Stack]:
@@ -133,9 +133,7 @@ def _variant_set(cfg: VehicleConfig, item: str, mount: tuple[float, float] | Non
         for a in (stack.K, stack.M, stack.C, stack.c, stack.k_s, stack.G):
             a.flags.writeable = False
     if key is not None:
-        if len(_SHARED) >= _SHARED_MAX:
-            _SHARED.pop(next(iter(_SHARED)))
-        _SHARED[key] = built
+        keep(_SHARED, key, built)
     return built
 
 

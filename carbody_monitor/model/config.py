@@ -15,6 +15,7 @@ import numpy as np
 
 from carbody_monitor import yaml_input
 from carbody_monitor.errors import ConfigError
+from carbody_monitor.kept import keep
 from carbody_monitor.model.assembly import assemble_shared
 from carbody_monitor.model.statespace import natural_frequencies, undamped_modes
 from carbody_monitor.model.vehicle import VehicleConfig
@@ -68,7 +69,8 @@ def check_assembles(cfg: VehicleConfig) -> VehicleConfig:
     return cfg
 
 
-_FROM_TEXT: dict[str, VehicleConfig] = {}  #: configurations read from YAML text, by the text (a fleet's bags share one)
+#: configurations read from YAML text, by the text (a fleet's bags share one); bounded by kept.keep
+_FROM_TEXT: dict[str, VehicleConfig] = {}
 
 
 def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>") -> VehicleConfig:
@@ -88,10 +90,7 @@ def vehicle_config_from_yaml(text: str, source: str = "<embedded vehicle config>
     data = resolve_cars(data, source)
     data["source"] = source
     cfg = check_assembles(build(VehicleConfig, data, source=source))
-    if len(_FROM_TEXT) >= 64:
-        _FROM_TEXT.pop(next(iter(_FROM_TEXT)))
-    _FROM_TEXT[text] = cfg
-    return cfg
+    return keep(_FROM_TEXT, text, cfg)
 
 
 def vehicle_digest(yaml_text: str) -> str:
